@@ -1,0 +1,167 @@
+# bucketd - bucket position tracker for hydraulic mining shovels.
+#
+# make            build build/bucketd, the tools and libbucketd.a
+# make test       install what is missing, build, run every suite (CI)
+# make demo       the reference machine over virtual CAN, summary + plot
+# make bench      benchmarks (figures, never pass/fail)
+# make help       every target
+#
+# Layout the rules rely on (add files, not rules):
+#   src/*.c          -> build/libbucketd.a   (core and shell, no main())
+#   src/cmd/NAME.c   -> build/NAME           (one program per file)
+#   tests/unit/test_NAME.c -> build/tests/test_NAME (cmocka)
+#   tests/bench/bench_NAME.c -> build/bench/bench_NAME
+
+BUILD    ?= build
+CC       ?= cc
+PKG_CONFIG ?= pkg-config
+PYTHON   ?= .venv/bin/python
+PREFIX   ?= /usr/local
+DESTDIR  ?=
+
+OPT      ?= -O2
+CFLAGS   ?= $(OPT) -g
+CFLAGS   += -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes \
+            -Wmissing-prototypes -fno-math-errno -ffp-contract=off
+CPPFLAGS += -Iinclude -D_POSIX_C_SOURCE=200809L
+LDLIBS   += -llapacke -llapack -lblas -lm
+SYSTEMD_LIBS := $(shell $(PKG_CONFIG) --libs libsystemd 2>/dev/null || echo -lsystemd)
+CMOCKA_LIBS  := $(shell $(PKG_CONFIG) --libs cmocka 2>/dev/null || echo -lcmocka)
+
+# make SAN=1: AddressSanitizer + UndefinedBehaviorSanitizer, no recovery.
+ifeq ($(SAN),1)
+CFLAGS  += -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+LDFLAGS += -fsanitize=address,undefined
+endif
+
+LIB_SRC   := $(sort $(wildcard src/*.c))
+CMD_SRC   := $(sort $(wildcard src/cmd/*.c))
+UNIT_SRC  := $(sort $(wildcard tests/unit/test_*.c))
+UNIT_HELP := $(sort $(wildcard tests/unit/support_*.c))
+BENCH_SRC := $(sort $(wildcard tests/bench/bench_*.c))
+
+LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
+CMDS      := $(CMD_SRC:src/cmd/%.c=$(BUILD)/%)
+UNITS     := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
+UNIT_HOBJ := $(UNIT_HELP:tests/unit/%.c=$(BUILD)/obj/tests/%.o)
+BENCHES   := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
+LIB       := $(BUILD)/libbucketd.a
+
+.PHONY: all lib cmds units benches deps test test-unit test-asan test-regress \
+        test-py test-live test-deploy test-valgrind test-fuzz regress-rebuild \
+        demo bench bench-live figures fuzz soak install uninstall cross \
+        test-cross codec clean help
+.DEFAULT_GOAL := all
+
+all: lib cmds
+lib: $(LIB)
+cmds: $(CMDS)
+units: $(UNITS)
+benches: $(BENCHES)
+
+$(BUILD)/obj/%.o: src/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -MMD -MP -c -o $@ $<
+
+$(BUILD)/obj/cmd/%.o: src/cmd/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -MMD -MP -c -o $@ $<
+
+$(BUILD)/obj/tests/%.o: tests/unit/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) -Itests/unit $(CFLAGS) -MMD -MP -c -o $@ $<
+
+$(BUILD)/obj/bench/%.o: tests/bench/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) -Itests/unit $(CFLAGS) -MMD -MP -c -o $@ $<
+
+$(LIB): $(LIB_OBJ)
+	@mkdir -p $(@D)
+	rm -f $@
+	$(AR) rcs $@ $^
+
+$(BUILD)/%: $(BUILD)/obj/cmd/%.o $(LIB)
+	$(CC) $(LDFLAGS) -o $@ $< $(LIB) $(SYSTEMD_LIBS) $(LDLIBS)
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(UNIT_HOBJ) $(LIB)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) -o $@ $< $(UNIT_HOBJ) $(LIB) $(CMOCKA_LIBS) $(SYSTEMD_LIBS) $(LDLIBS)
+
+$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(UNIT_HOBJ) $(LIB)
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS) -o $@ $< $(UNIT_HOBJ) $(LIB) $(SYSTEMD_LIBS) $(LDLIBS)
+
+-include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
+
+# ---------------------------------------------------------------- tests
+# make test: everything, installing what is missing. CI runs this.
+test: deps
+	tools/run-tests.sh
+
+deps:
+	tools/deps.sh
+
+# Each unit test binary runs from the repository root.
+test-unit: units
+	tools/run-units.sh $(UNITS)
+
+test-asan:
+	$(MAKE) BUILD=build/asan SAN=1 OPT=-O1 test-unit test-regress
+
+test-regress: cmds
+	tools/regress.sh check $(BUILD)
+
+regress-rebuild: cmds
+	tools/regress.sh rebuild $(BUILD)
+
+test-py: cmds
+	$(PYTHON) -m pytest -q tests/py
+
+test-live: cmds
+	tools/run-live.sh
+
+test-deploy: cmds
+	tools/test-deploy.sh
+
+test-valgrind: cmds
+	tools/valgrind-replay.sh $(BUILD)
+
+test-fuzz:
+	tools/fuzz.sh smoke
+
+# Regenerate the DBC codec with cantools (the test suite checks that the
+# checked-in code equals a fresh generation).
+codec:
+	tools/gen-codec.sh
+
+# ---------------------------------------------------------------- jobs
+demo: deps cmds
+	tools/demo.sh
+
+bench: cmds benches
+	tools/bench.sh $(BUILD)
+
+bench-live: cmds
+	tools/bench-live.sh
+
+figures: cmds
+	tools/figures.sh
+
+fuzz:
+	tools/fuzz.sh run
+
+soak: cmds
+	tools/soak.sh $(BUILD)
+
+clean:
+	rm -rf build
+
+help:
+	@sed -n 's/^# make /make /p' Makefile
+	@echo "targets: all test test-unit test-asan test-regress test-py test-live"
+	@echo "         test-deploy test-valgrind test-fuzz regress-rebuild codec"
+	@echo "         demo bench bench-live figures fuzz soak install uninstall"
+	@echo "         cross test-cross clean"
+
+# ---------------------------------------------------------------- install
+# (deployment section: install, uninstall, cross, test-cross)

@@ -1,0 +1,65 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * engine.h - the step code that live mode and replay mode share.
+ *
+ * Pure: frames and a clock in, frames out. Validates and stores the newest
+ * sample of each sensor, decides staleness, runs one tracker step per tick
+ * and encodes the output frames. Everything it decides depends only on the
+ * frames, their timestamps and the tick times, so a replayed log gives the
+ * same output as the field run.
+ *
+ * Tick grid: ticks fall at absolute times k * 1e6 / rate_hz microseconds
+ * since the epoch (engine_tick_time()). A frame stamped t belongs before
+ * the first tick with tick_time >= t. Output decimation and the rolling
+ * counters are derived from the tick index k, not from a count of frames
+ * since start, so a run started earlier or later agrees frame for frame.
+ */
+#ifndef BUCKETD_ENGINE_H
+#define BUCKETD_ENGINE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "bucketd/can_frame.h"
+#include "bucketd/config.h"
+#include "bucketd/tracker.h"
+
+/* Counters of what the engine refused; each also lands in TrackerStatus. */
+struct bkd_counters {
+	uint32_t frames_in;      /* accepted sensor frames */
+	uint32_t bad_dlc;        /* wrong data length */
+	uint32_t out_of_range;   /* stroke outside 0..stroke */
+	uint32_t too_fast;       /* jump faster than max_speed_mps */
+	uint32_t sensor_fault;   /* SensorStatus != 0 */
+	uint32_t unknown_id;     /* frames that are not ours */
+	uint32_t error_frames;   /* CAN error frames */
+	uint32_t reseeds;        /* exact-assembly re-seeds */
+	uint32_t frames_out;     /* frames produced */
+};
+
+#define BKD_ENGINE_MAX_OUT 8 /* most frames one tick can produce */
+
+#include "bucketd/engine_state.h" /* struct bkd_engine, complete */
+
+int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, size_t errlen);
+
+/* Tick index k and time of the first tick at or after t_us. */
+uint64_t engine_tick_index_at_or_after(const struct bkd_engine *e, uint64_t t_us);
+uint64_t engine_tick_time(const struct bkd_engine *e, uint64_t k);
+
+/* Feed one received frame (any ID, error frames too). */
+void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf);
+
+/* Run tick k: one tracker step, then the frames due at this tick into
+ * out[0..n), n returned (n <= BKD_ENGINE_MAX_OUT). */
+size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD_ENGINE_MAX_OUT]);
+
+/* The input identifiers and masks for kernel filters (CAN_EFF_FLAG etc.
+ * are the shell's business). Returns the count written, <= max. */
+struct bkd_filter { uint32_t id; uint32_t mask; bool extended; };
+size_t engine_filters(const struct bkd_engine *e, struct bkd_filter *out, size_t max);
+
+const struct bkd_counters *engine_counters(const struct bkd_engine *e);
+const struct bkd_estimate *engine_last_estimate(const struct bkd_engine *e);
+
+#endif

@@ -1,0 +1,55 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * tracker.h - the bucket tracker: Algorithm 1 and Algorithms 2+3 of
+ * Hall & McAree (2005), the undistorted output stage and recovery.
+ *
+ * Pure core: fixed-size state, no I/O, no allocation after tracker_init(),
+ * no globals, deterministic. One call per sample.
+ */
+#ifndef BUCKETD_TRACKER_H
+#define BUCKETD_TRACKER_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "bucketd/config.h"
+#include "bucketd/linkage.h"
+
+/* Bits of bkd_estimate.flags. */
+#define BKD_EST_VALID        (1u << 0) /* angles and tip are usable */
+#define BKD_EST_SINGULAR     (1u << 1) /* Algorithm 3 is deforming the reference */
+#define BKD_EST_DISTORTED    (1u << 2) /* outputs come from a deformed reference */
+#define BKD_EST_UNRESOLVED   (1u << 3) /* undistorted stage could not resolve; fell back */
+#define BKD_EST_RESEEDED     (1u << 4) /* this step re-seeded from exact assembly */
+#define BKD_EST_OUT_OF_STROKE (1u << 5) /* a length lies outside its stroke */
+#define BKD_EST_NO_ASSEMBLY  (1u << 6) /* the lengths cannot assemble */
+#define BKD_EST_LOST         (1u << 7) /* |C| passed residual_limit: re-seed next */
+
+struct bkd_estimate {
+	double boom_angle;   /* rad, direction a->i, machine frame */
+	double stick_angle;  /* rad, direction i->k */
+	double bucket_angle; /* rad, direction k->t */
+	double tip_x, tip_y; /* m, tooth tip t, origin at pin a */
+	double sigma;        /* smallest singular value of J at the reference */
+	double residual;     /* |C| of the tracker's reference after the step, m */
+	double deformation;  /* size of the present deformation (see tracker.c) */
+	uint32_t flags;      /* BKD_EST_* */
+};
+
+/* struct bkd_tracker is complete here so callers can hold it by value. */
+#include "bucketd/tracker_state.h"
+
+/* Build the model from cfg and set up the tracker (all allocation happens here
+ * or nowhere). Returns 0, or -1 with a message. */
+int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err, size_t errlen);
+
+/* Forget the tracked state: the next step re-seeds from exact assembly. */
+void tracker_reset(struct bkd_tracker *t);
+
+/* One tick: lengths are the pin-to-pin cylinder lengths (boom, stick,
+ * bucket) in metres. Always fills out with finite numbers; when nothing
+ * sound can be said, out->flags lacks BKD_EST_VALID. */
+void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], struct bkd_estimate *out);
+
+#endif

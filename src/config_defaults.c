@@ -1,0 +1,55 @@
+/* SPDX-License-Identifier: MIT */
+/* config_defaults.c - the defaults: the reference face shovel of
+ * etc/reference-machine.ini, and the optional sections' defaults. */
+#include <string.h>
+
+#include "bucketd/config.h"
+
+void config_defaults(struct bkd_config *cfg)
+{
+	static const double pins[BKD_PIN_COUNT][2] = {
+		{ 0.000, 0.000 },  /* a */
+		{ -0.164, 0.948 }, /* b */
+		{ 1.529, -2.258 }, /* c */
+		{ 3.124, 2.596 },  /* d */
+		{ 4.876, 4.016 },  /* e */
+		{ 4.463, 6.643 },  /* f */
+		{ 5.444, 4.746 },  /* g */
+		{ 6.968, 5.982 },  /* h */
+		{ 7.200, 5.600 },  /* i */
+		{ 6.186, 6.682 },  /* j */
+		{ 9.000, 1.800 },  /* k */
+		{ 9.670, 2.498 },  /* l */
+		{ 11.500, 1.000 }, /* t */
+	};
+
+	memset(cfg, 0, sizeof(*cfg));
+	strcpy(cfg->name, "reference-face-shovel");
+	cfg->boom_foot_height = 4.20;
+	cfg->boom_foot_ahead_of_swing = 2.40;
+	memcpy(cfg->pin, pins, sizeof(pins));
+
+	cfg->retracted[BKD_CYL_BOOM] = 5.850;
+	cfg->stroke[BKD_CYL_BOOM] = 2.500;
+	cfg->retracted[BKD_CYL_STICK] = 3.600;
+	cfg->stroke[BKD_CYL_STICK] = 2.900;
+	cfg->retracted[BKD_CYL_BUCKET] = 3.200;
+	cfg->stroke[BKD_CYL_BUCKET] = 2.600;
+
+	cfg->rate_hz = 200.0;
+	cfg->sigma_threshold = 0.15;
+	cfg->alpha = 1e-3;
+	cfg->beta = 1e3;
+	cfg->newton_iterations = 1;
+	cfg->algorithm = BKD_ALG_ROBUST;
+	cfg->output = BKD_OUTPUT_UNDISTORTED;
+	cfg->residual_limit = 0.05;
+
+	cfg->stale_after_s = 0.05;
+	cfg->invalid_after_s = 0.25;
+	cfg->max_speed_mps = 1.0;
+
+	cfg->source_address = 0xB0;
+	cfg->output_rate_hz = 200.0;
+	cfg->status_rate_hz = 20.0;
+}
