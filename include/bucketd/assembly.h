@@ -1,0 +1,49 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * assembly.h - exact assembly (three cylinder lengths -> the eight tracked
+ * angles in the configured closure) and the inverse (boom, stick and
+ * bucket angles -> cylinder lengths).
+ *
+ * Pure, no allocation.
+ */
+#ifndef BUCKETD_ASSEMBLY_H
+#define BUCKETD_ASSEMBLY_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "bucketd/linkage.h"
+
+/* Residual that assembly_solve() reaches, m. */
+#define BKD_ASSEMBLY_TOL 1e-10
+
+/*
+ * Solve C(nominal dc, phi_c, dv, theta) = 0 for theta_v in the closure of
+ * m, loop by loop (circle intersections; a bisection on the boom branch),
+ * then polish with Newton. dv are pin-to-pin lengths (boom, stick, bucket).
+ * Returns 0 with |C| < BKD_ASSEMBLY_TOL, or -1: cannot assemble (non-finite
+ * input, a loop that does not close, or outside the boom branch).
+ * Lengths outside the strokes are solved if the geometry allows.
+ */
+int assembly_solve(const struct bkd_linkage *m, const double dv[BKD_NDV],
+		   double th[BKD_NTH]);
+
+/*
+ * The inverse: boom angle (a->i), stick angle (i->k) and bucket angle
+ * (k->t) to the three pin-to-pin cylinder lengths dv, and the tracked
+ * angles th (may be NULL). Returns 0, or -1 if the pose does not assemble
+ * in the configured closure. Does not check the strokes.
+ */
+int assembly_inverse(const struct bkd_linkage *m, double boom_angle,
+		     double stick_angle, double bucket_angle,
+		     double dv[BKD_NDV], double th[BKD_NTH]);
+
+/* Find the boom branch of m (called by linkage_from_config()). */
+int assembly_prepare(struct bkd_linkage *m, char *err, size_t errlen);
+
+/* True if every length is finite and within [retracted, retracted + stroke]
+ * (with tol metres of slack). */
+bool assembly_in_stroke(const struct bkd_linkage *m, const double dv[BKD_NDV],
+			double tol);
+
+#endif

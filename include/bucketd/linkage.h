@@ -1,0 +1,144 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * linkage.h - the front linkage of Hall & McAree (2005) as sixteen vectors:
+ * constraints C, the Jacobians and the outputs (see ALGORITHM.md section 1).
+ *
+ * Pure: every function works on the numbers it is given.
+ *
+ * Vector k (1..16) is stored at index k-1. Matrices are column-major
+ * (LAPACK order): element (row r, column c) of an R x C matrix is m[r + R*c].
+ */
+#ifndef BUCKETD_LINKAGE_H
+#define BUCKETD_LINKAGE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "bucketd/config.h"
+
+#define BKD_NVEC 16 /* vectors z1..z16 */
+#define BKD_NC   8  /* constraints C1..C8 */
+#define BKD_NTH  8  /* tracked angles theta_v */
+#define BKD_NDC  12 /* fixed lengths dc */
+#define BKD_NDV  3  /* measured lengths dv */
+#define BKD_NPHI 7  /* fixed angles phi_c */
+
+/* Index of each tracked angle in theta_v = [t1 t2 t3 t5 t9 t10 t14 t15]. */
+enum bkd_theta {
+	BKD_TH1, BKD_TH2, BKD_TH3, BKD_TH5, BKD_TH9, BKD_TH10, BKD_TH14, BKD_TH15
+};
+
+/* Index of each fixed length in dc = [d1 d2 d3 d4 d6 d7 d8 d9 d11 d13 d14 d16]. */
+enum bkd_dc {
+	BKD_D1, BKD_D2, BKD_D3, BKD_D4, BKD_D6, BKD_D7, BKD_D8, BKD_D9,
+	BKD_D11, BKD_D13, BKD_D14, BKD_D16
+};
+
+/* phi_c = [t4, t6-t2, t7, t8-t1, t11-t1, t13-t9, t16-t2]. */
+enum bkd_phi {
+	BKD_PHI4, BKD_PHI6_2, BKD_PHI7, BKD_PHI8_1, BKD_PHI11_1, BKD_PHI13_9,
+	BKD_PHI16_2
+};
+
+/*
+ * The parameters that the tracker may deform: the design lengths and angles
+ * and the measured lengths dv = [d5 d10 d15] (boom, stick, bucket, the
+ * order of enum bkd_cyl).
+ */
+struct bkd_params {
+	double dc[BKD_NDC];
+	double phi[BKD_NPHI];
+	double dv[BKD_NDV];
+};
+
+/*
+ * The closure (assembly mode): which of the two circle intersections each
+ * loop takes, as the sign of a cross product (+1 or -1), taken from the pin
+ * pose. The boom four-bar (f from g and b), the stick loop (j from i and d)
+ * and the bucket loop (l from k and h).
+ */
+enum bkd_loop { BKD_LOOP_BOOM, BKD_LOOP_STICK, BKD_LOOP_BUCKET, BKD_LOOP_COUNT };
+
+/* The machine model derived from the pins (linkage_from_config()). */
+struct bkd_linkage {
+	struct bkd_params nominal;      /* dc, phi_c; dv at the pin pose */
+	double theta_pin[BKD_NTH];      /* theta_v at the pin pose */
+	double tip_len;                 /* |k->t|, m */
+	double tip_ang;                 /* angle(k->t) - theta14, rad */
+	int sign[BKD_LOOP_COUNT];       /* closure of each loop */
+	double dv_min[BKD_NDV];         /* retracted pin-to-pin length, m */
+	double dv_max[BKD_NDV];         /* retracted + stroke, m */
+	/*
+	 * The boom branch: the interval of theta1 around the pin pose on which
+	 * the boom four-bar assembles in its closure and d5 is monotone in
+	 * theta1 (assembly.c bisects on it). d5 at the two ends.
+	 */
+	double boom_th1_lo, boom_th1_hi;
+	double boom_d5_lo, boom_d5_hi;
+};
+
+/* The outputs of ALGORITHM.md section 4. */
+struct bkd_pose {
+	double boom_angle;   /* direction a->i */
+	double stick_angle;  /* direction i->k */
+	double bucket_angle; /* direction k->t */
+	double tip_x, tip_y; /* tooth tip, origin at pin a */
+};
+
+/*
+ * Build the model from the pins and cylinders of cfg: lengths, angles,
+ * closure, stroke limits and the boom branch. Returns 0, or -1 with a
+ * message (e.g. coincident pins, a loop that does not close).
+ */
+int linkage_from_config(const struct bkd_config *cfg, struct bkd_linkage *m,
+			char *err, size_t errlen);
+
+/* All sixteen lengths and angles (vector 12 from eq. 2). */
+void linkage_vectors(const struct bkd_params *p, const double th[BKD_NTH],
+		     double d[BKD_NVEC], double ang[BKD_NVEC]);
+
+/* C(d, theta) (8). */
+void linkage_constraints(const struct bkd_params *p, const double th[BKD_NTH],
+			 double c[BKD_NC]);
+
+/* Euclidean norm of C. */
+double linkage_residual(const struct bkd_params *p, const double th[BKD_NTH]);
+
+/* J = dC/dtheta_v, 8x8 column-major. */
+void linkage_jacobian(const struct bkd_params *p, const double th[BKD_NTH],
+		      double j[BKD_NC * BKD_NTH]);
+
+/* dC/ddv (8x3), dC/ddc (8x12), dC/dphi_c (8x7), column-major. */
+void linkage_dc_ddv(const struct bkd_params *p, const double th[BKD_NTH],
+		    double out[BKD_NC * BKD_NDV]);
+void linkage_dc_ddc(const struct bkd_params *p, const double th[BKD_NTH],
+		    double out[BKD_NC * BKD_NDC]);
+void linkage_dc_dphi(const struct bkd_params *p, const double th[BKD_NTH],
+		     double out[BKD_NC * BKD_NPHI]);
+
+/*
+ * d sigma / d p = u^T (dJ/dp) v for every parameter: theta_v (8), dv (3),
+ * dc (12) and phi_c (7), with u, v the left and right singular vectors of
+ * the smallest singular value of J.
+ */
+void linkage_dsigma(const struct bkd_params *p, const double th[BKD_NTH],
+		    const double u[BKD_NC], const double v[BKD_NTH],
+		    double ds_dth[BKD_NTH], double ds_ddv[BKD_NDV],
+		    double ds_ddc[BKD_NDC], double ds_dphi[BKD_NPHI]);
+
+/* Boom, stick, bucket angles and the tooth tip of the state (p, th). */
+void linkage_pose(const struct bkd_linkage *m, const struct bkd_params *p,
+		  const double th[BKD_NTH], struct bkd_pose *out);
+
+/* Closure signs of the state (p, th), as in struct bkd_linkage.sign. */
+void linkage_closure(const struct bkd_params *p, const double th[BKD_NTH],
+		     int sign[BKD_LOOP_COUNT]);
+
+/* Solve J x = b in place (LU with partial pivoting, LAPACKE _work calls on
+ * the stack: no allocation). Returns 0, or -1 if J is singular. */
+int linkage_solve(const double j[BKD_NC * BKD_NTH], double b[BKD_NC]);
+
+/* Wrap an angle to (-pi, pi]. */
+double linkage_wrap(double a);
+
+#endif

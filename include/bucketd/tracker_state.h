@@ -1,0 +1,61 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * tracker_state.h - struct bkd_tracker, complete and fixed-size so callers
+ * hold it by value (include bucketd/tracker.h, not this file).
+ *
+ * Fields are private to tracker.c.
+ */
+#ifndef BUCKETD_TRACKER_STATE_H
+#define BUCKETD_TRACKER_STATE_H
+
+#include <stdbool.h>
+
+#include "bucketd/linkage.h"
+
+/* Upper bound on the LAPACK workspace (doubles); tracker_init() queries the
+ * optimum and refuses if it is larger. */
+#define BKD_TRACKER_LWORK 1024
+
+/* Samples of history the undistorted stage keeps. */
+#define BKD_TRACKER_HIST 8
+
+struct bkd_tracker {
+	/* settings, copied from the config */
+	enum bkd_algorithm algorithm;
+	enum bkd_output_mode output;
+	int newton_iterations;
+	double sigma_t;
+	double alpha, beta;
+	double residual_limit;
+
+	struct bkd_linkage model;  /* the true (nominal) geometry */
+
+	/* the reference: parameters (deformed while singular) and angles */
+	bool seeded;               /* false: next step assembles exactly */
+	bool reseed_pending;       /* the last sound state was lost */
+	struct bkd_params ref;
+	double th[BKD_NTH];
+
+	/* cumulative perturbations of Algorithm 3 */
+	double sum_dc[BKD_NDC];
+	double sum_dv[BKD_NDV];
+	double sum_phi[BKD_NPHI];
+	bool singular;
+
+	/* undistorted output stage: last solution on the true geometry */
+	bool und_valid;
+	double und_th[BKD_NTH];
+
+	/* LAPACK workspaces, sized in tracker_init() */
+	int lwork;
+	double work[BKD_TRACKER_LWORK];
+	int iwork[8 * BKD_NTH];
+	double a[BKD_NC * BKD_NTH];    /* copy of J that dgesvd destroys */
+	double u[BKD_NC * BKD_NTH];
+	double vt[BKD_NTH * BKD_NTH];
+	double s[BKD_NTH];
+	double lu[BKD_NC * BKD_NTH];
+	int ipiv[BKD_NTH];
+};
+
+#endif

@@ -1,0 +1,283 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * assembly.c - exact assembly and the inverse kinematics.
+ *
+ * The loops are solved in the order the bodies hang off each other: the
+ * boom angle theta1 from d5 (boom four-bar plus boom cylinder, one
+ * unknown, solved by bisection on the monotone branch of the pin pose),
+ * then the stick (circle intersection for j), then the bucket (circle
+ * intersection for l). Each intersection takes the side of the configured
+ * closure. Newton on the full C = 0 polishes what rounding left.
+ */
+#include <math.h>
+#include <string.h>
+#include <stdio.h>
+
+#include "bucketd/assembly.h"
+#include "bucketd/linkage.h"
+
+#define BOOM_SCAN_STEP 1e-3 /* rad, step of the boom branch scan */
+#define BISECT_ITERS 64
+#define POLISH_ITERS 8
+
+/*
+ * Intersection of the circles (p, r1) and (q, r2) on the side s of the line
+ * p->q: the point x with sign((q - p) x (x - p)) = s. Returns -1 when the
+ * circles do not meet (the loop cannot close).
+ */
+static int circles(double px, double py, double r1, double qx, double qy,
+		   double r2, int s, double *x, double *y)
+{
+	double dx = qx - px, dy = qy - py;
+	double l = hypot(dx, dy), a, h2, h;
+
+	if (!(l > 1e-12))
+		return -1;
+	a = (r1 * r1 - r2 * r2 + l * l) / (2.0 * l);
+	h2 = r1 * r1 - a * a;
+	if (!(h2 >= 0.0))
+		return -1;
+	h = sqrt(h2);
+	*x = px + (a * dx - s * h * dy) / l;
+	*y = py + (a * dy + s * h * dx) / l;
+	return 0;
+}
+
+/* The boom four-bar and boom cylinder at boom angle th1: theta2, theta3,
+ * theta5 and the boom cylinder length d5. */
+static int boom_loop(const struct bkd_linkage *m, const struct bkd_params *p,
+		     double th1, double th[BKD_NTH], double *d5)
+{
+	const double *dc = p->dc, *ph = p->phi;
+	double gx = dc[BKD_D1] * cos(th1), gy = dc[BKD_D1] * sin(th1);
+	double bx = -dc[BKD_D4] * cos(ph[BKD_PHI4]);
+	double by = -dc[BKD_D4] * sin(ph[BKD_PHI4]);
+	double cx = bx + dc[BKD_D7] * cos(ph[BKD_PHI7]);
+	double cy = by + dc[BKD_D7] * sin(ph[BKD_PHI7]);
+	double fx, fy, ex, ey, a6;
+
+	if (circles(gx, gy, dc[BKD_D2], bx, by, dc[BKD_D3],
+		    m->sign[BKD_LOOP_BOOM], &fx, &fy))
+		return -1;
+	th[BKD_TH1] = th1;
+	th[BKD_TH2] = atan2(fy - gy, fx - gx);
+	th[BKD_TH3] = atan2(by - fy, bx - fx);
+	a6 = th[BKD_TH2] + ph[BKD_PHI6_2];
+	ex = fx - dc[BKD_D6] * cos(a6);
+	ey = fy - dc[BKD_D6] * sin(a6);
+	th[BKD_TH5] = atan2(ey - cy, ex - cx);
+	*d5 = hypot(ex - cx, ey - cy);
+	return 0;
+}
+
+/* Stick loop given theta1 and d10: theta9, theta10. */
+static int stick_loop(const struct bkd_linkage *m, const struct bkd_params *p,
+		      double d10, double th[BKD_NTH])
+{
+	const double *dc = p->dc, *ph = p->phi;
+	double a8 = th[BKD_TH1] + ph[BKD_PHI8_1], a11 = th[BKD_TH1] + ph[BKD_PHI11_1];
+	double ix = dc[BKD_D8] * cos(a8), iy = dc[BKD_D8] * sin(a8);
+	double dx = -dc[BKD_D11] * cos(a11), dy = -dc[BKD_D11] * sin(a11);
+	double jx, jy;
+
+	if (circles(ix, iy, dc[BKD_D9], dx, dy, d10, m->sign[BKD_LOOP_STICK], &jx, &jy))
+		return -1;
+	th[BKD_TH9] = atan2(jy - iy, jx - ix);
+	th[BKD_TH10] = atan2(dy - jy, dx - jx);
+	return 0;
+}
+
+/* Pins k and h given theta1, theta2, theta9. */
+static void pins_kh(const struct bkd_params *p, const double th[BKD_NTH],
+		    double *kx, double *ky, double *hx, double *hy)
+{
+	const double *dc = p->dc, *ph = p->phi;
+	double a8 = th[BKD_TH1] + ph[BKD_PHI8_1], a13 = th[BKD_TH9] + ph[BKD_PHI13_9];
+	double a16 = th[BKD_TH2] + ph[BKD_PHI16_2];
+
+	*kx = dc[BKD_D8] * cos(a8) + dc[BKD_D13] * cos(a13);
+	*ky = dc[BKD_D8] * sin(a8) + dc[BKD_D13] * sin(a13);
+	*hx = dc[BKD_D1] * cos(th[BKD_TH1]) + dc[BKD_D16] * cos(a16);
+	*hy = dc[BKD_D1] * sin(th[BKD_TH1]) + dc[BKD_D16] * sin(a16);
+}
+
+/* Bucket loop given theta1, theta2, theta9 and d15: theta14, theta15. */
+static int bucket_loop(const struct bkd_linkage *m, const struct bkd_params *p,
+		       double d15, double th[BKD_NTH])
+{
+	double kx, ky, hx, hy, lx, ly;
+
+	pins_kh(p, th, &kx, &ky, &hx, &hy);
+	if (circles(kx, ky, p->dc[BKD_D14], hx, hy, d15, m->sign[BKD_LOOP_BUCKET],
+		    &lx, &ly))
+		return -1;
+	th[BKD_TH14] = atan2(ly - ky, lx - kx);
+	th[BKD_TH15] = atan2(hy - ly, hx - lx);
+	return 0;
+}
+
+int assembly_prepare(struct bkd_linkage *m, char *err, size_t errlen)
+{
+	const struct bkd_params *p = &m->nominal;
+	double th[BKD_NTH], th1 = m->theta_pin[BKD_TH1], d5, dlo, dhi, dir;
+	double ends[2], dends[2];
+
+	if (boom_loop(m, p, th1 - BOOM_SCAN_STEP, th, &dlo) ||
+	    boom_loop(m, p, th1 + BOOM_SCAN_STEP, th, &dhi)) {
+		snprintf(err, errlen, "[pins]: the boom four-bar is at its limit at the pin pose");
+		return -1;
+	}
+	dir = dhi > dlo ? 1.0 : -1.0;
+	/*
+	 * Walk away from the pin pose in both directions while the four-bar
+	 * assembles and d5 stays monotone: beyond either end the boom
+	 * cylinder cannot tell the boom angle apart in this closure.
+	 */
+	for (int side = 0; side < 2; side++) {
+		double step = side ? BOOM_SCAN_STEP : -BOOM_SCAN_STEP;
+		double x = th1, prev;
+
+		boom_loop(m, p, x, th, &prev);
+		for (int n = 0; n < (int)(3.1 / BOOM_SCAN_STEP); n++) {
+			if (boom_loop(m, p, x + step, th, &d5))
+				break;
+			if ((d5 - prev) * dir * (step > 0 ? 1.0 : -1.0) <= 0.0)
+				break;
+			x += step;
+			prev = d5;
+		}
+		ends[side] = x;
+		dends[side] = prev;
+	}
+	m->boom_th1_lo = ends[0];
+	m->boom_th1_hi = ends[1];
+	m->boom_d5_lo = dends[0];
+	m->boom_d5_hi = dends[1];
+	return 0;
+}
+
+bool assembly_in_stroke(const struct bkd_linkage *m, const double dv[BKD_NDV],
+			double tol)
+{
+	for (int i = 0; i < BKD_NDV; i++)
+		if (!isfinite(dv[i]) || dv[i] < m->dv_min[i] - tol ||
+		    dv[i] > m->dv_max[i] + tol)
+			return false;
+	return true;
+}
+
+/* Newton on C(nominal, dv, theta) = 0 from th; keeps the closure. */
+static int polish(const struct bkd_linkage *m, const struct bkd_params *p,
+		  double th[BKD_NTH])
+{
+	double c[BKD_NC], j[BKD_NC * BKD_NTH];
+	int sign[BKD_LOOP_COUNT];
+
+	for (int it = 0; it < POLISH_ITERS; it++) {
+		if (linkage_residual(p, th) < 1e-13)
+			break;
+		linkage_constraints(p, th, c);
+		linkage_jacobian(p, th, j);
+		if (linkage_solve(j, c))
+			return -1;
+		for (int i = 0; i < BKD_NTH; i++)
+			th[i] -= c[i];
+	}
+	for (int i = 0; i < BKD_NTH; i++)
+		th[i] = linkage_wrap(th[i]);
+	if (!(linkage_residual(p, th) < BKD_ASSEMBLY_TOL))
+		return -1;
+	linkage_closure(p, th, sign);
+	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+		if (sign[l] != m->sign[l])
+			return -1;
+	return 0;
+}
+
+int assembly_solve(const struct bkd_linkage *m, const double dv[BKD_NDV],
+		   double th[BKD_NTH])
+{
+	struct bkd_params p = m->nominal;
+	double lo = m->boom_th1_lo, hi = m->boom_th1_hi, d5;
+	double dlo = m->boom_d5_lo, dhi = m->boom_d5_hi;
+	double out[BKD_NTH];
+
+	for (int i = 0; i < BKD_NDV; i++) {
+		if (!isfinite(dv[i]) || dv[i] <= 0.0)
+			return -1;
+		p.dv[i] = dv[i];
+	}
+	if (!((dv[0] - dlo) * (dv[0] - dhi) <= 0.0))
+		return -1;
+	/* bisection on the monotone boom branch: d5(lo) = dlo, d5(hi) = dhi */
+	for (int it = 0; it < BISECT_ITERS; it++) {
+		double mid = 0.5 * (lo + hi);
+
+		if (boom_loop(m, &p, mid, out, &d5))
+			return -1;
+		if ((d5 - dv[0]) * (dhi - dlo) > 0.0)
+			hi = mid;
+		else
+			lo = mid;
+	}
+	if (boom_loop(m, &p, 0.5 * (lo + hi), out, &d5))
+		return -1;
+	if (stick_loop(m, &p, dv[1], out) || bucket_loop(m, &p, dv[2], out))
+		return -1;
+	if (polish(m, &p, out))
+		return -1;
+	memcpy(th, out, sizeof(out));
+	return 0;
+}
+
+int assembly_inverse(const struct bkd_linkage *m, double boom_angle,
+		     double stick_angle, double bucket_angle,
+		     double dv[BKD_NDV], double th[BKD_NTH])
+{
+	const struct bkd_params *p = &m->nominal;
+	const double *dc = p->dc, *ph = p->phi;
+	double t[BKD_NTH], d5, kx, ky, hx, hy, lx, ly;
+	double a8, a11, ix, iy, dx, dy, jx, jy;
+	int sign[BKD_LOOP_COUNT];
+	struct bkd_params q;
+
+	if (!isfinite(boom_angle) || !isfinite(stick_angle) || !isfinite(bucket_angle))
+		return -1;
+	/* theta1 unwrapped next to the pin pose, and on the boom branch */
+	a8 = m->theta_pin[BKD_TH1] +
+	     linkage_wrap(boom_angle - ph[BKD_PHI8_1] - m->theta_pin[BKD_TH1]);
+	if (a8 < m->boom_th1_lo || a8 > m->boom_th1_hi)
+		return -1;
+	if (boom_loop(m, p, a8, t, &d5))
+		return -1;
+	/* stick: j rides on the stick, so d10 is the distance j-d */
+	t[BKD_TH9] = linkage_wrap(stick_angle - ph[BKD_PHI13_9]);
+	a8 = t[BKD_TH1] + ph[BKD_PHI8_1];
+	a11 = t[BKD_TH1] + ph[BKD_PHI11_1];
+	ix = dc[BKD_D8] * cos(a8);
+	iy = dc[BKD_D8] * sin(a8);
+	dx = -dc[BKD_D11] * cos(a11);
+	dy = -dc[BKD_D11] * sin(a11);
+	jx = ix + dc[BKD_D9] * cos(t[BKD_TH9]);
+	jy = iy + dc[BKD_D9] * sin(t[BKD_TH9]);
+	t[BKD_TH10] = atan2(dy - jy, dx - jx);
+	/* bucket: l rides on the bucket, d15 is the distance l-h */
+	t[BKD_TH14] = linkage_wrap(bucket_angle - m->tip_ang);
+	pins_kh(p, t, &kx, &ky, &hx, &hy);
+	lx = kx + dc[BKD_D14] * cos(t[BKD_TH14]);
+	ly = ky + dc[BKD_D14] * sin(t[BKD_TH14]);
+	t[BKD_TH15] = atan2(hy - ly, hx - lx);
+
+	q = *p;
+	q.dv[BKD_CYL_BOOM] = d5;
+	q.dv[BKD_CYL_STICK] = hypot(dx - jx, dy - jy);
+	q.dv[BKD_CYL_BUCKET] = hypot(hx - lx, hy - ly);
+	linkage_closure(&q, t, sign);
+	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+		if (sign[l] != m->sign[l])
+			return -1;
+	memcpy(dv, q.dv, sizeof(q.dv));
+	if (th)
+		memcpy(th, t, sizeof(t));
+	return 0;
+}

@@ -1,0 +1,442 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * linkage.c - the sixteen-vector model of Hall & McAree (2005): the loop
+ * constraints (their eqs. 1-5), the Jacobians (eqs. 6-9) and the
+ * derivative of the smallest singular value (eq. 13), as ALGORITHM.md
+ * section 1 restates them.
+ *
+ * Everything is driven by two tables: which length and which angle each
+ * vector has (vec_len/vec_body/vec_phi), and which loops each vector
+ * appears in with which sign (terms[]). C, J and every derivative are sums
+ * over the terms, so they cannot disagree with each other.
+ */
+#include <math.h>
+#include <string.h>
+#include <stdio.h>
+
+#include <lapacke.h>
+
+#include "bucketd/assembly.h"
+#include "bucketd/linkage.h"
+
+#define PI 3.14159265358979323846
+
+/* Where a vector's length comes from. */
+enum len_src { LEN_DC, LEN_DV };
+
+struct vec_def {
+	enum len_src src;
+	int len;   /* index into dc or dv */
+	int body;  /* column of theta_v it rotates with, -1 for the house */
+	int phi;   /* index into phi_c added to the body angle, -1 for none */
+};
+
+/*
+ * Vector k at index k-1. Vector 12 is eliminated (eq. 2); its row is
+ * unused. theta8 = theta1 + phi(8-1) etc., as phi_c is defined.
+ */
+static const struct vec_def vec[BKD_NVEC] = {
+	[0] = { LEN_DC, BKD_D1, BKD_TH1, -1 },
+	[1] = { LEN_DC, BKD_D2, BKD_TH2, -1 },
+	[2] = { LEN_DC, BKD_D3, BKD_TH3, -1 },
+	[3] = { LEN_DC, BKD_D4, -1, BKD_PHI4 },
+	[4] = { LEN_DV, BKD_CYL_BOOM, BKD_TH5, -1 },
+	[5] = { LEN_DC, BKD_D6, BKD_TH2, BKD_PHI6_2 },
+	[6] = { LEN_DC, BKD_D7, -1, BKD_PHI7 },
+	[7] = { LEN_DC, BKD_D8, BKD_TH1, BKD_PHI8_1 },
+	[8] = { LEN_DC, BKD_D9, BKD_TH9, -1 },
+	[9] = { LEN_DV, BKD_CYL_STICK, BKD_TH10, -1 },
+	[10] = { LEN_DC, BKD_D11, BKD_TH1, BKD_PHI11_1 },
+	[11] = { LEN_DC, -1, -1, -1 },
+	[12] = { LEN_DC, BKD_D13, BKD_TH9, BKD_PHI13_9 },
+	[13] = { LEN_DC, BKD_D14, BKD_TH14, -1 },
+	[14] = { LEN_DV, BKD_CYL_BUCKET, BKD_TH15, -1 },
+	[15] = { LEN_DC, BKD_D16, BKD_TH2, BKD_PHI16_2 },
+};
+
+/* One vector in one loop: rows 2*loop (real) and 2*loop+1 (imaginary). */
+struct term {
+	int vec;    /* index 0..15 */
+	int loop;   /* 0..3 */
+	int sign;   /* +1 or -1 */
+};
+
+/*
+ * The four loops (eq. 1 and, with vector 12 replaced by eq. 2, eq. 3):
+ *   1+2+3+4 = 0, 5+6+3+7 = 0, 8+9+10+11 = 0, 8-1-16+13+14+15 = 0.
+ */
+static const struct term terms[] = {
+	{ 0, 0, +1 }, { 1, 0, +1 }, { 2, 0, +1 }, { 3, 0, +1 },
+	{ 4, 1, +1 }, { 5, 1, +1 }, { 2, 1, +1 }, { 6, 1, +1 },
+	{ 7, 2, +1 }, { 8, 2, +1 }, { 9, 2, +1 }, { 10, 2, +1 },
+	{ 7, 3, +1 }, { 0, 3, -1 }, { 15, 3, -1 }, { 12, 3, +1 },
+	{ 13, 3, +1 }, { 14, 3, +1 },
+};
+#define NTERMS (sizeof(terms) / sizeof(terms[0]))
+
+double linkage_wrap(double a)
+{
+	a = fmod(a, 2.0 * PI);
+	if (a > PI)
+		a -= 2.0 * PI;
+	else if (a <= -PI)
+		a += 2.0 * PI;
+	return a;
+}
+
+static double vec_len(const struct bkd_params *p, int k)
+{
+	return vec[k].src == LEN_DV ? p->dv[vec[k].len] : p->dc[vec[k].len];
+}
+
+static double vec_ang(const struct bkd_params *p, const double th[BKD_NTH], int k)
+{
+	double a = 0.0;
+
+	if (vec[k].body >= 0)
+		a += th[vec[k].body];
+	if (vec[k].phi >= 0)
+		a += p->phi[vec[k].phi];
+	return a;
+}
+
+void linkage_vectors(const struct bkd_params *p, const double th[BKD_NTH],
+		     double d[BKD_NVEC], double ang[BKD_NVEC])
+{
+	double x, y;
+
+	for (int k = 0; k < BKD_NVEC; k++) {
+		if (k == 11)
+			continue;
+		d[k] = vec_len(p, k);
+		ang[k] = vec_ang(p, th, k);
+	}
+	/* eq. 2: d12 z12 = d8 z8 - d1 z1 - d16 z16 */
+	x = d[7] * cos(ang[7]) - d[0] * cos(ang[0]) - d[15] * cos(ang[15]);
+	y = d[7] * sin(ang[7]) - d[0] * sin(ang[0]) - d[15] * sin(ang[15]);
+	d[11] = hypot(x, y);
+	ang[11] = atan2(y, x);
+}
+
+void linkage_constraints(const struct bkd_params *p, const double th[BKD_NTH],
+			 double c[BKD_NC])
+{
+	memset(c, 0, sizeof(double) * BKD_NC);
+	for (size_t n = 0; n < NTERMS; n++) {
+		const struct term *t = &terms[n];
+		double d = vec_len(p, t->vec), a = vec_ang(p, th, t->vec);
+
+		c[2 * t->loop] += t->sign * d * cos(a);
+		c[2 * t->loop + 1] += t->sign * d * sin(a);
+	}
+}
+
+double linkage_residual(const struct bkd_params *p, const double th[BKD_NTH])
+{
+	double c[BKD_NC], s = 0.0;
+
+	linkage_constraints(p, th, c);
+	for (int i = 0; i < BKD_NC; i++)
+		s += c[i] * c[i];
+	return sqrt(s);
+}
+
+/*
+ * J (eq. 6): column n collects, for each vector rotating with theta_v[n],
+ * d_k (-sin theta_k, cos theta_k) with the vector's sign in its loop.
+ */
+void linkage_jacobian(const struct bkd_params *p, const double th[BKD_NTH],
+		      double j[BKD_NC * BKD_NTH])
+{
+	memset(j, 0, sizeof(double) * BKD_NC * BKD_NTH);
+	for (size_t n = 0; n < NTERMS; n++) {
+		const struct term *t = &terms[n];
+		int col = vec[t->vec].body;
+		double d = vec_len(p, t->vec), a = vec_ang(p, th, t->vec);
+
+		if (col < 0)
+			continue;
+		j[2 * t->loop + BKD_NC * col] += -t->sign * d * sin(a);
+		j[2 * t->loop + 1 + BKD_NC * col] += t->sign * d * cos(a);
+	}
+}
+
+/* dC/dd_k = sign (cos theta_k, sin theta_k) for the measured lengths (eq. 7). */
+void linkage_dc_ddv(const struct bkd_params *p, const double th[BKD_NTH],
+		    double out[BKD_NC * BKD_NDV])
+{
+	memset(out, 0, sizeof(double) * BKD_NC * BKD_NDV);
+	for (size_t n = 0; n < NTERMS; n++) {
+		const struct term *t = &terms[n];
+		double a = vec_ang(p, th, t->vec);
+
+		if (vec[t->vec].src != LEN_DV)
+			continue;
+		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * cos(a);
+		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * sin(a);
+	}
+}
+
+/* The same for the design lengths (eq. 8). */
+void linkage_dc_ddc(const struct bkd_params *p, const double th[BKD_NTH],
+		    double out[BKD_NC * BKD_NDC])
+{
+	memset(out, 0, sizeof(double) * BKD_NC * BKD_NDC);
+	for (size_t n = 0; n < NTERMS; n++) {
+		const struct term *t = &terms[n];
+		double a = vec_ang(p, th, t->vec);
+
+		if (vec[t->vec].src != LEN_DC)
+			continue;
+		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * cos(a);
+		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * sin(a);
+	}
+}
+
+/*
+ * dC/dphi_c (eq. 9): a design angle turns its vector like a body angle,
+ * including the house vectors 4 and 7, whose angles are phi_c themselves.
+ */
+void linkage_dc_dphi(const struct bkd_params *p, const double th[BKD_NTH],
+		     double out[BKD_NC * BKD_NPHI])
+{
+	memset(out, 0, sizeof(double) * BKD_NC * BKD_NPHI);
+	for (size_t n = 0; n < NTERMS; n++) {
+		const struct term *t = &terms[n];
+		int ph = vec[t->vec].phi;
+		double d = vec_len(p, t->vec), a = vec_ang(p, th, t->vec);
+
+		if (ph < 0)
+			continue;
+		out[2 * t->loop + BKD_NC * ph] += -t->sign * d * sin(a);
+		out[2 * t->loop + 1 + BKD_NC * ph] += t->sign * d * cos(a);
+	}
+}
+
+/*
+ * d sigma / d p = u^T (dJ/dp) v (eq. 13). J's column n depends only on the
+ * vectors of body n, so each term contributes v[n] times u^T of the
+ * derivative of its own entry:
+ *   d/dtheta_n and d/dphi of d (-sin, cos) = d (-cos, -sin)
+ *   d/dd_k of d (-sin, cos) = (-sin, cos)
+ * The house vectors are not in J, so they contribute nothing.
+ */
+void linkage_dsigma(const struct bkd_params *p, const double th[BKD_NTH],
+		    const double u[BKD_NC], const double v[BKD_NTH],
+		    double ds_dth[BKD_NTH], double ds_ddv[BKD_NDV],
+		    double ds_ddc[BKD_NDC], double ds_dphi[BKD_NPHI])
+{
+	memset(ds_dth, 0, sizeof(double) * BKD_NTH);
+	memset(ds_ddv, 0, sizeof(double) * BKD_NDV);
+	memset(ds_ddc, 0, sizeof(double) * BKD_NDC);
+	memset(ds_dphi, 0, sizeof(double) * BKD_NPHI);
+	for (size_t n = 0; n < NTERMS; n++) {
+		const struct term *t = &terms[n];
+		const struct vec_def *vd = &vec[t->vec];
+		double d = vec_len(p, t->vec), a = vec_ang(p, th, t->vec);
+		double ur = u[2 * t->loop], ui = u[2 * t->loop + 1];
+		double rot, len;
+
+		if (vd->body < 0)
+			continue;
+		rot = t->sign * d * (-ur * cos(a) - ui * sin(a)) * v[vd->body];
+		len = t->sign * (-ur * sin(a) + ui * cos(a)) * v[vd->body];
+		ds_dth[vd->body] += rot;
+		if (vd->phi >= 0)
+			ds_dphi[vd->phi] += rot;
+		if (vd->src == LEN_DV)
+			ds_ddv[vd->len] += len;
+		else
+			ds_ddc[vd->len] += len;
+	}
+}
+
+void linkage_pose(const struct bkd_linkage *m, const struct bkd_params *p,
+		  const double th[BKD_NTH], struct bkd_pose *out)
+{
+	double a8 = vec_ang(p, th, 7), a13 = vec_ang(p, th, 12);
+	double at = vec_ang(p, th, 13) + m->tip_ang;
+
+	out->boom_angle = linkage_wrap(a8);
+	out->stick_angle = linkage_wrap(a13);
+	out->bucket_angle = linkage_wrap(at);
+	/* t = a + (a->i) + (i->k) + (k->t), a at the origin */
+	out->tip_x = p->dc[BKD_D8] * cos(a8) + p->dc[BKD_D13] * cos(a13) +
+		     m->tip_len * cos(at);
+	out->tip_y = p->dc[BKD_D8] * sin(a8) + p->dc[BKD_D13] * sin(a13) +
+		     m->tip_len * sin(at);
+}
+
+static int sign_of(double x)
+{
+	return x > 0.0 ? 1 : (x < 0.0 ? -1 : 0);
+}
+
+/* z-component of (q - p) x (x - p) */
+static double cross3(double px, double py, double qx, double qy, double xx, double xy)
+{
+	return (qx - px) * (xy - py) - (qy - py) * (xx - px);
+}
+
+/*
+ * The closure of each loop: on which side of the line between its two
+ * known pins the third pin lies. Boom four-bar: f relative to g->b; stick
+ * loop: j relative to i->d; bucket loop: l relative to k->h.
+ */
+void linkage_closure(const struct bkd_params *p, const double th[BKD_NTH],
+		     int sign[BKD_LOOP_COUNT])
+{
+	double d[BKD_NVEC], a[BKD_NVEC];
+	double gx, gy, fx, fy, bx, by, ix, iy, jx, jy, dx, dy;
+	double kx, ky, lx, ly, hx, hy;
+
+	linkage_vectors(p, th, d, a);
+	gx = d[0] * cos(a[0]);
+	gy = d[0] * sin(a[0]);
+	fx = gx + d[1] * cos(a[1]);
+	fy = gy + d[1] * sin(a[1]);
+	bx = -d[3] * cos(a[3]);
+	by = -d[3] * sin(a[3]);
+	ix = d[7] * cos(a[7]);
+	iy = d[7] * sin(a[7]);
+	jx = ix + d[8] * cos(a[8]);
+	jy = iy + d[8] * sin(a[8]);
+	dx = -d[10] * cos(a[10]);
+	dy = -d[10] * sin(a[10]);
+	kx = ix + d[12] * cos(a[12]);
+	ky = iy + d[12] * sin(a[12]);
+	lx = kx + d[13] * cos(a[13]);
+	ly = ky + d[13] * sin(a[13]);
+	hx = gx + d[15] * cos(a[15]);
+	hy = gy + d[15] * sin(a[15]);
+	sign[BKD_LOOP_BOOM] = sign_of(cross3(gx, gy, bx, by, fx, fy));
+	sign[BKD_LOOP_STICK] = sign_of(cross3(ix, iy, dx, dy, jx, jy));
+	sign[BKD_LOOP_BUCKET] = sign_of(cross3(kx, ky, hx, hy, lx, ly));
+}
+
+int linkage_from_config(const struct bkd_config *cfg, struct bkd_linkage *m,
+			char *err, size_t errlen)
+{
+	static const char names[] = "abcdefghijklt";
+	/* from, to pin of each vector (vector 12 unused) */
+	static const int ends[BKD_NVEC][2] = {
+		{ BKD_PIN_A, BKD_PIN_G }, { BKD_PIN_G, BKD_PIN_F },
+		{ BKD_PIN_F, BKD_PIN_B }, { BKD_PIN_B, BKD_PIN_A },
+		{ BKD_PIN_C, BKD_PIN_E }, { BKD_PIN_E, BKD_PIN_F },
+		{ BKD_PIN_B, BKD_PIN_C }, { BKD_PIN_A, BKD_PIN_I },
+		{ BKD_PIN_I, BKD_PIN_J }, { BKD_PIN_J, BKD_PIN_D },
+		{ BKD_PIN_D, BKD_PIN_A }, { BKD_PIN_H, BKD_PIN_I },
+		{ BKD_PIN_I, BKD_PIN_K }, { BKD_PIN_K, BKD_PIN_L },
+		{ BKD_PIN_L, BKD_PIN_H }, { BKD_PIN_G, BKD_PIN_H },
+	};
+	double d[BKD_NVEC], a[BKD_NVEC];
+	struct bkd_params *p = &m->nominal;
+	const char *loop_name[BKD_LOOP_COUNT] = { "boom four-bar (f)",
+		"stick loop (j)", "bucket loop (l)" };
+	double tx, ty;
+
+	memset(m, 0, sizeof(*m));
+	for (int i = 0; i < BKD_PIN_COUNT; i++) {
+		if (!isfinite(cfg->pin[i][0]) || !isfinite(cfg->pin[i][1])) {
+			snprintf(err, errlen, "[pins] %c: not finite", names[i]);
+			return -1;
+		}
+	}
+	for (int k = 0; k < BKD_NVEC; k++) {
+		double x = cfg->pin[ends[k][1]][0] - cfg->pin[ends[k][0]][0];
+		double y = cfg->pin[ends[k][1]][1] - cfg->pin[ends[k][0]][1];
+
+		d[k] = hypot(x, y);
+		a[k] = atan2(y, x);
+		if (d[k] < 1e-3) {
+			snprintf(err, errlen, "[pins] %c and %c coincide",
+				 names[ends[k][0]], names[ends[k][1]]);
+			return -1;
+		}
+	}
+	p->dc[BKD_D1] = d[0];
+	p->dc[BKD_D2] = d[1];
+	p->dc[BKD_D3] = d[2];
+	p->dc[BKD_D4] = d[3];
+	p->dc[BKD_D6] = d[5];
+	p->dc[BKD_D7] = d[6];
+	p->dc[BKD_D8] = d[7];
+	p->dc[BKD_D9] = d[8];
+	p->dc[BKD_D11] = d[10];
+	p->dc[BKD_D13] = d[12];
+	p->dc[BKD_D14] = d[13];
+	p->dc[BKD_D16] = d[15];
+	p->dv[BKD_CYL_BOOM] = d[4];
+	p->dv[BKD_CYL_STICK] = d[9];
+	p->dv[BKD_CYL_BUCKET] = d[14];
+	p->phi[BKD_PHI4] = a[3];
+	p->phi[BKD_PHI6_2] = linkage_wrap(a[5] - a[1]);
+	p->phi[BKD_PHI7] = a[6];
+	p->phi[BKD_PHI8_1] = linkage_wrap(a[7] - a[0]);
+	p->phi[BKD_PHI11_1] = linkage_wrap(a[10] - a[0]);
+	p->phi[BKD_PHI13_9] = linkage_wrap(a[12] - a[8]);
+	p->phi[BKD_PHI16_2] = linkage_wrap(a[15] - a[1]);
+	m->theta_pin[BKD_TH1] = a[0];
+	m->theta_pin[BKD_TH2] = a[1];
+	m->theta_pin[BKD_TH3] = a[2];
+	m->theta_pin[BKD_TH5] = a[4];
+	m->theta_pin[BKD_TH9] = a[8];
+	m->theta_pin[BKD_TH10] = a[9];
+	m->theta_pin[BKD_TH14] = a[13];
+	m->theta_pin[BKD_TH15] = a[14];
+
+	tx = cfg->pin[BKD_PIN_T][0] - cfg->pin[BKD_PIN_K][0];
+	ty = cfg->pin[BKD_PIN_T][1] - cfg->pin[BKD_PIN_K][1];
+	m->tip_len = hypot(tx, ty);
+	m->tip_ang = linkage_wrap(atan2(ty, tx) - a[13]);
+	if (m->tip_len < 1e-3) {
+		snprintf(err, errlen, "[pins] k and t coincide");
+		return -1;
+	}
+
+	for (int c = 0; c < BKD_CYL_COUNT; c++) {
+		static const char *cyl[] = { "boom", "stick", "bucket" };
+
+		if (!isfinite(cfg->retracted[c]) || !isfinite(cfg->stroke[c]) ||
+		    cfg->retracted[c] <= 0.0 || cfg->stroke[c] <= 0.0) {
+			snprintf(err, errlen,
+				 "[cylinders] %s: retracted and stroke must be finite and > 0",
+				 cyl[c]);
+			return -1;
+		}
+		m->dv_min[c] = cfg->retracted[c];
+		m->dv_max[c] = cfg->retracted[c] + cfg->stroke[c];
+	}
+
+	if (linkage_residual(p, m->theta_pin) > 1e-9) {
+		snprintf(err, errlen, "[pins]: the pin pose does not close");
+		return -1;
+	}
+	linkage_closure(p, m->theta_pin, m->sign);
+	for (int l = 0; l < BKD_LOOP_COUNT; l++) {
+		if (m->sign[l] == 0) {
+			snprintf(err, errlen,
+				 "[pins]: the %s is at a toggle at the pin pose",
+				 loop_name[l]);
+			return -1;
+		}
+	}
+	return assembly_prepare(m, err, errlen);
+}
+
+int linkage_solve(const double j[BKD_NC * BKD_NTH], double b[BKD_NC])
+{
+	double lu[BKD_NC * BKD_NTH];
+	lapack_int ipiv[BKD_NTH];
+
+	memcpy(lu, j, sizeof(lu));
+	if (LAPACKE_dgetrf_work(LAPACK_COL_MAJOR, BKD_NC, BKD_NTH, lu, BKD_NC, ipiv) != 0)
+		return -1;
+	if (LAPACKE_dgetrs_work(LAPACK_COL_MAJOR, 'N', BKD_NC, 1, lu, BKD_NC, ipiv,
+				b, BKD_NC) != 0)
+		return -1;
+	for (int i = 0; i < BKD_NC; i++)
+		if (!isfinite(b[i]))
+			return -1;
+	return 0;
+}
