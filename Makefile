@@ -141,8 +141,13 @@ demo: deps cmds
 bench: cmds benches
 	tools/bench.sh $(BUILD)
 
-bench-live: cmds
-	tools/bench-live.sh
+bench-live: cmds $(BUILD)/tools/canecho
+	tools/bench-live.sh $(BUILD)
+
+# The echo baseline of bench-live: a test tool, never installed.
+$(BUILD)/tools/canecho: tools/canecho.c
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ $<
 
 figures: cmds
 	tools/figures.sh
