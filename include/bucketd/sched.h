@@ -1,0 +1,90 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * sched.h - the tick scheduler: which frames go to the engine before which
+ * tick, for live mode and replay alike (docs/architecture.md, "Time and
+ * determinism").
+ *
+ * Pure: no clock, no sockets. The caller says "a frame stamped t arrived"
+ * (sched_offer) and "time has reached t" (sched_run_through for live,
+ * sched_run_before for replay); the scheduler calls back into the engine
+ * in the order the contract demands:
+ *
+ *   - a frame stamped t is fed before the first tick whose time is >= t;
+ *   - a frame that arrives while an earlier tick is still pending (the
+ *     socket is drained before the timer is served) is held in a small
+ *     ring until the ticks before it have run;
+ *   - missed ticks (a late timer, a busy machine) run in order, so the
+ *     output stays a function of the input, up to max_catchup ticks; a
+ *     longer jump (a clock step, a suspended VM, a gap in a log) restarts
+ *     the grid at the new time instead of replaying hours of ticks, and
+ *     is counted in gaps.
+ */
+#ifndef BUCKETD_SCHED_H
+#define BUCKETD_SCHED_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "bucketd/can_frame.h"
+
+/* Frames held for a later tick; at 200 Hz with three sensors a tick sees
+ * about three, so this only fills when ticks are late by many periods. */
+#define BKD_SCHED_HOLD 256
+
+/* What the scheduler drives; engine.c behind it in bucketd, a recorder in
+ * the tests. */
+struct bkd_sched_ops {
+	uint64_t (*tick_time)(void *ctx, uint64_t k);
+	uint64_t (*tick_index_at_or_after)(void *ctx, uint64_t t_us);
+	void (*feed)(void *ctx, const struct bkd_stamped_frame *sf);
+	void (*tick)(void *ctx, uint64_t k);
+};
+
+struct bkd_sched {
+	const struct bkd_sched_ops *ops;
+	void *ctx;
+	uint64_t max_catchup; /* most ticks one call runs before it restarts the grid */
+	bool started;
+	uint64_t next_k;      /* the next tick to run */
+
+	struct bkd_stamped_frame held[BKD_SCHED_HOLD]; /* ring, oldest at head */
+	size_t head, count;
+
+	/* Counters for the log and --stats. */
+	uint64_t ticks;       /* ticks run */
+	uint64_t fed;         /* frames fed */
+	uint64_t held_total;  /* frames that had to wait for a pending tick */
+	uint64_t overflow;    /* held ring full: frame fed early */
+	uint64_t late;        /* frame stamped before a tick that had already run */
+	uint64_t gaps;        /* grid restarts (jumps > max_catchup ticks) */
+	uint64_t catchups;    /* calls that ran more than one tick */
+	uint64_t max_run;     /* most ticks one call ran */
+};
+
+void sched_init(struct bkd_sched *s, const struct bkd_sched_ops *ops, void *ctx,
+		uint64_t max_catchup);
+
+/* Start the grid at tick k (live: the tick at or after now; replay: the
+ * tick at or after the first frame). Held frames are kept. */
+void sched_start(struct bkd_sched *s, uint64_t k);
+
+/* A frame arrived: feed it now if no pending tick lies before it, else
+ * hold it. Before sched_start() the frame starts the grid (replay). */
+void sched_offer(struct bkd_sched *s, const struct bkd_stamped_frame *sf);
+
+/* Live: run every pending tick with tick time <= now_us. Returns the
+ * number of ticks run. */
+uint64_t sched_run_through(struct bkd_sched *s, uint64_t now_us);
+
+/* Replay: run every pending tick with tick time < t_us (then offer the
+ * frame stamped t_us). Returns the number of ticks run. */
+uint64_t sched_run_before(struct bkd_sched *s, uint64_t t_us);
+
+/* Time of the next pending tick (for arming the timer). */
+uint64_t sched_next_time(const struct bkd_sched *s);
+
+/* Feed every held frame now, in order (before swapping engines). */
+void sched_flush_held(struct bkd_sched *s);
+
+#endif
