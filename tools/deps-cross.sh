@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# deps-cross.sh [ARCH] - install what `make cross` / `make test-cross` need
+# for a foreign Debian architecture (default arm64), if missing:
+#   the cross compiler (gcc-aarch64-linux-gnu), qemu-user to run the result,
+#   and the target's LAPACKE, cmocka and libsystemd through multiarch
+#   (dpkg --add-architecture), so the cross gcc finds them in
+#   /usr/lib/aarch64-linux-gnu without a sysroot of our own.
+# Debian 12, as root (or with sudo). Idempotent: a second run changes nothing.
+set -euo pipefail
+
+ARCH=${1:-arm64}
+case "$ARCH" in
+arm64) TRIPLET=aarch64-linux-gnu ;;
+armhf) TRIPLET=arm-linux-gnueabihf ;;
+*) echo "deps-cross: unsupported ARCH=$ARCH (arm64, armhf)" >&2; exit 2 ;;
+esac
+
+SUDO=; [ "$(id -u)" -eq 0 ] || SUDO=sudo
+
+PKGS=("gcc-$TRIPLET" "libc6-dev:$ARCH" qemu-user
+	"liblapacke-dev:$ARCH" "liblapack-dev:$ARCH" "libblas-dev:$ARCH"
+	"libcmocka-dev:$ARCH" "libsystemd-dev:$ARCH")
+
+added=0
+if ! dpkg --print-foreign-architectures | grep -qx "$ARCH"; then
+	echo "deps-cross: dpkg --add-architecture $ARCH"
+	$SUDO dpkg --add-architecture "$ARCH"
+	added=1
+fi
+
+missing=()
+for p in "${PKGS[@]}"; do
+	dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ] || [ $added -eq 1 ]; then
+	echo "deps-cross: installing ${missing[*]}"
+	$SUDO apt-get update -q
+	DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
