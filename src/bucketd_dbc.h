@@ -445,7 +445,7 @@ struct bucketd_dbc_bucket_tip_t {
 /**
  * Signals in message TrackerStatus.
  *
- * Tracker health, at status_rate_hz (and every tick before all three cylinders have been seen). Source address = configured source_address.
+ * Tracker health, at status_rate_hz, from the first tick on (before all three cylinders have been seen it is the only message sent, with Valid = 0). Source address = configured source_address.
  *
  * All signal values are as on the CAN bus.
  */

@@ -1,0 +1,50 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * engine_state.h - struct bkd_engine, complete and fixed-size so the shell
+ * holds it by value (include bucketd/engine.h, not this file: it needs the
+ * counters and tracker types declared there).
+ *
+ * Fields are private to engine.c; tests read them only through engine.h.
+ */
+#ifndef BUCKETD_ENGINE_STATE_H
+#define BUCKETD_ENGINE_STATE_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "bucketd/config.h"
+#include "bucketd/tracker.h"
+
+/* The newest accepted sample of one input. */
+struct bkd_sample {
+	bool seen;          /* any sample accepted since init */
+	uint64_t t_us;      /* its time stamp */
+	double value;       /* stroke (m) or swing angle (rad) */
+};
+
+struct bkd_engine {
+	struct bkd_config cfg;       /* a copy: the engine outlives no one's config */
+	struct bkd_tracker tracker;
+
+	/* tick grid: tick k at floor(k * 1e9 / rate_mhz) us */
+	uint64_t rate_mhz;           /* rate_hz in millihertz */
+	uint64_t output_every;       /* ticks between BucketAngles/BucketTip */
+	uint64_t status_every;       /* ticks between TrackerStatus/TrackerCounters */
+	uint64_t stale_us;           /* stale_after_s */
+	uint64_t invalid_us;         /* invalid_after_s */
+
+	uint32_t in_id[BKD_CYL_COUNT]; /* cylinder input identifiers */
+	uint32_t swing_id;
+
+	struct bkd_sample cyl[BKD_CYL_COUNT];
+	struct bkd_sample swing;
+
+	bool invalid;                /* outputs invalid, tracker reset */
+	bool reseeded;               /* a re-seed since the last TrackerStatus */
+	uint8_t stale_mask;          /* at the last tick, BKD_STALE_BIT()s */
+
+	struct bkd_estimate last;    /* of the last tick (zeroed when invalid) */
+	struct bkd_counters counters;
+};
+
+#endif
