@@ -170,3 +170,83 @@ help:
 
 # ---------------------------------------------------------------- install
 # (deployment section: install, uninstall, cross, test-cross)
+#
+# make install [PREFIX=/usr/local] [DESTDIR=]   (see docs/deploy.md)
+#   $(BINDIR)      bucketd, bucketd-decode. bin, not sbin: bucketd runs as
+#                  an unprivileged (dynamic) user and is also a replay tool.
+#   $(UNITDIR)     bucketd@.service, with BINDIR and SYSCONFDIR filled in.
+#                  $(PREFIX)/lib/systemd/system is on systemd's unit path
+#                  for both /usr (merged /usr: = /lib/systemd/system) and
+#                  /usr/local.
+#   $(CONFDIR)     bucketd.conf from etc/reference-machine.ini, only if
+#                  there is none: an installed file is the site's.
+#   $(DATADIR)/bucketd/bucketd.dbc, and the man pages under $(MANDIR).
+# make uninstall removes all of it but a bucketd.conf that differs from the
+# reference machine (a site's calibration is never deleted).
+BINDIR     ?= $(PREFIX)/bin
+SYSCONFDIR ?= /etc
+CONFDIR    ?= $(SYSCONFDIR)/bucketd
+UNITDIR    ?= $(PREFIX)/lib/systemd/system
+DATADIR    ?= $(PREFIX)/share
+MANDIR     ?= $(DATADIR)/man
+INSTALL    ?= install
+
+INSTALL_BINS := bucketd bucketd-decode
+INSTALL_MANS := docs/man/bucketd.8 docs/man/bucketd-decode.1 docs/man/bucketd.conf.5
+UNIT         := bucketd@.service
+
+$(BUILD)/$(UNIT): systemd/$(UNIT).in Makefile
+	@mkdir -p $(@D)
+	sed -e 's|@BINDIR@|$(BINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' $< > $@.tmp
+	mv $@.tmp $@
+
+install: $(INSTALL_BINS:%=$(BUILD)/%) $(BUILD)/$(UNIT)
+	$(INSTALL) -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(UNITDIR) $(DESTDIR)$(CONFDIR) \
+		$(DESTDIR)$(DATADIR)/bucketd $(DESTDIR)$(MANDIR)/man1 \
+		$(DESTDIR)$(MANDIR)/man5 $(DESTDIR)$(MANDIR)/man8
+	$(INSTALL) -m 0755 $(INSTALL_BINS:%=$(BUILD)/%) $(DESTDIR)$(BINDIR)/
+	$(INSTALL) -m 0644 $(BUILD)/$(UNIT) $(DESTDIR)$(UNITDIR)/$(UNIT)
+	$(INSTALL) -m 0644 dbc/bucketd.dbc $(DESTDIR)$(DATADIR)/bucketd/bucketd.dbc
+	$(INSTALL) -m 0644 docs/man/bucketd-decode.1 $(DESTDIR)$(MANDIR)/man1/
+	$(INSTALL) -m 0644 docs/man/bucketd.conf.5 $(DESTDIR)$(MANDIR)/man5/
+	$(INSTALL) -m 0644 docs/man/bucketd.8 $(DESTDIR)$(MANDIR)/man8/
+	@if [ -e $(DESTDIR)$(CONFDIR)/bucketd.conf ]; then \
+		echo "install: keeping the existing $(DESTDIR)$(CONFDIR)/bucketd.conf"; \
+	else \
+		echo "$(INSTALL) -m 0644 etc/reference-machine.ini $(DESTDIR)$(CONFDIR)/bucketd.conf"; \
+		$(INSTALL) -m 0644 etc/reference-machine.ini $(DESTDIR)$(CONFDIR)/bucketd.conf; \
+	fi
+
+uninstall:
+	rm -f $(INSTALL_BINS:%=$(DESTDIR)$(BINDIR)/%) $(DESTDIR)$(UNITDIR)/$(UNIT) \
+		$(DESTDIR)$(DATADIR)/bucketd/bucketd.dbc \
+		$(DESTDIR)$(MANDIR)/man1/bucketd-decode.1 \
+		$(DESTDIR)$(MANDIR)/man5/bucketd.conf.5 $(DESTDIR)$(MANDIR)/man8/bucketd.8
+	@conf=$(DESTDIR)$(CONFDIR)/bucketd.conf; \
+	if [ -e $$conf ] && cmp -s etc/reference-machine.ini $$conf; then \
+		echo "rm -f $$conf"; rm -f $$conf; \
+	elif [ -e $$conf ]; then \
+		echo "uninstall: keeping $$conf (changed from the reference machine)"; \
+	fi
+	-rmdir $(DESTDIR)$(CONFDIR) $(DESTDIR)$(DATADIR)/bucketd 2>/dev/null || true
+
+# make cross ARCH=arm64: Debian's cross gcc and the target's libraries
+# through multiarch (tools/deps-cross.sh), into build/$(ARCH)/. The cross
+# gcc searches /usr/lib/$(CROSS_TRIPLET) itself; Debian 12 has no cross
+# pkg-config wrapper, so PKG_CONFIG=false selects the plain -l fallbacks.
+# make test-cross: the unit tests and the replay regression of that build
+# under qemu-user, compared with this machine's (tools/test-cross.sh).
+ARCH       ?= arm64
+CROSS_TRIPLET_arm64 := aarch64-linux-gnu
+CROSS_TRIPLET_armhf := arm-linux-gnueabihf
+CROSS_TRIPLET := $(CROSS_TRIPLET_$(ARCH))
+CROSS_BUILD   := build/$(ARCH)
+
+cross:
+	@[ -n "$(CROSS_TRIPLET)" ] || { echo "cross: unsupported ARCH=$(ARCH)"; exit 2; }
+	tools/deps-cross.sh $(ARCH)
+	$(MAKE) BUILD=$(CROSS_BUILD) CC=$(CROSS_TRIPLET)-gcc AR=$(CROSS_TRIPLET)-ar \
+		PKG_CONFIG=false all units
+
+test-cross: cross cmds units
+	tools/test-cross.sh $(ARCH) $(CROSS_BUILD) $(BUILD)
