@@ -12,6 +12,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "bucketd/options.h"
 
@@ -310,4 +311,22 @@ int options_apply(const struct bkd_options *o, struct bkd_config *cfg, char *err
 		return fail(err, errlen, "%s%s", o->set ? "with the command-line overrides: " : "",
 			    why);
 	return 0;
+}
+
+int options_load_config(const struct bkd_options *o, struct bkd_config *cfg, const char **source,
+			char *err, size_t errlen)
+{
+	const char *path = o->config_path;
+
+	if (!path && access(BKD_DEFAULT_CONFIG, F_OK) == 0)
+		path = BKD_DEFAULT_CONFIG;
+	if (path) {
+		*source = path;
+		if (config_load(path, cfg, err, errlen))
+			return -1;
+	} else {
+		*source = "built-in reference machine";
+		config_defaults(cfg);
+	}
+	return options_apply(o, cfg, err, errlen) ? -2 : 0;
 }

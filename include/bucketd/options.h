@@ -75,6 +75,18 @@ int options_parse(int argc, char *const argv[], struct bkd_options *o, char *err
 /* Apply the overrides in o to cfg, then config_validate(). 0 or -1 + err. */
 int options_apply(const struct bkd_options *o, struct bkd_config *cfg, char *err, size_t errlen);
 
+/*
+ * The configuration bucketd runs with: o->config_path if given, else
+ * BKD_DEFAULT_CONFIG if it exists, else the built-in reference machine
+ * (config_defaults()); then the overrides (options_apply()). *source is
+ * set to the path read or to "built-in reference machine". Used at start
+ * and again on SIGHUP, so a reload follows the same rules. Returns 0; -1
+ * with err if the file cannot be read or is invalid; -2 with err if the
+ * overrides make it invalid (a usage error).
+ */
+int options_load_config(const struct bkd_options *o, struct bkd_config *cfg, const char **source,
+			char *err, size_t errlen);
+
 /* The --help text: every option, one line each. */
 void options_usage(FILE *f, const char *prog);
 

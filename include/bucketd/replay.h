@@ -1,0 +1,61 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * replay.h - replay mode: a candump -l log in, the engine on the virtual
+ * clock of the log's timestamps, output frames out in the same format.
+ *
+ *   (1700000000.005000) can0 18FF1081#A086010000000000     in
+ *   (1700000000.005000) can0 18FF20B0#...                  out, tick time
+ *
+ * The driver is the tick scheduler of sched.h: before a frame stamped t
+ * is fed, every tick with tick time < t runs; at end of input it stops.
+ * Output lines carry the interface name of the first frame in the input.
+ * Same input, same output, byte for byte.
+ */
+#ifndef BUCKETD_REPLAY_H
+#define BUCKETD_REPLAY_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+#include "bucketd/engine.h"
+
+/* A line longer than this is corrupt (a candump -l line is < 60). */
+#define BKD_REPLAY_LINE_MAX 512
+
+/* A jump between consecutive frames longer than this starts a new grid
+ * instead of running every tick in between (a log with a gap of days, or
+ * a corrupt but parseable timestamp). Counted in gaps. */
+#define BKD_REPLAY_MAX_GAP_S 600
+
+struct bkd_replay_stats {
+	uint64_t lines;            /* lines read */
+	uint64_t comments;         /* blank and comment lines */
+	uint64_t bad_lines;        /* corrupt lines skipped */
+	uint64_t first_bad_line;   /* its line number, 0 if none */
+	char first_bad_reason[128];
+	uint64_t backwards;        /* frames stamped before the previous one: skipped */
+	uint64_t first_backwards_line;
+	uint64_t frames_in;        /* frames fed to the engine */
+	uint64_t frames_out;       /* frames written */
+	uint64_t ticks;
+	uint64_t gaps;             /* grid restarts, see BKD_REPLAY_MAX_GAP_S */
+	uint64_t first_t_us, last_t_us; /* span of the input */
+};
+
+/*
+ * Replay in through the engine e (initialised) to out. Returns 0 at end of
+ * input (corrupt lines and backward frames do not fail a replay), or -1
+ * with a message in err if reading in or writing out failed (EPIPE, a full
+ * disk): the caller exits non-zero. out is flushed before returning.
+ */
+int replay_run(struct bkd_engine *e, FILE *in, FILE *out, struct bkd_replay_stats *st,
+	       char *err, size_t errlen);
+
+/* The end-of-replay warnings (corrupt lines, backward frames, gaps). */
+void replay_log_summary(const struct bkd_replay_stats *st);
+
+/* --stats: lines, frames, rejects by class, ticks, wall time, speed. */
+void replay_print_stats(FILE *f, const struct bkd_replay_stats *st,
+			const struct bkd_counters *c, double wall_s);
+
+#endif

@@ -1,0 +1,397 @@
+// SPDX-License-Identifier: MIT
+/*
+ * loop.c - live mode's event loop (epoll + timerfd + signalfd), in the
+ * manner of CANopenLinux's CO_epoll_interface.c: the loop knows file
+ * descriptors and time, canbus.c knows sockets, the engine knows neither.
+ *
+ * The tick timer is a one-shot TFD_TIMER_ABSTIME timer on CLOCK_REALTIME,
+ * re-armed at the next grid point engine_tick_time(k) after each wake-up.
+ * Which ticks are due is decided from the clock, not from the timer's
+ * expiration count, so a late wake-up runs every missed tick in order
+ * (sched.c). TFD_TIMER_CANCEL_ON_SET wakes us when the clock is set.
+ */
+#define _DEFAULT_SOURCE
+#include <errno.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/epoll.h>
+#include <sys/signalfd.h>
+#include <sys/timerfd.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "bucketd/canbus.h"
+#include "bucketd/engine.h"
+#include "bucketd/log.h"
+#include "bucketd/loop.h"
+#include "bucketd/notify.h"
+#include "bucketd/sched.h"
+
+#ifndef TFD_TIMER_CANCEL_ON_SET
+#define TFD_TIMER_CANCEL_ON_SET (1 << 1)
+#endif
+
+/* Most frames read per wake-up before the ticks get their turn. */
+#define DRAIN_MAX 4096
+/* Longest epoll sleep: retries of a lost interface and the watchdog need
+ * no finer granularity than this. */
+#define MAX_SLEEP_MS 100
+/* Missed ticks run in order up to this long a stall; beyond, the grid
+ * restarts (a suspended machine, a clock step). */
+#define MAX_CATCHUP_S 2
+
+struct live {
+	const struct bkd_options *opts;
+	struct bkd_engine *engine;  /* the one running */
+	struct bkd_engine *spare;   /* the one a reload builds into */
+	struct bkd_config cfg;      /* the running engine's configuration */
+	bool engine_ok;
+	struct bkd_canbus bus;
+	struct bkd_sched sched;
+	struct bkd_notify notify;
+	int ep, tfd, sfd;
+	bool running;
+	uint64_t frames_sent;
+	struct bkd_ratelimit drop_rl;
+	struct bkd_ratelimit catchup_rl;
+	uint64_t logged_gaps;
+};
+
+static uint64_t clock_us(clockid_t id)
+{
+	struct timespec ts;
+
+	clock_gettime(id, &ts);
+	return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
+}
+
+static uint64_t mono_us(void)
+{
+	return clock_us(CLOCK_MONOTONIC);
+}
+
+/* ------------------------------------------------------------ scheduler */
+
+static uint64_t op_tick_time(void *ctx, uint64_t k)
+{
+	struct live *l = ctx;
+
+	return engine_tick_time(l->engine, k);
+}
+
+static uint64_t op_index_at_or_after(void *ctx, uint64_t t_us)
+{
+	struct live *l = ctx;
+
+	return engine_tick_index_at_or_after(l->engine, t_us);
+}
+
+static void op_feed(void *ctx, const struct bkd_stamped_frame *sf)
+{
+	struct live *l = ctx;
+
+	engine_on_frame(l->engine, sf);
+}
+
+static void op_tick(void *ctx, uint64_t k)
+{
+	struct live *l = ctx;
+	struct bkd_frame out[BKD_ENGINE_MAX_OUT];
+	uint64_t now = mono_us();
+	size_t i, n;
+
+	n = engine_on_tick(l->engine, k, out);
+	for (i = 0; i < n; i++) {
+		int rc = canbus_send(&l->bus, &out[i], now);
+
+		if (rc == 0) {
+			l->frames_sent++;
+		} else if (rc > 0 && canbus_is_open(&l->bus)) {
+			log_ratelimited(&l->drop_rl, now, BKD_LOG_WARNING,
+					"%s: send queue full, output frames dropped (%llu so far)",
+					l->bus.ifname, (unsigned long long)l->bus.tx_dropped);
+		}
+	}
+}
+
+static const struct bkd_sched_ops live_ops = {
+	.tick_time = op_tick_time,
+	.tick_index_at_or_after = op_index_at_or_after,
+	.feed = op_feed,
+	.tick = op_tick,
+};
+
+/* ------------------------------------------------------------ helpers */
+
+static void status_line(const struct live *l, char *buf, size_t len)
+{
+	const struct bkd_estimate *est = engine_last_estimate(l->engine);
+	const struct bkd_counters *c = engine_counters(l->engine);
+	unsigned long rejects = (unsigned long)c->bad_dlc + c->out_of_range + c->too_fast +
+				c->sensor_fault + c->unknown_id;
+
+	/* engine.h has no accessor for the stale set; TrackerStatus carries
+	 * the same mask, read here from the engine's state. */
+	uint8_t stale = l->engine->stale_mask;
+	char stale_txt[32];
+
+	snprintf(stale_txt, sizeof(stale_txt), "%s%s%s%s", stale ? "" : "none",
+		 (stale & 1u) ? "boom " : "", (stale & 2u) ? "stick " : "",
+		 (stale & 4u) ? "bucket" : "");
+	snprintf(buf, len,
+		 "%s %s; sigma %.3f%s%s; stale %s; in %u, out %llu, rejected %lu, error frames %u, reseeds %u",
+		 l->bus.ifname, canbus_is_open(&l->bus) ? "up" : "down", est->sigma,
+		 (est->flags & BKD_EST_SINGULAR) ? ", singular" : "",
+		 (est->flags & BKD_EST_VALID) ? ", valid" : ", INVALID", stale_txt, c->frames_in,
+		 (unsigned long long)l->frames_sent, rejects, c->error_frames, c->reseeds);
+}
+
+static int arm_timer(struct live *l)
+{
+	uint64_t t = sched_next_time(&l->sched);
+	struct itimerspec its = {
+		.it_value = { .tv_sec = (time_t)(t / 1000000u),
+			      .tv_nsec = (long)(t % 1000000u) * 1000 },
+	};
+
+	if (timerfd_settime(l->tfd, TFD_TIMER_ABSTIME | TFD_TIMER_CANCEL_ON_SET, &its, NULL) < 0) {
+		log_err("timerfd_settime: %s", strerror(errno));
+		return -1;
+	}
+	return 0;
+}
+
+static void apply_filters(struct live *l)
+{
+	struct bkd_filter f[BKD_CANBUS_MAX_FILTERS + 1];
+	size_t n = engine_filters(l->engine, f, BKD_CANBUS_MAX_FILTERS + 1);
+
+	canbus_set_filters(&l->bus, f, n);
+}
+
+static void drain(struct live *l)
+{
+	struct bkd_stamped_frame sf;
+	uint64_t now = mono_us();
+	int i;
+
+	for (i = 0; i < DRAIN_MAX; i++) {
+		if (canbus_recv(&l->bus, &sf, now) != 1)
+			return;
+		sched_offer(&l->sched, &sf);
+	}
+}
+
+static void reload(struct live *l)
+{
+	struct bkd_config cfg;
+	const char *source;
+	char err[BKD_ERR_MAX];
+	struct bkd_engine *old;
+	double old_rate = l->cfg.rate_hz;
+	char status[256];
+
+	notify_reloading(&l->notify, mono_us());
+	if (options_load_config(l->opts, &cfg, &source, err, sizeof(err)) ||
+	    engine_init(l->spare, &cfg, err, sizeof(err))) {
+		log_warn("SIGHUP: configuration refused, keeping the running one: %s", err);
+		status_line(l, status, sizeof(status));
+		notify_reloaded(&l->notify, status);
+		return;
+	}
+	old = l->engine;
+	l->engine = l->spare;
+	l->spare = old;
+	l->cfg = cfg;
+	/* A new rate is a new grid; the held frames stay held for it. */
+	if (cfg.rate_hz != old_rate)
+		sched_start(&l->sched, engine_tick_index_at_or_after(l->engine,
+								     clock_us(CLOCK_REALTIME)));
+	apply_filters(l);
+	log_notice("SIGHUP: configuration reloaded from %s (%s, %.0f Hz); tracker re-seeds",
+		   source, cfg.name, cfg.rate_hz);
+	status_line(l, status, sizeof(status));
+	notify_reloaded(&l->notify, status);
+}
+
+static int handle_signals(struct live *l)
+{
+	struct signalfd_siginfo si;
+
+	while (read(l->sfd, &si, sizeof(si)) == (ssize_t)sizeof(si)) {
+		switch (si.ssi_signo) {
+		case SIGTERM:
+		case SIGINT:
+			log_info("%s: stopping", si.ssi_signo == SIGTERM ? "SIGTERM" : "SIGINT");
+			l->running = false;
+			break;
+		case SIGHUP:
+			reload(l);
+			break;
+		}
+	}
+	return 0;
+}
+
+static int add_fd(int ep, int fd)
+{
+	struct epoll_event ev = { .events = EPOLLIN, .data.fd = fd };
+
+	return epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev);
+}
+
+static int setup(struct live *l, const struct bkd_config *cfg)
+{
+	char err[BKD_ERR_MAX];
+	sigset_t sigs;
+
+	l->ep = l->tfd = l->sfd = -1;
+	l->engine = calloc(1, sizeof(*l->engine));
+	l->spare = calloc(1, sizeof(*l->spare));
+	if (!l->engine || !l->spare) {
+		log_err("out of memory");
+		return -1;
+	}
+	if (engine_init(l->engine, cfg, err, sizeof(err))) {
+		log_err("engine: %s", err);
+		return -1;
+	}
+	l->cfg = *cfg;
+	l->engine_ok = true;
+	if (canbus_init(&l->bus, l->opts->interface, err, sizeof(err))) {
+		log_err("-i: %s", err);
+		return -1;
+	}
+	apply_filters(l);
+
+	sigemptyset(&sigs);
+	sigaddset(&sigs, SIGTERM);
+	sigaddset(&sigs, SIGINT);
+	sigaddset(&sigs, SIGHUP);
+	if (sigprocmask(SIG_BLOCK, &sigs, NULL) < 0 ||
+	    (l->sfd = signalfd(-1, &sigs, SFD_NONBLOCK | SFD_CLOEXEC)) < 0) {
+		log_err("signalfd: %s", strerror(errno));
+		return -1;
+	}
+	l->tfd = timerfd_create(CLOCK_REALTIME, TFD_NONBLOCK | TFD_CLOEXEC);
+	if (l->tfd < 0) {
+		log_err("timerfd_create: %s", strerror(errno));
+		return -1;
+	}
+	l->ep = epoll_create1(EPOLL_CLOEXEC);
+	if (l->ep < 0 || add_fd(l->ep, l->sfd) < 0 || add_fd(l->ep, l->tfd) < 0) {
+		log_err("epoll: %s", strerror(errno));
+		return -1;
+	}
+	sched_init(&l->sched, &live_ops, l,
+		   engine_tick_index_at_or_after(l->engine, engine_tick_time(l->engine, 0) +
+							       MAX_CATCHUP_S * 1000000u));
+	sched_start(&l->sched, engine_tick_index_at_or_after(l->engine, clock_us(CLOCK_REALTIME)));
+	ratelimit_init(&l->drop_rl, 60u * 1000000u);
+	ratelimit_init(&l->catchup_rl, 60u * 1000000u);
+	notify_init(&l->notify, mono_us());
+	return 0;
+}
+
+static void teardown(struct live *l)
+{
+	canbus_close(&l->bus);
+	if (l->ep >= 0)
+		close(l->ep);
+	if (l->tfd >= 0)
+		close(l->tfd);
+	if (l->sfd >= 0)
+		close(l->sfd);
+	free(l->engine);
+	free(l->spare);
+}
+
+static void after_ticks(struct live *l, uint64_t ran, uint64_t now)
+{
+	if (ran > 1)
+		log_ratelimited(&l->catchup_rl, now, BKD_LOG_WARNING,
+				"late by %llu ticks: ran them in order", (unsigned long long)(ran - 1));
+	if (l->sched.gaps != l->logged_gaps) {
+		log_warn("clock jumped by more than %d s: tick grid restarted", MAX_CATCHUP_S);
+		l->logged_gaps = l->sched.gaps;
+	}
+}
+
+int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const char *source)
+{
+	struct live *l = calloc(1, sizeof(*l));
+	struct epoll_event evs[4];
+	char status[256];
+	bool ready = false;
+	int rc = BKD_EXIT_FAILURE;
+
+	if (!l) {
+		log_err("out of memory");
+		return BKD_EXIT_FAILURE;
+	}
+	l->opts = o;
+	if (setup(l, cfg))
+		goto out;
+	log_info("live on %s: %s from %s, %.0f Hz, %s", o->interface, cfg->name, source,
+		 cfg->rate_hz, cfg->algorithm == BKD_ALG_NEWTON ? "newton" : "robust");
+	l->running = true;
+	while (l->running) {
+		uint64_t now, ran;
+		int i, n, timeout = MAX_SLEEP_MS;
+
+		now = mono_us();
+		if (canbus_service(&l->bus, now) && add_fd(l->ep, l->bus.fd) < 0)
+			log_warn("epoll: %s", strerror(errno));
+		if (arm_timer(l))
+			goto out;
+		if (!ready) {
+			/* READY only now: the loop is about to wait for its
+			 * first tick, whatever the state of the bus. */
+			status_line(l, status, sizeof(status));
+			notify_ready(&l->notify, status);
+			ready = true;
+		}
+		n = epoll_wait(l->ep, evs, 4, timeout);
+		if (n < 0 && errno != EINTR) {
+			log_err("epoll_wait: %s", strerror(errno));
+			goto out;
+		}
+		for (i = 0; i < n; i++) {
+			if (evs[i].data.fd == l->sfd) {
+				handle_signals(l);
+			} else if (evs[i].data.fd == l->tfd) {
+				uint64_t exp;
+
+				/* The count is not used: due ticks come from the
+				 * clock. ECANCELED (clock set) just wakes us. */
+				if (read(l->tfd, &exp, sizeof(exp)) < 0 && errno != EAGAIN &&
+				    errno != ECANCELED)
+					log_debug("timerfd read: %s", strerror(errno));
+			}
+		}
+		/* The contract: drain the socket, then run the due ticks;
+		 * frames stamped after a due tick wait in the scheduler. */
+		drain(l);
+		now = mono_us();
+		ran = sched_run_through(&l->sched, clock_us(CLOCK_REALTIME));
+		after_ticks(l, ran, now);
+		notify_watchdog(&l->notify, now);
+		if (notify_status_due(&l->notify, now)) {
+			status_line(l, status, sizeof(status));
+			notify_status(&l->notify, now, status);
+		}
+	}
+	rc = BKD_EXIT_OK;
+out:
+	notify_stopping(&l->notify);
+	if (l->engine_ok) {
+		status_line(l, status, sizeof(status));
+		log_info("stopped: %s; %llu output frames dropped", status,
+			 (unsigned long long)l->bus.tx_dropped);
+	}
+	teardown(l);
+	free(l);
+	return rc;
+}
