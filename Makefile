@@ -174,7 +174,8 @@ help:
 # make install [PREFIX=/usr/local] [DESTDIR=]   (see docs/deploy.md)
 #   $(BINDIR)      bucketd, bucketd-decode. bin, not sbin: bucketd runs as
 #                  an unprivileged (dynamic) user and is also a replay tool.
-#   $(UNITDIR)     bucketd@.service, with BINDIR and SYSCONFDIR filled in.
+#   $(UNITDIR)     bucketd@.service, its ExecStart= paths rewritten to
+#                  BINDIR and CONFDIR (the checked-in unit is for /usr).
 #                  $(PREFIX)/lib/systemd/system is on systemd's unit path
 #                  for both /usr (merged /usr: = /lib/systemd/system) and
 #                  /usr/local.
@@ -195,9 +196,11 @@ INSTALL_BINS := bucketd bucketd-decode
 INSTALL_MANS := docs/man/bucketd.8 docs/man/bucketd-decode.1 docs/man/bucketd.conf.5
 UNIT         := bucketd@.service
 
-$(BUILD)/$(UNIT): systemd/$(UNIT).in Makefile
+$(BUILD)/$(UNIT): systemd/$(UNIT) Makefile
 	@mkdir -p $(@D)
-	sed -e 's|@BINDIR@|$(BINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' $< > $@.tmp
+	sed -e '/^ExecStart=/s|/usr/bin/bucketd |$(BINDIR)/bucketd |' \
+	    -e '/^ExecStart=/s| -c /etc/bucketd/| -c $(CONFDIR)/|' $< > $@.tmp
+	grep -q '^ExecStart=$(BINDIR)/bucketd .* -c $(CONFDIR)/bucketd.conf$$' $@.tmp
 	mv $@.tmp $@
 
 install: $(INSTALL_BINS:%=$(BUILD)/%) $(BUILD)/$(UNIT)
