@@ -1,0 +1,149 @@
+// SPDX-License-Identifier: MIT
+/*
+ * bucketd - bucket position tracker for hydraulic mining shovels.
+ *
+ *   bucketd -i can0 [-c FILE]              live on SocketCAN
+ *   bucketd --replay IN.log [-c FILE]      replay a candump -l log to stdout
+ *   bucketd --check-config [-c FILE]       validate a configuration
+ *
+ * See bucketd(8). This file only wires the pieces together: options.c
+ * parses, loop.c runs live mode, replay.c runs replay mode.
+ */
+#include <errno.h>
+#include <signal.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#include "bucketd/engine.h"
+#include "bucketd/log.h"
+#include "bucketd/loop.h"
+#include "bucketd/options.h"
+#include "bucketd/replay.h"
+
+#ifndef BUCKETD_VERSION
+#define BUCKETD_VERSION "0.1.0"
+#endif
+
+static const char *alg_name(enum bkd_algorithm a)
+{
+	return a == BKD_ALG_NEWTON ? "newton" : "robust";
+}
+
+static const char *output_name(enum bkd_output_mode m)
+{
+	return m == BKD_OUTPUT_DEFORMED ? "deformed" : "undistorted";
+}
+
+static void print_summary(FILE *f, const struct bkd_config *c, const char *source)
+{
+	static const char *const cyl[BKD_CYL_COUNT] = { "boom", "stick", "bucket" };
+	int i;
+
+	fprintf(f, "configuration: %s\n", source);
+	fprintf(f, "machine:       %s\n", c->name);
+	for (i = 0; i < BKD_CYL_COUNT; i++)
+		fprintf(f, "%-6s cyl.:   %.3f m retracted, %.3f m stroke\n", cyl[i],
+			c->retracted[i], c->stroke[i]);
+	fprintf(f, "tracker:       %s, %g Hz, sigma_threshold %g, alpha %g, beta %g, "
+		   "%d Newton step(s), output %s, residual_limit %g m\n",
+		alg_name(c->algorithm), c->rate_hz, c->sigma_threshold, c->alpha, c->beta,
+		c->newton_iterations, output_name(c->output), c->residual_limit);
+	fprintf(f, "sensors:       stale after %g s, invalid after %g s, max speed %g m/s\n",
+		c->stale_after_s, c->invalid_after_s, c->max_speed_mps);
+	fprintf(f, "bus:           source address 0x%02X, outputs %g Hz, status %g Hz\n",
+		c->source_address, c->output_rate_hz, c->status_rate_hz);
+}
+
+static double wall_seconds(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
+}
+
+static int run_replay(const struct bkd_options *o, const struct bkd_config *cfg)
+{
+	static struct bkd_engine engine; /* large; one per process */
+	static char inbuf[1 << 16], outbuf[1 << 16];
+	struct bkd_replay_stats st;
+	char err[BKD_ERR_MAX];
+	FILE *in = stdin;
+	double t0;
+	int rc;
+
+	if (engine_init(&engine, cfg, err, sizeof(err))) {
+		log_err("engine: %s", err);
+		return BKD_EXIT_FAILURE;
+	}
+	if (strcmp(o->replay_path, "-") != 0) {
+		in = fopen(o->replay_path, "r");
+		if (!in) {
+			log_err("--replay %s: %s", o->replay_path, strerror(errno));
+			return BKD_EXIT_FAILURE;
+		}
+	}
+	/* Big buffers both ways: no syscall per frame. */
+	setvbuf(in, inbuf, _IOFBF, sizeof(inbuf));
+	setvbuf(stdout, outbuf, _IOFBF, sizeof(outbuf));
+
+	t0 = wall_seconds();
+	rc = replay_run(&engine, in, stdout, &st, err, sizeof(err));
+	if (in != stdin)
+		fclose(in);
+	replay_log_summary(&st);
+	if (o->stats)
+		replay_print_stats(stderr, &st, engine_counters(&engine), wall_seconds() - t0);
+	if (rc) {
+		log_err("replay: %s", err);
+		return BKD_EXIT_FAILURE;
+	}
+	return BKD_EXIT_OK;
+}
+
+int main(int argc, char **argv)
+{
+	struct bkd_options o;
+	struct bkd_config cfg;
+	const char *source;
+	char err[BKD_ERR_MAX];
+	int rc;
+
+	if (options_parse(argc, argv, &o, err, sizeof(err))) {
+		fprintf(stderr, "bucketd: %s\nTry 'bucketd --help'.\n", err);
+		return BKD_EXIT_USAGE;
+	}
+	if (o.help) {
+		options_usage(stdout, "bucketd");
+		return BKD_EXIT_OK;
+	}
+	if (o.version) {
+		printf("bucketd %s\n", BUCKETD_VERSION);
+		return BKD_EXIT_OK;
+	}
+	log_set_level(BKD_LOG_INFO + o.verbosity);
+	/* A closed stdout or a dead peer must be an EPIPE we can report,
+	 * not a silent death by signal. */
+	signal(SIGPIPE, SIG_IGN);
+
+	rc = options_load_config(&o, &cfg, &source, err, sizeof(err));
+	if (rc) {
+		if (o.check_config) {
+			printf("invalid: %s\n", err);
+			return BKD_EXIT_FAILURE;
+		}
+		log_err("configuration: %s", err);
+		/* A bad override is a usage error, a bad file a runtime one. */
+		return rc == -2 ? BKD_EXIT_USAGE : BKD_EXIT_FAILURE;
+	}
+	if (o.check_config) {
+		print_summary(stdout, &cfg, source);
+		printf("valid\n");
+		return BKD_EXIT_OK;
+	}
+	log_info("configuration: %s (%s)", source, cfg.name);
+	if (o.replay_path)
+		return run_replay(&o, &cfg);
+	return loop_run(&o, &cfg, source);
+}

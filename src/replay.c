@@ -1,0 +1,214 @@
+// SPDX-License-Identifier: MIT
+/*
+ * replay.c - replay a candump -l log through the engine on its own clock.
+ *
+ * Buffered stdio both ways and no syscall per frame: an hour of 200 Hz
+ * data (2.2 million input lines) must replay in well under a minute.
+ * Everything that could differ between two runs (wall time, the order of
+ * anything but the input) stays out of the output.
+ */
+#include <errno.h>
+#include <string.h>
+
+#include "bucketd/candump.h"
+#include "bucketd/log.h"
+#include "bucketd/replay.h"
+#include "bucketd/sched.h"
+
+struct replay {
+	struct bkd_engine *e;
+	FILE *out;
+	struct bkd_replay_stats *st;
+	char ifname[BKD_IFNAME_MAX];
+	int write_errno; /* first write error; the replay stops on it */
+};
+
+static uint64_t op_tick_time(void *ctx, uint64_t k)
+{
+	struct replay *r = ctx;
+
+	return engine_tick_time(r->e, k);
+}
+
+static uint64_t op_index_at_or_after(void *ctx, uint64_t t_us)
+{
+	struct replay *r = ctx;
+
+	return engine_tick_index_at_or_after(r->e, t_us);
+}
+
+static void op_feed(void *ctx, const struct bkd_stamped_frame *sf)
+{
+	struct replay *r = ctx;
+
+	engine_on_frame(r->e, sf);
+	r->st->frames_in++;
+}
+
+static void op_tick(void *ctx, uint64_t k)
+{
+	struct replay *r = ctx;
+	struct bkd_frame out[BKD_ENGINE_MAX_OUT];
+	struct bkd_stamped_frame sf;
+	char line[BKD_CANDUMP_LINE_MAX + 1];
+	size_t i, n, len;
+	int w;
+
+	n = engine_on_tick(r->e, k, out);
+	r->st->ticks++;
+	if (r->write_errno)
+		return;
+	sf.t_us = engine_tick_time(r->e, k);
+	for (i = 0; i < n; i++) {
+		sf.f = out[i];
+		w = candump_format_line(&sf, r->ifname, line, sizeof(line) - 1);
+		if (w <= 0 || (size_t)w >= sizeof(line) - 1)
+			continue; /* cannot happen for a classic frame */
+		len = (size_t)w;
+		line[len++] = '\n';
+		if (fwrite(line, 1, len, r->out) != len) {
+			r->write_errno = errno ? errno : EIO;
+			return;
+		}
+		r->st->frames_out++;
+	}
+}
+
+static const struct bkd_sched_ops replay_ops = {
+	.tick_time = op_tick_time,
+	.tick_index_at_or_after = op_index_at_or_after,
+	.feed = op_feed,
+	.tick = op_tick,
+};
+
+static void bad_line(struct bkd_replay_stats *st, const char *why)
+{
+	if (!st->bad_lines++) {
+		st->first_bad_line = st->lines;
+		snprintf(st->first_bad_reason, sizeof(st->first_bad_reason), "%s", why);
+	}
+}
+
+int replay_run(struct bkd_engine *e, FILE *in, FILE *out, struct bkd_replay_stats *st,
+	       char *err, size_t errlen)
+{
+	struct replay r = { .e = e, .out = out, .st = st };
+	struct bkd_sched sched;
+	char line[BKD_REPLAY_LINE_MAX];
+	char why[128];
+	bool have_prev = false;
+	uint64_t max_gap_ticks;
+	int rc = 0;
+
+	memset(st, 0, sizeof(*st));
+	/* At most BKD_REPLAY_MAX_GAP_S of ticks between two frames. */
+	max_gap_ticks = engine_tick_index_at_or_after(e, engine_tick_time(e, 0) +
+						      (uint64_t)BKD_REPLAY_MAX_GAP_S * 1000000u);
+	sched_init(&sched, &replay_ops, &r, max_gap_ticks);
+
+	while (fgets(line, sizeof(line), in)) {
+		struct bkd_candump_line cl;
+		size_t len = strlen(line);
+		enum bkd_candump_kind kind;
+
+		st->lines++;
+		if (len == sizeof(line) - 1 && line[len - 1] != '\n') {
+			int c;
+
+			/* Too long to be a frame: skip to the end of it. */
+			while ((c = getc(in)) != EOF && c != '\n')
+				;
+			bad_line(st, "line too long");
+			continue;
+		}
+		/* Blank lines and '#' comments (trace headers) are not corrupt. */
+		kind = candump_parse_line(line, &cl, why, sizeof(why));
+		if (kind == BKD_CANDUMP_BLANK) {
+			st->comments++;
+			continue;
+		}
+		if (kind != BKD_CANDUMP_FRAME) {
+			bad_line(st, why);
+			continue;
+		}
+		if (have_prev && cl.sf.t_us < st->last_t_us) {
+			/* The virtual clock cannot run backwards; such a frame
+			 * would land before ticks that have already run. */
+			if (!st->backwards++)
+				st->first_backwards_line = st->lines;
+			continue;
+		}
+		if (!have_prev) {
+			snprintf(r.ifname, sizeof(r.ifname), "%s", cl.ifname);
+			st->first_t_us = cl.sf.t_us;
+			have_prev = true;
+		}
+		st->last_t_us = cl.sf.t_us;
+		sched_run_before(&sched, cl.sf.t_us);
+		sched_offer(&sched, &cl.sf);
+		if (r.write_errno)
+			break;
+	}
+	st->gaps = sched.gaps;
+
+	if (!r.write_errno && ferror(in)) {
+		snprintf(err, errlen, "reading the log: %s", strerror(errno ? errno : EIO));
+		rc = -1;
+	}
+	if (fflush(out) && !r.write_errno)
+		r.write_errno = errno ? errno : EIO;
+	if (!r.write_errno && ferror(out))
+		r.write_errno = EIO;
+	if (r.write_errno) {
+		snprintf(err, errlen, "writing the output: %s%s", strerror(r.write_errno),
+			 r.write_errno == EPIPE ? " (the reader went away)" : "");
+		rc = -1;
+	}
+	return rc;
+}
+
+void replay_log_summary(const struct bkd_replay_stats *st)
+{
+	if (st->bad_lines)
+		log_warn("replay: skipped %llu corrupt line%s; the first is line %llu: %s",
+			 (unsigned long long)st->bad_lines, st->bad_lines == 1 ? "" : "s",
+			 (unsigned long long)st->first_bad_line, st->first_bad_reason);
+	if (st->backwards)
+		log_warn("replay: skipped %llu frame%s stamped before the previous frame; the first is line %llu",
+			 (unsigned long long)st->backwards, st->backwards == 1 ? "" : "s",
+			 (unsigned long long)st->first_backwards_line);
+	if (st->gaps)
+		log_warn("replay: %llu gap%s longer than %d s between frames: the ticks inside were not run",
+			 (unsigned long long)st->gaps, st->gaps == 1 ? "" : "s",
+			 BKD_REPLAY_MAX_GAP_S);
+}
+
+void replay_print_stats(FILE *f, const struct bkd_replay_stats *st,
+			const struct bkd_counters *c, double wall_s)
+{
+	double span_s = st->last_t_us > st->first_t_us ?
+				(double)(st->last_t_us - st->first_t_us) / 1e6 : 0.0;
+
+	fprintf(f,
+		"replay stats:\n"
+		"  lines          %llu (%llu blank/comment, %llu corrupt, %llu backwards)\n"
+		"  frames in      %llu fed, %u accepted by the engine\n"
+		"  rejected       bad_dlc %u, out_of_range %u, too_fast %u, sensor_fault %u,\n"
+		"                 unknown_id %u, error_frames %u\n"
+		"  reseeds        %u\n"
+		"  ticks          %llu (%llu gaps)\n"
+		"  frames out     %llu\n"
+		"  log span       %.3f s\n"
+		"  wall time      %.3f s\n",
+		(unsigned long long)st->lines, (unsigned long long)st->comments,
+		(unsigned long long)st->bad_lines, (unsigned long long)st->backwards,
+		(unsigned long long)st->frames_in, c->frames_in, c->bad_dlc, c->out_of_range,
+		c->too_fast, c->sensor_fault, c->unknown_id, c->error_frames, c->reseeds,
+		(unsigned long long)st->ticks, (unsigned long long)st->gaps,
+		(unsigned long long)st->frames_out, span_s, wall_s);
+	if (wall_s > 0)
+		fprintf(f,
+			"  speed          %.0f input frames/s, %.0f lines/s, %.1fx real time\n",
+			(double)st->frames_in / wall_s, (double)st->lines / wall_s,
+			span_s / wall_s);
+}
