@@ -310,9 +310,12 @@ static void teardown(struct live *l)
 
 static void after_ticks(struct live *l, uint64_t ran, uint64_t now)
 {
-	if (ran > 1)
+	/* A tick or two late is scheduling jitter; a tenth of a second is a
+	 * stall worth a (rate-limited) warning. Both are caught up in order. */
+	if (ran > 1 && (double)(ran - 1) >= l->cfg.rate_hz / 10)
 		log_ratelimited(&l->catchup_rl, now, BKD_LOG_WARNING,
-				"late by %llu ticks: ran them in order", (unsigned long long)(ran - 1));
+				"late by %llu ticks: ran them in order (%llu late wake-ups so far)",
+				(unsigned long long)(ran - 1), (unsigned long long)l->sched.catchups);
 	if (l->sched.gaps != l->logged_gaps) {
 		log_warn("clock jumped by more than %d s: tick grid restarted", MAX_CATCHUP_S);
 		l->logged_gaps = l->sched.gaps;
