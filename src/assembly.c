@@ -25,8 +25,8 @@
  * p->q: the point x with sign((q - p) x (x - p)) = s. Returns -1 when the
  * circles do not meet (the loop cannot close).
  */
-static int circles(double px, double py, double r1, double qx, double qy,
-		   double r2, int s, double *x, double *y)
+static int circles_clamped(double px, double py, double r1, double qx, double qy,
+			   double r2, int s, bool clamp, double *x, double *y)
 {
 	double dx = qx - px, dy = qy - py;
 	double l = hypot(dx, dy), a, h2, h;
@@ -35,12 +35,24 @@ static int circles(double px, double py, double r1, double qx, double qy,
 		return -1;
 	a = (r1 * r1 - r2 * r2 + l * l) / (2.0 * l);
 	h2 = r1 * r1 - a * a;
-	if (!(h2 >= 0.0))
-		return -1;
+	if (!(h2 >= 0.0)) {
+		/* past the toggle: the nearest pose is on the line p-q, at the
+		 * end of circle 1 nearest the other circle */
+		if (!clamp || !isfinite(h2))
+			return -1;
+		a = a > 0.0 ? r1 : -r1;
+		h2 = 0.0;
+	}
 	h = sqrt(h2);
 	*x = px + (a * dx - s * h * dy) / l;
 	*y = py + (a * dy + s * h * dx) / l;
-	return 0;
+	return h2 > 0.0 || !clamp ? 0 : 1;
+}
+
+static int circles(double px, double py, double r1, double qx, double qy,
+		   double r2, int s, double *x, double *y)
+{
+	return circles_clamped(px, py, r1, qx, qy, r2, s, false, x, y);
 }
 
 /* The boom four-bar and boom cylinder at boom angle th1: theta2, theta3,
@@ -71,20 +83,28 @@ static int boom_loop(const struct bkd_linkage *m, const struct bkd_params *p,
 }
 
 /* Stick loop given theta1 and d10: theta9, theta10. */
-static int stick_loop(const struct bkd_linkage *m, const struct bkd_params *p,
-		      double d10, double th[BKD_NTH])
+static int stick_loop_c(const struct bkd_linkage *m, const struct bkd_params *p,
+			double d10, bool clamp, double th[BKD_NTH])
 {
 	const double *dc = p->dc, *ph = p->phi;
 	double a8 = th[BKD_TH1] + ph[BKD_PHI8_1], a11 = th[BKD_TH1] + ph[BKD_PHI11_1];
 	double ix = dc[BKD_D8] * cos(a8), iy = dc[BKD_D8] * sin(a8);
 	double dx = -dc[BKD_D11] * cos(a11), dy = -dc[BKD_D11] * sin(a11);
 	double jx, jy;
+	int rc = circles_clamped(ix, iy, dc[BKD_D9], dx, dy, d10, m->sign[BKD_LOOP_STICK],
+				 clamp, &jx, &jy);
 
-	if (circles(ix, iy, dc[BKD_D9], dx, dy, d10, m->sign[BKD_LOOP_STICK], &jx, &jy))
+	if (rc < 0)
 		return -1;
 	th[BKD_TH9] = atan2(jy - iy, jx - ix);
 	th[BKD_TH10] = atan2(dy - jy, dx - jx);
-	return 0;
+	return rc;
+}
+
+static int stick_loop(const struct bkd_linkage *m, const struct bkd_params *p,
+		      double d10, double th[BKD_NTH])
+{
+	return stick_loop_c(m, p, d10, false, th);
 }
 
 /* Pins k and h given theta1, theta2, theta9. */
@@ -102,18 +122,26 @@ static void pins_kh(const struct bkd_params *p, const double th[BKD_NTH],
 }
 
 /* Bucket loop given theta1, theta2, theta9 and d15: theta14, theta15. */
-static int bucket_loop(const struct bkd_linkage *m, const struct bkd_params *p,
-		       double d15, double th[BKD_NTH])
+static int bucket_loop_c(const struct bkd_linkage *m, const struct bkd_params *p,
+			 double d15, bool clamp, double th[BKD_NTH])
 {
 	double kx, ky, hx, hy, lx, ly;
+	int rc;
 
 	pins_kh(p, th, &kx, &ky, &hx, &hy);
-	if (circles(kx, ky, p->dc[BKD_D14], hx, hy, d15, m->sign[BKD_LOOP_BUCKET],
-		    &lx, &ly))
+	rc = circles_clamped(kx, ky, p->dc[BKD_D14], hx, hy, d15, m->sign[BKD_LOOP_BUCKET],
+			     clamp, &lx, &ly);
+	if (rc < 0)
 		return -1;
 	th[BKD_TH14] = atan2(ly - ky, lx - kx);
 	th[BKD_TH15] = atan2(hy - ly, hx - lx);
-	return 0;
+	return rc;
+}
+
+static int bucket_loop(const struct bkd_linkage *m, const struct bkd_params *p,
+		       double d15, double th[BKD_NTH])
+{
+	return bucket_loop_c(m, p, d15, false, th);
 }
 
 int assembly_prepare(struct bkd_linkage *m, char *err, size_t errlen)
@@ -228,6 +256,68 @@ int assembly_solve(const struct bkd_linkage *m, const double dv[BKD_NDV],
 		return -1;
 	memcpy(th, out, sizeof(out));
 	return 0;
+}
+
+int assembly_solve_near(const struct bkd_linkage *m, const double dv[BKD_NDV],
+			const double guess[BKD_NTH], double th[BKD_NTH])
+{
+	struct bkd_params p = m->nominal;
+	double lo = m->boom_th1_lo, hi = m->boom_th1_hi, dlo = m->boom_d5_lo;
+	double dir = m->boom_d5_hi > dlo ? 1.0 : -1.0;
+	double out[BKD_NTH], x, d5, dp, dm, h = 1e-7;
+	int clamped = 0, rc;
+
+	for (int i = 0; i < BKD_NDV; i++) {
+		if (!isfinite(dv[i]) || dv[i] <= 0.0)
+			return -1;
+		p.dv[i] = dv[i];
+	}
+	if ((dv[0] - dlo) * dir <= 0.0) {
+		x = lo;
+		clamped = 1;
+	} else if ((dv[0] - m->boom_d5_hi) * dir >= 0.0) {
+		x = hi;
+		clamped = 1;
+	} else {
+		/* safeguarded Newton: keep a bracket, bisect when a step leaves it */
+		x = m->theta_pin[BKD_TH1] + linkage_wrap(guess[BKD_TH1] - m->theta_pin[BKD_TH1]);
+		if (!(x > lo && x < hi))
+			x = 0.5 * (lo + hi);
+		for (int it = 0; it < BISECT_ITERS; it++) {
+			double f, xn;
+
+			if (boom_loop(m, &p, x, out, &d5))
+				return -1;
+			f = d5 - dv[0];
+			if (fabs(f) < 1e-13)
+				break;
+			if (f * dir > 0.0)
+				hi = x;
+			else
+				lo = x;
+			if (boom_loop(m, &p, x + h, out, &dp) || boom_loop(m, &p, x - h, out, &dm))
+				xn = 0.5 * (lo + hi);
+			else
+				xn = x - f * 2.0 * h / (dp - dm);
+			if (!(xn > lo && xn < hi))
+				xn = 0.5 * (lo + hi);
+			if (fabs(xn - x) < 1e-15)
+				break;
+			x = xn;
+		}
+	}
+	if (boom_loop(m, &p, x, out, &d5))
+		return -1;
+	rc = stick_loop_c(m, &p, dv[1], true, out);
+	if (rc < 0)
+		return -1;
+	clamped |= rc;
+	rc = bucket_loop_c(m, &p, dv[2], true, out);
+	if (rc < 0)
+		return -1;
+	clamped |= rc;
+	memcpy(th, out, sizeof(out));
+	return clamped;
 }
 
 int assembly_inverse(const struct bkd_linkage *m, double boom_angle,

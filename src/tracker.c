@@ -1,18 +1,92 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * tracker.c - Algorithm 1 and Algorithms 2+3 of Hall & McAree (2005).
- * (Initial version: exact assembly per step; the algorithms follow.)
+ * tracker.c - Algorithm 1 and Algorithms 2+3 of Hall & McAree (2005), as
+ * ALGORITHM.md sections 2 and 3 state them, the undistorted output stage
+ * and recovery.
+ *
+ * The reference is the state (d, phi_c, theta_v) the tracker linearises
+ * about. Algorithm 1 keeps it on the nominal geometry. Algorithms 2+3 may
+ * deform it (Sdc, Sdv, Sphi) so that the smallest singular value sigma of
+ * J stays at least sigma_t; the invariant dv_ref = dv_measured + Sdv holds
+ * after every step.
+ *
+ * All linear algebra is fixed 8x8 through LAPACKE's _work calls on
+ * buffers inside struct bkd_tracker: no allocation after tracker_init().
  */
 #include <math.h>
-#include <string.h>
 #include <stdio.h>
+#include <string.h>
+
+#include <lapacke.h>
 
 #include "bucketd/assembly.h"
 #include "bucketd/tracker.h"
 
+#define N BKD_NTH /* J is N x N */
+
+/* The SVD of J at the reference: sigma and, if vectors, u and v. */
+static int svd(struct bkd_tracker *t, const double j[N * N], bool vectors,
+	       double *sigma, double u[N], double v[N])
+{
+	lapack_int info;
+
+	memcpy(t->a, j, sizeof(t->a));
+	info = LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, vectors ? 'A' : 'N',
+				   vectors ? 'A' : 'N', N, N, t->a, N, t->s,
+				   t->u, N, t->vt, N, t->work, t->lwork);
+	if (info != 0 || !isfinite(t->s[N - 1]))
+		return -1;
+	*sigma = t->s[N - 1];
+	if (vectors) {
+		for (int i = 0; i < N; i++) {
+			u[i] = t->u[i + N * (N - 1)];  /* last column of U */
+			v[i] = t->vt[(N - 1) + N * i]; /* last row of V^T */
+		}
+	}
+	return 0;
+}
+
+/* LU of J into t->lu, t->ipiv. */
+static int lu(struct bkd_tracker *t, const double j[N * N])
+{
+	memcpy(t->lu, j, sizeof(t->lu));
+	return LAPACKE_dgetrf_work(LAPACK_COL_MAJOR, N, N, t->lu, N, t->ipiv) == 0 ? 0 : -1;
+}
+
+/* Solve J x = b (trans 'N') or J^T x = b ('T') with the LU in t. */
+static int lu_solve(struct bkd_tracker *t, char trans, double b[N])
+{
+	if (LAPACKE_dgetrs_work(LAPACK_COL_MAJOR, trans, N, 1, t->lu, N, t->ipiv, b, N))
+		return -1;
+	for (int i = 0; i < N; i++)
+		if (!isfinite(b[i]))
+			return -1;
+	return 0;
+}
+
 int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err, size_t errlen)
 {
+	double q[2];
+	lapack_int info;
+
 	memset(t, 0, sizeof(*t));
+	if (cfg->algorithm != BKD_ALG_NEWTON && cfg->algorithm != BKD_ALG_ROBUST) {
+		snprintf(err, errlen, "[tracker] algorithm: unknown");
+		return -1;
+	}
+	if (cfg->newton_iterations < 1 || cfg->newton_iterations > 100) {
+		snprintf(err, errlen, "[tracker] newton_iterations: must be 1..100");
+		return -1;
+	}
+	if (!(cfg->sigma_threshold > 0.0) || !(cfg->alpha > 0.0) || !(cfg->beta > 0.0) ||
+	    !isfinite(cfg->sigma_threshold) || !isfinite(cfg->alpha) || !isfinite(cfg->beta)) {
+		snprintf(err, errlen, "[tracker] sigma_threshold, alpha, beta: must be finite and > 0");
+		return -1;
+	}
+	if (!(cfg->residual_limit > 0.0) || !isfinite(cfg->residual_limit)) {
+		snprintf(err, errlen, "[tracker] residual_limit: must be finite and > 0");
+		return -1;
+	}
 	if (linkage_from_config(cfg, &t->model, err, errlen))
 		return -1;
 	t->algorithm = cfg->algorithm;
@@ -23,36 +97,345 @@ int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
 	t->beta = cfg->beta;
 	t->residual_limit = cfg->residual_limit;
 	t->ref = t->model.nominal;
+
+	/* Workspace query, once: the largest of the two SVD variants used. */
+	t->lwork = 0;
+	for (int k = 0; k < 2; k++) {
+		char job = k ? 'A' : 'N';
+
+		info = LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, job, job, N, N, t->a, N,
+					   t->s, t->u, N, t->vt, N, q, -1);
+		if (info != 0) {
+			snprintf(err, errlen, "tracker: LAPACK dgesvd workspace query failed (%d)",
+				 (int)info);
+			return -1;
+		}
+		if ((int)q[0] > t->lwork)
+			t->lwork = (int)q[0];
+	}
+	if (t->lwork > BKD_TRACKER_LWORK) {
+		snprintf(err, errlen, "tracker: LAPACK wants %d doubles of workspace, have %d",
+			 t->lwork, BKD_TRACKER_LWORK);
+		return -1;
+	}
 	return 0;
 }
 
 void tracker_reset(struct bkd_tracker *t)
 {
 	t->seeded = false;
+	t->singular = false;
+	t->und_valid = false;
+}
+
+/* Exact assembly on the nominal geometry; clears every deformation. */
+static int seed(struct bkd_tracker *t, const double dv[BKD_NDV])
+{
+	double th[N];
+
+	if (assembly_solve(&t->model, dv, th))
+		return -1;
+	t->ref = t->model.nominal;
+	memcpy(t->ref.dv, dv, sizeof(t->ref.dv));
+	memcpy(t->th, th, sizeof(th));
+	memset(t->sum_dc, 0, sizeof(t->sum_dc));
+	memset(t->sum_dv, 0, sizeof(t->sum_dv));
+	memset(t->sum_phi, 0, sizeof(t->sum_phi));
+	t->singular = false;
+	t->seeded = true;
+	return 0;
+}
+
+/*
+ * Newton-Raphson on C = 0 at the reference (Algorithm 1, and step 4 of
+ * Algorithm 2): theta -= J^-1 (C + dC/ddv ddv), then dv_ref += ddv, then
+ * newton_iterations - 1 further steps theta -= J^-1 C.
+ */
+static int newton(struct bkd_tracker *t, const double j[N * N], const double ddv[BKD_NDV])
+{
+	double c[BKD_NC], g[BKD_NC * BKD_NDV], jj[N * N];
+
+	linkage_constraints(&t->ref, t->th, c);
+	linkage_dc_ddv(&t->ref, t->th, g);
+	for (int r = 0; r < BKD_NC; r++)
+		for (int k = 0; k < BKD_NDV; k++)
+			c[r] += g[r + BKD_NC * k] * ddv[k];
+	if (lu(t, j) || lu_solve(t, 'N', c))
+		return -1;
+	for (int i = 0; i < N; i++)
+		t->th[i] -= c[i];
+	for (int k = 0; k < BKD_NDV; k++)
+		t->ref.dv[k] += ddv[k];
+	for (int it = 1; it < t->newton_iterations; it++) {
+		linkage_constraints(&t->ref, t->th, c);
+		linkage_jacobian(&t->ref, t->th, jj);
+		if (lu(t, jj) || lu_solve(t, 'N', c))
+			return -1;
+		for (int i = 0; i < N; i++)
+			t->th[i] -= c[i];
+	}
+	return 0;
+}
+
+static int step_newton(struct bkd_tracker *t, const double dv[BKD_NDV], double *sigma)
+{
+	double j[N * N], ddv[BKD_NDV];
+
+	linkage_jacobian(&t->ref, t->th, j);
+	/* sigma only for the output: Algorithm 1 does not use it */
+	if (svd(t, j, false, sigma, NULL, NULL))
+		return -1;
+	for (int k = 0; k < BKD_NDV; k++)
+		ddv[k] = dv[k] - t->ref.dv[k];
+	return newton(t, j, ddv);
+}
+
+static double dot(const double *a, const double *b, int n)
+{
+	double s = 0.0;
+
+	for (int i = 0; i < n; i++)
+		s += a[i] * b[i];
+	return s;
+}
+
+/*
+ * The total derivative (the paper's dagger): p moves while theta_v
+ * follows C = 0, so dtheta = -J^-1 dC/dp dp and
+ *   dsigma+/dp = dsigma/dp - (dC/dp)^T J^-T dsigma/dtheta_v.
+ * w = J^-T dsigma/dtheta_v is shared by every parameter.
+ */
+static void total(const double *dcdp, int np, const double w[N],
+		  const double *ds_dp, double *out)
+{
+	for (int i = 0; i < np; i++)
+		out[i] = ds_dp[i] - dot(&dcdp[BKD_NC * i], w, BKD_NC);
+}
+
+/* Algorithms 2 and 3 (ALGORITHM.md section 3). */
+static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *sigma)
+{
+	double j[N * N], u[N], v[N], w[N], ddv[BKD_NDV];
+	double ds_th[N], ds_dv[BKD_NDV], ds_dc[BKD_NDC], ds_phi[BKD_NPHI];
+	double gdv[BKD_NC * BKD_NDV], gdc[BKD_NC * BKD_NDC], gphi[BKD_NC * BKD_NPHI];
+	double tdv[BKD_NDV], tdc[BKD_NDC], tphi[BKD_NPHI];
+	double del_dv[BKD_NDV], del_dc[BKD_NDC], del_phi[BKD_NPHI], del_th[BKD_NC];
+	double sigma_e;
+
+	/* Algorithm 2, step 1: the change relative to the deformed reference */
+	for (int k = 0; k < BKD_NDV; k++)
+		ddv[k] = dv[k] + t->sum_dv[k] - t->ref.dv[k];
+
+	/* step 2: SVD at the reference and the predicted sigma */
+	linkage_jacobian(&t->ref, t->th, j);
+	if (svd(t, j, true, sigma, u, v))
+		return -1;
+	linkage_dsigma(&t->ref, t->th, u, v, ds_th, ds_dv, ds_dc, ds_phi);
+	memcpy(w, ds_th, sizeof(w));
+	if (lu(t, j) || lu_solve(t, 'T', w))
+		return -1;
+	linkage_dc_ddv(&t->ref, t->th, gdv);
+	total(gdv, BKD_NDV, w, ds_dv, tdv);
+	sigma_e = *sigma + dot(tdv, ddv, BKD_NDV);
+
+	/* step 3: Algorithm 3 */
+	if (sigma_e < t->sigma_t || t->singular) {
+		double sigma_p;
+
+		linkage_dc_ddc(&t->ref, t->th, gdc);
+		linkage_dc_dphi(&t->ref, t->th, gphi);
+		total(gdc, BKD_NDC, w, ds_dc, tdc);
+		total(gphi, BKD_NPHI, w, ds_phi, tphi);
+
+		/* 3.1: the part of sigma the present deformation supplies */
+		sigma_p = dot(tphi, t->sum_phi, BKD_NPHI) + dot(tdc, t->sum_dc, BKD_NDC) +
+			  dot(tdv, t->sum_dv, BKD_NDV);
+
+		if (sigma_e - sigma_p < t->sigma_t) {
+			/*
+			 * 3.2: the real linkage is singular. The least-norm
+			 * deformation (weights 1, alpha, beta; eqs. 15-19) that
+			 * lifts the linearised sigma to sigma_t.
+			 */
+			double wsum = dot(tdv, tdv, BKD_NDV) + dot(tdc, tdc, BKD_NDC) / t->alpha +
+				      dot(tphi, tphi, BKD_NPHI) / t->beta;
+			double f;
+
+			if (!(wsum > 0.0) || !isfinite(wsum))
+				return -1;
+			f = (t->sigma_t - sigma_e) / wsum;
+			for (int k = 0; k < BKD_NDV; k++)
+				del_dv[k] = tdv[k] * f;
+			for (int k = 0; k < BKD_NDC; k++)
+				del_dc[k] = tdc[k] * f / t->alpha;
+			for (int k = 0; k < BKD_NPHI; k++)
+				del_phi[k] = tphi[k] * f / t->beta;
+			for (int k = 0; k < BKD_NDV; k++)
+				t->sum_dv[k] += del_dv[k];
+			for (int k = 0; k < BKD_NDC; k++)
+				t->sum_dc[k] += del_dc[k];
+			for (int k = 0; k < BKD_NPHI; k++)
+				t->sum_phi[k] += del_phi[k];
+			t->singular = true;
+		} else {
+			/* out of the singular region: remove the deformation */
+			for (int k = 0; k < BKD_NDV; k++)
+				del_dv[k] = -t->sum_dv[k];
+			for (int k = 0; k < BKD_NDC; k++)
+				del_dc[k] = -t->sum_dc[k];
+			for (int k = 0; k < BKD_NPHI; k++)
+				del_phi[k] = -t->sum_phi[k];
+			memset(t->sum_dc, 0, sizeof(t->sum_dc));
+			memset(t->sum_dv, 0, sizeof(t->sum_dv));
+			memset(t->sum_phi, 0, sizeof(t->sum_phi));
+			t->singular = false;
+		}
+
+		/* 3.3: eq. 12, keep C = 0 to first order */
+		for (int r = 0; r < BKD_NC; r++) {
+			double s = 0.0;
+
+			for (int k = 0; k < BKD_NDC; k++)
+				s += gdc[r + BKD_NC * k] * del_dc[k];
+			for (int k = 0; k < BKD_NDV; k++)
+				s += gdv[r + BKD_NC * k] * del_dv[k];
+			for (int k = 0; k < BKD_NPHI; k++)
+				s += gphi[r + BKD_NC * k] * del_phi[k];
+			del_th[r] = -s;
+		}
+		if (lu_solve(t, 'N', del_th))
+			return -1;
+
+		/* 3.4: deform the reference, then J anew for the Newton step */
+		for (int k = 0; k < BKD_NDC; k++)
+			t->ref.dc[k] += del_dc[k];
+		for (int k = 0; k < BKD_NDV; k++)
+			t->ref.dv[k] += del_dv[k];
+		for (int k = 0; k < BKD_NPHI; k++)
+			t->ref.phi[k] += del_phi[k];
+		for (int i = 0; i < N; i++)
+			t->th[i] += del_th[i];
+		if (!t->singular) {
+			/* the sums are zero again: take the nominal values
+			 * exactly, so no rounding drift builds up over months */
+			memcpy(t->ref.dc, t->model.nominal.dc, sizeof(t->ref.dc));
+			memcpy(t->ref.phi, t->model.nominal.phi, sizeof(t->ref.phi));
+		}
+		linkage_jacobian(&t->ref, t->th, j);
+	}
+
+	/* step 4: the Newton step on the (possibly deformed) reference */
+	if (newton(t, j, ddv))
+		return -1;
+	if (!t->singular)
+		memcpy(t->ref.dv, dv, sizeof(t->ref.dv));
+	return 0;
+}
+
+static double deformation_size(const struct bkd_tracker *t)
+{
+	/* metres: the length perturbations, and the angle ones as arcs of 1 m */
+	return sqrt(dot(t->sum_dv, t->sum_dv, BKD_NDV) + dot(t->sum_dc, t->sum_dc, BKD_NDC) +
+		    dot(t->sum_phi, t->sum_phi, BKD_NPHI));
+}
+
+static bool closure_kept(const struct bkd_tracker *t, const struct bkd_params *p,
+			 const double th[N])
+{
+	int sign[BKD_LOOP_COUNT];
+
+	linkage_closure(p, th, sign);
+	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+		if (sign[l] != t->model.sign[l])
+			return false;
+	return true;
+}
+
+static bool all_finite(const double *x, int n)
+{
+	for (int i = 0; i < n; i++)
+		if (!isfinite(x[i]))
+			return false;
+	return true;
+}
+
+/* Hold the last valid pose (or zeros) without VALID. */
+static void hold(const struct bkd_tracker *t, struct bkd_estimate *out)
+{
+	if (t->have_last) {
+		out->boom_angle = t->last.boom_angle;
+		out->stick_angle = t->last.stick_angle;
+		out->bucket_angle = t->last.bucket_angle;
+		out->tip_x = t->last.tip_x;
+		out->tip_y = t->last.tip_y;
+	}
+	out->flags &= ~BKD_EST_VALID;
+}
+
+static void emit(struct bkd_tracker *t, const struct bkd_pose *pose, struct bkd_estimate *out)
+{
+	out->boom_angle = pose->boom_angle;
+	out->stick_angle = pose->stick_angle;
+	out->bucket_angle = pose->bucket_angle;
+	out->tip_x = pose->tip_x;
+	out->tip_y = pose->tip_y;
+	out->flags |= BKD_EST_VALID;
+	t->last = *pose;
+	t->have_last = true;
 }
 
 void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], struct bkd_estimate *out)
 {
 	struct bkd_pose pose;
+	double sigma = 0.0;
+	int rc;
 
 	memset(out, 0, sizeof(*out));
 	if (!assembly_in_stroke(&t->model, length, 0.0)) {
-		out->flags = BKD_EST_OUT_OF_STROKE;
+		/* nothing sound to track: forget, and re-seed when it returns */
+		out->flags |= BKD_EST_OUT_OF_STROKE;
+		t->seeded = false;
+		hold(t, out);
 		return;
 	}
-	if (assembly_solve(&t->model, length, t->th)) {
-		out->flags = BKD_EST_NO_ASSEMBLY;
-		return;
+	if (!t->seeded) {
+		double j[N * N];
+
+		if (seed(t, length)) {
+			out->flags |= BKD_EST_NO_ASSEMBLY;
+			hold(t, out);
+			return;
+		}
+		out->flags |= BKD_EST_RESEEDED;
+		linkage_jacobian(&t->ref, t->th, j);
+		if (svd(t, j, false, &sigma, NULL, NULL))
+			sigma = 0.0;
+	} else {
+		if (t->algorithm == BKD_ALG_NEWTON)
+			rc = step_newton(t, length, &sigma);
+		else
+			rc = step_robust(t, length, &sigma);
+		out->residual = linkage_residual(&t->ref, t->th);
+		if (rc || !all_finite(t->th, N) || !(out->residual <= t->residual_limit) ||
+		    !closure_kept(t, &t->ref, t->th)) {
+			/* lost: never report it; assemble afresh next step */
+			out->flags |= BKD_EST_LOST;
+			out->residual = isfinite(out->residual) ? out->residual : 0.0;
+			out->sigma = isfinite(sigma) ? sigma : 0.0;
+			t->seeded = false;
+			hold(t, out);
+			return;
+		}
 	}
-	t->ref = t->model.nominal;
-	memcpy(t->ref.dv, length, sizeof(t->ref.dv));
-	linkage_pose(&t->model, &t->ref, t->th, &pose);
-	out->boom_angle = pose.boom_angle;
-	out->stick_angle = pose.stick_angle;
-	out->bucket_angle = pose.bucket_angle;
-	out->tip_x = pose.tip_x;
-	out->tip_y = pose.tip_y;
+	for (int i = 0; i < N; i++)
+		t->th[i] = linkage_wrap(t->th[i]);
 	out->residual = linkage_residual(&t->ref, t->th);
-	out->flags = BKD_EST_VALID | (t->seeded ? 0 : BKD_EST_RESEEDED);
-	t->seeded = true;
+	out->sigma = sigma;
+	out->deformation = deformation_size(t);
+	if (t->singular)
+		out->flags |= BKD_EST_SINGULAR;
+	linkage_pose(&t->model, &t->ref, t->th, &pose);
+	if (out->deformation > 0.0)
+		out->flags |= BKD_EST_DISTORTED;
+	emit(t, &pose, out);
 }

@@ -29,6 +29,19 @@ int assembly_solve(const struct bkd_linkage *m, const double dv[BKD_NDV],
 		   double th[BKD_NTH]);
 
 /*
+ * The nearest the true geometry comes to the lengths dv, for the
+ * undistorted output stage: the boom angle by safeguarded Newton from the
+ * guess th (on the boom branch), then the stick and bucket circle
+ * intersections in the configured closure. Where a loop cannot close
+ * (noise past a toggle) it takes the toggle pose of that loop instead, and
+ * where d5 lies past the boom branch the branch end. No polish: at a
+ * toggle J is singular. Returns 0 (exact), 1 (a loop was clamped to its
+ * toggle or branch end) or -1 (non-finite input).
+ */
+int assembly_solve_near(const struct bkd_linkage *m, const double dv[BKD_NDV],
+			const double guess[BKD_NTH], double th[BKD_NTH]);
+
+/*
  * The inverse: boom angle (a->i), stick angle (i->k) and bucket angle
  * (k->t) to the three pin-to-pin cylinder lengths dv, and the tracked
  * angles th (may be NULL). Returns 0, or -1 if the pose does not assemble

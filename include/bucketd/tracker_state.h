@@ -42,6 +42,11 @@ struct bkd_tracker {
 	double sum_phi[BKD_NPHI];
 	bool singular;
 
+	/* the last valid output, held (without VALID) while nothing sound
+	 * can be said, so the outputs stay finite and do not jump */
+	bool have_last;
+	struct bkd_pose last;
+
 	/* undistorted output stage: last solution on the true geometry */
 	bool und_valid;
 	double und_th[BKD_NTH];
