@@ -1,0 +1,156 @@
+#!/usr/bin/env bash
+# test-deploy.sh [BUILD] - the deployment, tested on this machine (make test-deploy):
+#   1. make install into a temporary DESTDIR, checked file by file (path,
+#      mode, content) and for nothing extra; PREFIX=/usr/local too;
+#   2. a second install keeps a changed bucketd.conf; uninstall leaves
+#      nothing but that changed file (and nothing at all when unchanged);
+#   3. systemd-analyze verify on the installed unit (installed under a
+#      temporary PREFIX so that its ExecStart= binary and man pages exist);
+#   4. systemd-analyze security --offline: exposure <= 2.0 ("OK"), and a
+#      bare unit scores above it (the parse of the figure can fail);
+#   5. the sd_notify contract (READY, STATUS, WATCHDOG, a stalled loop,
+#      SIGHUP valid and invalid, SIGTERM) with a socket this test owns
+#      (tools/test-deploy-notify.py);
+# systemd is not PID 1 on the project's machines, so the unit is not
+# started here: what systemd would do with it is checked offline, and what
+# bucketd must do under it is checked by playing the manager's side.
+# Prints one line per check and "N passed, N failed"; non-zero on failure.
+set -u
+cd "$(dirname "$0")/.."
+BUILD=${1:-build}
+PYTHON=${PYTHON:-.venv/bin/python}
+GOAL=2.0
+UNIT=bucketd@.service
+
+passed=0; failed=0
+ok() { passed=$((passed + 1)); echo "ok    $*"; }
+bad() { failed=$((failed + 1)); echo "FAIL  $*"; }
+check() { local what=$1; shift; if "$@"; then ok "$what"; else bad "$what"; fi; }
+
+T=$(mktemp -d /tmp/bucketd-deploy.XXXXXX)
+trap 'rm -rf "$T"' EXIT
+
+pid1=$(ps -p 1 -o comm= 2>/dev/null || echo "?")
+echo "note: PID 1 is '$pid1'; $([ "$pid1" = systemd ] && echo "systemd runs, but this test never touches the host's units" || echo "systemd is not running: the unit is checked offline, not started")"
+
+for f in "$BUILD/bucketd" "$BUILD/bucketd-decode"; do
+	check "built: $f" test -x "$f"
+done
+
+# Quiet make: the file lists below are what is checked.
+mk() { make --no-print-directory -s BUILD="$BUILD" "$@" >"$T/make.log" 2>&1 || { cat "$T/make.log"; return 1; }; }
+
+# The files of a tree, as "mode path", sorted.
+tree() { (cd "$1" && find . -type f -printf '%m %P\n' | sort); }
+
+# ---------------------------------------------------------------- 1. install
+D=$T/destdir
+check "make install PREFIX=/usr DESTDIR=..." mk install PREFIX=/usr DESTDIR="$D"
+cat >"$T/want" <<EOF
+644 etc/bucketd/bucketd.conf
+644 usr/lib/systemd/system/$UNIT
+644 usr/share/bucketd/bucketd.dbc
+644 usr/share/man/man1/bucketd-decode.1
+644 usr/share/man/man5/bucketd.conf.5
+644 usr/share/man/man8/bucketd.8
+755 usr/bin/bucketd
+755 usr/bin/bucketd-decode
+EOF
+sort -o "$T/want" "$T/want"
+tree "$D" >"$T/got"
+if diff -u "$T/want" "$T/got" >"$T/diff"; then ok "installed exactly these files, with these modes"; else bad "installed files"; cat "$T/diff"; fi
+
+same() { cmp -s "$1" "$2"; }
+check "usr/bin/bucketd is build/bucketd" same "$BUILD/bucketd" "$D/usr/bin/bucketd"
+check "usr/bin/bucketd-decode is build/bucketd-decode" same "$BUILD/bucketd-decode" "$D/usr/bin/bucketd-decode"
+check "the unit for /usr is systemd/$UNIT as checked in" same systemd/$UNIT "$D/usr/lib/systemd/system/$UNIT"
+check "bucketd.conf is the reference machine" same etc/reference-machine.ini "$D/etc/bucketd/bucketd.conf"
+check "bucketd.dbc is dbc/bucketd.dbc" same dbc/bucketd.dbc "$D/usr/share/bucketd/bucketd.dbc"
+check "bucketd.8 installed" same docs/man/bucketd.8 "$D/usr/share/man/man8/bucketd.8"
+check "bucketd-decode.1 installed" same docs/man/bucketd-decode.1 "$D/usr/share/man/man1/bucketd-decode.1"
+check "bucketd.conf.5 installed" same docs/man/bucketd.conf.5 "$D/usr/share/man/man5/bucketd.conf.5"
+check "ExecStart= names the installed binary and config" \
+	grep -qx 'ExecStart=/usr/bin/bucketd -i %i -c /etc/bucketd/bucketd.conf' "$D/usr/lib/systemd/system/$UNIT"
+check "the installed bucketd accepts the installed bucketd.conf (--check-config)" \
+	"$D/usr/bin/bucketd" --check-config -c "$D/etc/bucketd/bucketd.conf"
+
+L=$T/local
+check "make install PREFIX=/usr/local DESTDIR=..." mk install PREFIX=/usr/local DESTDIR="$L"
+check "PREFIX=/usr/local: unit in usr/local/lib/systemd/system, ExecStart=/usr/local/bin/bucketd" \
+	grep -qx 'ExecStart=/usr/local/bin/bucketd -i %i -c /etc/bucketd/bucketd.conf' \
+	"$L/usr/local/lib/systemd/system/$UNIT"
+check "PREFIX=/usr/local: bucketd.conf still in /etc" test -f "$L/etc/bucketd/bucketd.conf"
+
+# ---------------------------------------------------------------- 2. reinstall, uninstall
+echo "; site calibration, 2026-12-13" >>"$D/etc/bucketd/bucketd.conf"
+cp "$D/etc/bucketd/bucketd.conf" "$T/site.conf"
+rm -f "$D/usr/bin/bucketd"
+check "second make install" mk install PREFIX=/usr DESTDIR="$D"
+check "a second install keeps the changed bucketd.conf" same "$T/site.conf" "$D/etc/bucketd/bucketd.conf"
+check "a second install says it kept it" grep -q "keeping the existing" "$T/make.log"
+check "a second install restores the other files" same "$BUILD/bucketd" "$D/usr/bin/bucketd"
+check "make uninstall" mk uninstall PREFIX=/usr DESTDIR="$D"
+tree "$D" >"$T/got"
+if [ "$(cat "$T/got")" = "644 etc/bucketd/bucketd.conf" ] && same "$T/site.conf" "$D/etc/bucketd/bucketd.conf"; then
+	ok "uninstall leaves only the changed bucketd.conf"
+else
+	bad "uninstall leaves only the changed bucketd.conf:"; cat "$T/got"
+fi
+check "make uninstall (PREFIX=/usr/local, unchanged config)" mk uninstall PREFIX=/usr/local DESTDIR="$L"
+tree "$L" >"$T/got"
+if [ ! -s "$T/got" ]; then ok "uninstall of an unchanged install leaves no file"; else bad "files left:"; cat "$T/got"; fi
+
+# ---------------------------------------------------------------- 3. verify
+# A real prefix under $T: ExecStart= must name an executable that exists,
+# and the Documentation= man pages must be found (MANPATH).
+P=$T/prefix
+check "make install PREFIX=$P/usr SYSCONFDIR=$P/etc" mk install PREFIX="$P/usr" SYSCONFDIR="$P/etc"
+PU=$P/usr/lib/systemd/system/$UNIT
+if out=$(MANPATH=$P/usr/share/man systemd-analyze verify "$PU" 2>&1) && [ -z "$out" ]; then
+	ok "systemd-analyze verify: no complaint"
+else
+	bad "systemd-analyze verify:"; echo "$out"
+fi
+# The verify step can fail: the same unit pointing at a missing binary.
+sed 's|^ExecStart=[^ ]*|ExecStart=/nonexistent/bucketd|' "$PU" >"$T/$UNIT"
+if MANPATH=$P/usr/share/man systemd-analyze verify "$T/$UNIT" >/dev/null 2>&1; then
+	bad "systemd-analyze verify refuses a missing ExecStart= binary"
+else
+	ok "systemd-analyze verify refuses a missing ExecStart= binary"
+fi
+
+# ---------------------------------------------------------------- 4. security
+exposure() {
+	systemd-analyze security --offline=true "$1" 2>/dev/null |
+		sed -n 's/^→ Overall exposure level for [^:]*: \([0-9.]*\) .*/\1/p'
+}
+e=$(exposure "$PU")
+echo "      systemd-analyze security --offline=true: exposure ${e:-?} (goal <= $GOAL)"
+if [ -n "$e" ] && awk -v e="$e" -v g="$GOAL" 'BEGIN { exit !(e <= g) }'; then
+	ok "security exposure $e <= $GOAL"
+else
+	bad "security exposure '${e:-unparsed}' <= $GOAL"
+	systemd-analyze security --offline=true "$PU" 2>&1 | grep '✗'
+fi
+printf '[Service]\nType=notify\nExecStart=%s -i %%i\n' "$P/usr/bin/bucketd" >"$T/bare@.service"
+eb=$(exposure "$T/bare@.service")
+if [ -n "$eb" ] && awk -v e="$eb" -v g="$GOAL" 'BEGIN { exit !(e > g) }'; then
+	ok "a unit without hardening scores $eb > $GOAL (the check can fail)"
+else
+	bad "a unit without hardening should score > $GOAL, got '${eb:-unparsed}'"
+fi
+check "uninstall from the test prefix" mk uninstall PREFIX="$P/usr" SYSCONFDIR="$P/etc"
+
+# ---------------------------------------------------------------- 5. notify, watchdog, SIGHUP
+mkdir -p "$T/notify"
+if "$PYTHON" tools/test-deploy-notify.py "$BUILD/bucketd" etc/reference-machine.ini "$T/notify" >"$T/notify.log" 2>&1; then
+	sed -n '/^ok\|^FAIL\|^      /p' "$T/notify.log"
+	ok "sd_notify contract (tools/test-deploy-notify.py)"
+else
+	cat "$T/notify.log"
+	bad "sd_notify contract (tools/test-deploy-notify.py)"
+fi
+
+echo
+echo "test-deploy: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]
