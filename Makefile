@@ -196,19 +196,18 @@ INSTALL_BINS := bucketd bucketd-decode
 INSTALL_MANS := docs/man/bucketd.8 docs/man/bucketd-decode.1 docs/man/bucketd.conf.5
 UNIT         := bucketd@.service
 
-$(BUILD)/$(UNIT): systemd/$(UNIT) Makefile
-	@mkdir -p $(@D)
-	sed -e '/^ExecStart=/s|/usr/bin/bucketd |$(BINDIR)/bucketd |' \
-	    -e '/^ExecStart=/s| -c /etc/bucketd/| -c $(CONFDIR)/|' $< > $@.tmp
-	grep -q '^ExecStart=$(BINDIR)/bucketd .* -c $(CONFDIR)/bucketd.conf$$' $@.tmp
-	mv $@.tmp $@
-
-install: $(INSTALL_BINS:%=$(BUILD)/%) $(BUILD)/$(UNIT)
+install: $(INSTALL_BINS:%=$(BUILD)/%)
 	$(INSTALL) -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(UNITDIR) $(DESTDIR)$(CONFDIR) \
 		$(DESTDIR)$(DATADIR)/bucketd $(DESTDIR)$(MANDIR)/man1 \
 		$(DESTDIR)$(MANDIR)/man5 $(DESTDIR)$(MANDIR)/man8
 	$(INSTALL) -m 0755 $(INSTALL_BINS:%=$(BUILD)/%) $(DESTDIR)$(BINDIR)/
-	$(INSTALL) -m 0644 $(BUILD)/$(UNIT) $(DESTDIR)$(UNITDIR)/$(UNIT)
+	sed -e '/^ExecStart=/s|/usr/bin/bucketd |$(BINDIR)/bucketd |' \
+	    -e '/^ExecStart=/s| -c /etc/bucketd/| -c $(CONFDIR)/|' \
+	    systemd/$(UNIT) > $(DESTDIR)$(UNITDIR)/$(UNIT).tmp
+	grep -q '^ExecStart=$(BINDIR)/bucketd .* -c $(CONFDIR)/bucketd.conf$$' \
+	    $(DESTDIR)$(UNITDIR)/$(UNIT).tmp
+	chmod 0644 $(DESTDIR)$(UNITDIR)/$(UNIT).tmp
+	mv $(DESTDIR)$(UNITDIR)/$(UNIT).tmp $(DESTDIR)$(UNITDIR)/$(UNIT)
 	$(INSTALL) -m 0644 dbc/bucketd.dbc $(DESTDIR)$(DATADIR)/bucketd/bucketd.dbc
 	$(INSTALL) -m 0644 docs/man/bucketd-decode.1 $(DESTDIR)$(MANDIR)/man1/
 	$(INSTALL) -m 0644 docs/man/bucketd.conf.5 $(DESTDIR)$(MANDIR)/man5/

@@ -61,6 +61,7 @@ tree "$D" >"$T/got"
 if diff -u "$T/want" "$T/got" >"$T/diff"; then ok "installed exactly these files, with these modes"; else bad "installed files"; cat "$T/diff"; fi
 
 same() { cmp -s "$1" "$2"; }
+quiet() { "$@" >"$T/quiet.log" 2>&1 || { cat "$T/quiet.log"; return 1; }; }
 check "usr/bin/bucketd is build/bucketd" same "$BUILD/bucketd" "$D/usr/bin/bucketd"
 check "usr/bin/bucketd-decode is build/bucketd-decode" same "$BUILD/bucketd-decode" "$D/usr/bin/bucketd-decode"
 check "the unit for /usr is systemd/$UNIT as checked in" same systemd/$UNIT "$D/usr/lib/systemd/system/$UNIT"
@@ -72,7 +73,7 @@ check "bucketd.conf.5 installed" same docs/man/bucketd.conf.5 "$D/usr/share/man/
 check "ExecStart= names the installed binary and config" \
 	grep -qx 'ExecStart=/usr/bin/bucketd -i %i -c /etc/bucketd/bucketd.conf' "$D/usr/lib/systemd/system/$UNIT"
 check "the installed bucketd accepts the installed bucketd.conf (--check-config)" \
-	"$D/usr/bin/bucketd" --check-config -c "$D/etc/bucketd/bucketd.conf"
+	quiet "$D/usr/bin/bucketd" --check-config -c "$D/etc/bucketd/bucketd.conf"
 
 L=$T/local
 check "make install PREFIX=/usr/local DESTDIR=..." mk install PREFIX=/usr/local DESTDIR="$L"
