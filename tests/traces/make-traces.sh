@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# make-traces.sh - regenerate the replay-regression traces in tests/traces/
+# with the harness's generator (tools/tracegen), deterministically (fixed
+# seeds), each with a header that says what it is and how it was made.
+#
+#   tests/traces/make-traces.sh          rewrite every NAME.log
+#   make regress-rebuild                 then regenerate the expectations
+#
+# Only the .log files are kept; tracegen's truth CSV and metadata are not
+# needed by the regression (it checks bucketd against its own past output;
+# accuracy against the truth is the live and python suites' business).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=tests/traces
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+# trace NAME DESCRIPTION POSTPROCESS BUCKETD-ARGS TRACEGEN-ARGS...
+# POSTPROCESS is "" or the name of a function below that edits the log;
+# BUCKETD-ARGS ("" for none) become the "# bucketd-args:" header line that
+# tools/regress.sh passes to the replay.
+trace() {
+	local name=$1 desc=$2 post=$3 bargs=$4
+	shift 4
+	tools/tracegen --config etc/reference-machine.ini "$@" -o "$tmp/$name.log" >/dev/null
+	{
+		echo "# name: $name"
+		echo "# description: $desc"
+		echo "# made with: tools/tracegen --config etc/reference-machine.ini $* -o $name.log"
+		[ -z "$post" ] || echo "# then: $post (tests/traces/make-traces.sh)"
+		[ -z "$bargs" ] || echo "# bucketd-args: $bargs"
+		echo "# regenerate: tests/traces/make-traces.sh; expectations: make regress-rebuild"
+		if [ -n "$post" ]; then "$post" <"$tmp/$name.log"; else cat "$tmp/$name.log"; fi
+	} >"$out/$name.log"
+	echo "$out/$name.log: $(grep -vc '^#' "$out/$name.log") lines"
+}
+
+# Corrupt lines of every kind the reader refuses, a frame stamped a second
+# before its predecessor, and harmless blank and comment lines, at fixed
+# places; injected lines carry the time stamp of the line they precede,
+# so only the one meant to go backwards does.
+corrupt_lines() {
+	awk '
+	{ ts = $1; sec = substr(ts, 2, 10) + 0; frac = substr(ts, 13, 6) }
+	NR == 100  { print "this is not a candump line" }
+	NR == 200  { print ts " vcan0 18FF1081##1AABBCCDD" }          # CAN FD
+	NR == 300  { print ts " vcan0 18FF1081#001122334455667788" }  # 9 bytes
+	NR == 400  { print substr(ts, 1, 8) }                         # truncated
+	NR == 500  { print ts " vcan0 18FF1081#0011223" }             # odd hex digits
+	NR == 600  { print ts " vcan0 18FF1#00" }                     # id width
+	NR == 700  { l = ts " vcan0 18FF1081#"; for (i = 0; i < 600; i++) l = l "0"; print l } # too long
+	NR == 800  { print ""; print "# a comment in the middle is not corrupt" }
+	NR == 900  { printf "(%010d.%s) vcan0 18FF1081#E803000000000000\n", sec - 1, frac } # backwards
+	NR == 1000 { print ts " vcan0 18FF1081#0011223344556677 trailing" }
+	{ print }
+	'
+}
+
+# CAN error frames (bus errors, controller problems) among the samples:
+# the engine counts them in TrackerStatus and goes on.
+error_frames() {
+	awk '
+	NR == 300  { print $1 " vcan0 20000004#0004000000000000" }  # controller: rx warning
+	NR == 900  { print $1 " vcan0 20000088#0000080000000000" }  # protocol violation + no ack
+	NR == 1500 { print $1 " vcan0 20000040#0000000000000000" }  # bus off
+	{ print }
+	'
+}
+
+trace normal "normal dig cycles on the reference machine, sigma well above sigma_t" "" "" \
+	--scenario normal --duration 10 --seed 1
+trace toggle "dig cycles through the bucket toggle (true sigma reaches 0 at about 15 s): the robust tracker deforms the reference, flags Singular/Distorted and stays finite" "" "" \
+	--scenario toggle --duration 20 --seed 2
+trace toggle-newton "the same bucket-toggle run with Algorithm 1 (plain Newton) for comparison" "" "--algorithm newton" \
+	--scenario toggle --duration 20 --seed 2
+trace stale "the stick sensor drops out for 1.5 s at 3 s (stale, then outputs invalid, then re-seeded on recovery), and the bucket sensor for 0.1 s at 7 s (stale only)" "" "" \
+	--scenario normal --duration 10 --seed 3 --dropout stick:3:1.5 --dropout bucket:7:0.1
+trace corrupt "normal cycles with corrupt lines of every kind, a backwards time stamp, blank and comment lines: all skipped and counted, replay goes on" corrupt_lines "" \
+	--scenario normal --duration 6 --seed 4
+trace rejected "frames the engine must reject and count: wrong DLC, stroke out of range, a jump faster than max_speed, SensorStatus != 0, foreign identifiers (10 % bus load), CAN error frames" error_frames "" \
+	--scenario normal --duration 10 --seed 5 --bad-dlc stick:2:0.25:4 --out-of-range bucket:4:0.3:0.05 \
+	--glitch boom:6:0.2:0.3 --sensor-fault boom:8:0.5:3 --foreign-load 0.1
