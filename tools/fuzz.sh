@@ -1,0 +1,138 @@
+#!/usr/bin/env bash
+# fuzz.sh - build and run the libFuzzer targets of tests/fuzz/.
+#
+#   tools/fuzz.sh build        build every target into build/fuzz/
+#   tools/fuzz.sh run          fuzz each target for FUZZ_SECONDS (default 60);
+#                              new inputs go to build/fuzz/corpus/NAME, crashes
+#                              to build/fuzz/crash/NAME (then: copy the crash
+#                              into tests/fuzz/regressions/NAME/ and fix it)
+#   tools/fuzz.sh smoke        CI: replay the checked-in corpora and every
+#                              regression input once, then fuzz each target
+#                              for FUZZ_SMOKE_SECONDS (default 10)
+#   tools/fuzz.sh merge        minimise build/fuzz/corpus/NAME into
+#                              tests/fuzz/corpus/NAME (commit the result)
+#
+# A target is tests/fuzz/fuzz_NAME.c; its seed inputs are in
+# tests/fuzz/corpus/NAME/, the inputs that once crashed it in
+# tests/fuzz/regressions/NAME/. The library sources are compiled directly
+# with clang (-fsanitize=fuzzer-no-link,address,undefined, no recovery), so
+# the fuzz build never touches build/'s gcc objects.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+CLANG=${CLANG:-clang}
+OUT=${FUZZ_BUILD:-build/fuzz}
+FUZZ_SECONDS=${FUZZ_SECONDS:-60}
+FUZZ_SMOKE_SECONDS=${FUZZ_SMOKE_SECONDS:-10}
+# -ffp-contract=off and -fno-math-errno as in the Makefile, so the numbers
+# the fuzzer sees are those of the real build.
+CFLAGS=(-std=c11 -g -O1 -fno-omit-frame-pointer -fno-math-errno -ffp-contract=off
+	-fsanitize=address,undefined -fno-sanitize-recover=all
+	-Iinclude -Isrc -D_POSIX_C_SOURCE=200809L)
+LIBS=(-llapacke -llapack -lblas -lm)
+SYSTEMD_LIBS=$(pkg-config --libs libsystemd 2>/dev/null || echo -lsystemd)
+# ASan's leak checker is on; UBSan stops at the first report. Timeouts and
+# memory are bounded so that a hang or a runaway allocation is a finding.
+export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=0:detect_leaks=1:allocator_may_return_null=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+RUN_FLAGS=(-timeout=10 -rss_limit_mb=1024 -max_len=4096 -print_final_stats=1)
+
+targets()
+{
+	local f
+	for f in tests/fuzz/fuzz_*.c; do
+		[ -e "$f" ] || continue
+		f=${f##*/fuzz_}
+		echo "${f%.c}"
+	done
+}
+
+build()
+{
+	command -v "$CLANG" >/dev/null || { echo "fuzz: $CLANG not found (tools/deps.sh installs clang)" >&2; exit 1; }
+	mkdir -p "$OUT/obj"
+	local srcs=() s o objs=() t
+	for s in src/*.c src/codec/*.c; do
+		[ -e "$s" ] && srcs+=("$s")
+	done
+	for s in "${srcs[@]}"; do
+		o="$OUT/obj/$(echo "${s#src/}" | tr / _).o"
+		if [ ! -e "$o" ] || [ "$s" -nt "$o" ] || [ -n "$(find include src -name '*.h' -newer "$o" -print -quit)" ]; then
+			"$CLANG" "${CFLAGS[@]}" -fsanitize=fuzzer-no-link -c -o "$o" "$s"
+		fi
+		objs+=("$o")
+	done
+	rm -f "$OUT/libbucketd-fuzz.a"
+	ar rcs "$OUT/libbucketd-fuzz.a" "${objs[@]}"
+	for t in $(targets); do
+		# Our own targets are held to the project's warning flags.
+		"$CLANG" "${CFLAGS[@]}" -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes \
+			-Wmissing-prototypes -Itests/fuzz -fsanitize=fuzzer \
+			-o "$OUT/fuzz_$t" "tests/fuzz/fuzz_$t.c" $(ls tests/fuzz/support_*.c 2>/dev/null) \
+			"$OUT/libbucketd-fuzz.a" $SYSTEMD_LIBS "${LIBS[@]}"
+	done
+	echo "fuzz: built $(targets | wc -l) targets in $OUT"
+}
+
+# Run every checked-in input of one target once: the seeds must stay
+# harmless and every old crash must stay fixed.
+replay_inputs()
+{
+	local t=$1 dirs=() d n
+	for d in "tests/fuzz/corpus/$t" "tests/fuzz/regressions/$t"; do
+		[ -d "$d" ] && [ -n "$(ls -A "$d")" ] && dirs+=("$d")
+	done
+	if [ ${#dirs[@]} -eq 0 ]; then
+		echo "fuzz: $t has no corpus" >&2
+		return 1
+	fi
+	n=$(find "${dirs[@]}" -type f | wc -l)
+	echo "fuzz: $t: replaying $n checked-in inputs"
+	find "${dirs[@]}" -type f -print0 | xargs -0 "$OUT/fuzz_$t" "${RUN_FLAGS[@]}" -runs=1 \
+		>"$OUT/log/$t.replay" 2>&1 || { tail -40 "$OUT/log/$t.replay" >&2; return 1; }
+}
+
+fuzz_for()
+{
+	local t=$1 secs=$2
+	mkdir -p "$OUT/corpus/$t" "$OUT/crash/$t"
+	echo "fuzz: $t: fuzzing for $secs s"
+	if ! "$OUT/fuzz_$t" "${RUN_FLAGS[@]}" -max_total_time="$secs" \
+		-artifact_prefix="$OUT/crash/$t/" "$OUT/corpus/$t" "tests/fuzz/corpus/$t" \
+		>"$OUT/log/$t.fuzz" 2>&1; then
+		tail -60 "$OUT/log/$t.fuzz" >&2
+		echo "fuzz: $t: FINDING, input(s) in $OUT/crash/$t/" >&2
+		return 1
+	fi
+	grep -E '^stat::number_of_executed_units|^#[0-9]+.*DONE' "$OUT/log/$t.fuzz" | tail -2 | sed "s/^/fuzz: $t: /"
+}
+
+cmd=${1:-smoke}
+case $cmd in
+build)
+	build ;;
+run|smoke)
+	build
+	mkdir -p "$OUT/log"
+	secs=$FUZZ_SECONDS; [ "$cmd" = smoke ] && secs=$FUZZ_SMOKE_SECONDS
+	passed=0; failed=0
+	for t in $(targets); do
+		if replay_inputs "$t" && fuzz_for "$t" "$secs"; then
+			passed=$((passed + 1))
+		else
+			failed=$((failed + 1)); echo "fuzz: $t FAILED" >&2
+		fi
+	done
+	[ $((passed + failed)) -gt 0 ] || { echo "fuzz: no targets" >&2; exit 1; }
+	echo "fuzz: $passed passed, $failed failed"
+	[ $failed -eq 0 ] ;;
+merge)
+	build
+	for t in $(targets); do
+		[ -d "$OUT/corpus/$t" ] || continue
+		mkdir -p "tests/fuzz/corpus/$t"
+		"$OUT/fuzz_$t" "${RUN_FLAGS[@]}" -merge=1 "tests/fuzz/corpus/$t" "$OUT/corpus/$t"
+	done ;;
+*)
+	sed -n '2,20s/^# \{0,1\}//p' "$0" >&2; exit 2 ;;
+esac
