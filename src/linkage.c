@@ -251,6 +251,40 @@ void linkage_dsigma(const struct bkd_params *p, const double th[BKD_NTH],
 	}
 }
 
+static void total(const double *dcdp, int np, const double w[BKD_NC],
+		  const double *ds_dp, double *out)
+{
+	for (int i = 0; i < np; i++) {
+		double s = 0.0;
+
+		for (int r = 0; r < BKD_NC; r++)
+			s += dcdp[r + BKD_NC * i] * w[r];
+		out[i] = ds_dp[i] - s;
+	}
+}
+
+void linkage_dsigma_total(const struct bkd_params *p, const double th[BKD_NTH],
+			  const double w[BKD_NC], const double ds_ddv[BKD_NDV],
+			  const double ds_ddc[BKD_NDC], const double ds_dphi[BKD_NPHI],
+			  double t_dv[BKD_NDV], double t_dc[BKD_NDC],
+			  double t_phi[BKD_NPHI])
+{
+	double g[BKD_NC * BKD_NDC];
+
+	if (t_dv) {
+		linkage_dc_ddv(p, th, g);
+		total(g, BKD_NDV, w, ds_ddv, t_dv);
+	}
+	if (t_dc) {
+		linkage_dc_ddc(p, th, g);
+		total(g, BKD_NDC, w, ds_ddc, t_dc);
+	}
+	if (t_phi) {
+		linkage_dc_dphi(p, th, g);
+		total(g, BKD_NPHI, w, ds_dphi, t_phi);
+	}
+}
+
 void linkage_pose(const struct bkd_linkage *m, const struct bkd_params *p,
 		  const double th[BKD_NTH], struct bkd_pose *out)
 {
@@ -265,6 +299,18 @@ void linkage_pose(const struct bkd_linkage *m, const struct bkd_params *p,
 		     m->tip_len * cos(at);
 	out->tip_y = p->dc[BKD_D8] * sin(a8) + p->dc[BKD_D13] * sin(a13) +
 		     m->tip_len * sin(at);
+}
+
+void linkage_pose_from_angles(const struct bkd_linkage *m, const double q[3],
+			      struct bkd_pose *out)
+{
+	const double *dc = m->nominal.dc;
+
+	out->boom_angle = linkage_wrap(q[0]);
+	out->stick_angle = linkage_wrap(q[1]);
+	out->bucket_angle = linkage_wrap(q[2]);
+	out->tip_x = dc[BKD_D8] * cos(q[0]) + dc[BKD_D13] * cos(q[1]) + m->tip_len * cos(q[2]);
+	out->tip_y = dc[BKD_D8] * sin(q[0]) + dc[BKD_D13] * sin(q[1]) + m->tip_len * sin(q[2]);
 }
 
 static int sign_of(double x)

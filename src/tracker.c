@@ -24,6 +24,14 @@
 
 #define N BKD_NTH /* J is N x N */
 
+/*
+ * Span of the undistorted stage's smoother. Short against the bucket's
+ * motion (a dig cycle takes ~10 s, a curl ~1 s) so a straight line fits
+ * the angles over it; long enough to average a dozen or more samples at
+ * the usual 100-200 Hz. Converted to samples with rate_hz.
+ */
+#define SMOOTH_SPAN_S 0.08
+
 /* The SVD of J at the reference: sigma and, if vectors, u and v. */
 static int svd(struct bkd_tracker *t, const double j[N * N], bool vectors,
 	       double *sigma, double u[N], double v[N])
@@ -113,6 +121,11 @@ int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
 		if ((int)q[0] > t->lwork)
 			t->lwork = (int)q[0];
 	}
+	t->hist_window = (int)lround(SMOOTH_SPAN_S * cfg->rate_hz);
+	if (t->hist_window > BKD_TRACKER_HIST)
+		t->hist_window = BKD_TRACKER_HIST;
+	if (t->hist_window < 1 || !isfinite(cfg->rate_hz))
+		t->hist_window = 1;
 	if (t->lwork > BKD_TRACKER_LWORK) {
 		snprintf(err, errlen, "tracker: LAPACK wants %d doubles of workspace, have %d",
 			 t->lwork, BKD_TRACKER_LWORK);
@@ -126,6 +139,8 @@ void tracker_reset(struct bkd_tracker *t)
 	t->seeded = false;
 	t->singular = false;
 	t->und_valid = false;
+	t->hist_n = 0;
+	t->hist_head = 0;
 }
 
 /* Exact assembly on the nominal geometry; clears every deformation. */
@@ -143,6 +158,10 @@ static int seed(struct bkd_tracker *t, const double dv[BKD_NDV])
 	memset(t->sum_phi, 0, sizeof(t->sum_phi));
 	t->singular = false;
 	t->seeded = true;
+	/* the history belongs to the state that was lost */
+	t->und_valid = false;
+	t->hist_n = 0;
+	t->hist_head = 0;
 	return 0;
 }
 
@@ -199,19 +218,6 @@ static double dot(const double *a, const double *b, int n)
 	return s;
 }
 
-/*
- * The total derivative (the paper's dagger): p moves while theta_v
- * follows C = 0, so dtheta = -J^-1 dC/dp dp and
- *   dsigma+/dp = dsigma/dp - (dC/dp)^T J^-T dsigma/dtheta_v.
- * w = J^-T dsigma/dtheta_v is shared by every parameter.
- */
-static void total(const double *dcdp, int np, const double w[N],
-		  const double *ds_dp, double *out)
-{
-	for (int i = 0; i < np; i++)
-		out[i] = ds_dp[i] - dot(&dcdp[BKD_NC * i], w, BKD_NC);
-}
-
 /* Algorithms 2 and 3 (ALGORITHM.md section 3). */
 static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *sigma)
 {
@@ -234,18 +240,15 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 	memcpy(w, ds_th, sizeof(w));
 	if (lu(t, j) || lu_solve(t, 'T', w))
 		return -1;
-	linkage_dc_ddv(&t->ref, t->th, gdv);
-	total(gdv, BKD_NDV, w, ds_dv, tdv);
+	/* the dagger derivatives (linkage_dsigma_total()); w is shared */
+	linkage_dsigma_total(&t->ref, t->th, w, ds_dv, ds_dc, ds_phi, tdv, NULL, NULL);
 	sigma_e = *sigma + dot(tdv, ddv, BKD_NDV);
 
 	/* step 3: Algorithm 3 */
 	if (sigma_e < t->sigma_t || t->singular) {
 		double sigma_p;
 
-		linkage_dc_ddc(&t->ref, t->th, gdc);
-		linkage_dc_dphi(&t->ref, t->th, gphi);
-		total(gdc, BKD_NDC, w, ds_dc, tdc);
-		total(gphi, BKD_NPHI, w, ds_phi, tphi);
+		linkage_dsigma_total(&t->ref, t->th, w, ds_dv, ds_dc, ds_phi, NULL, tdc, tphi);
 
 		/* 3.1: the part of sigma the present deformation supplies */
 		sigma_p = dot(tphi, t->sum_phi, BKD_NPHI) + dot(tdc, t->sum_dc, BKD_NDC) +
@@ -292,6 +295,9 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 		}
 
 		/* 3.3: eq. 12, keep C = 0 to first order */
+		linkage_dc_ddv(&t->ref, t->th, gdv);
+		linkage_dc_ddc(&t->ref, t->th, gdc);
+		linkage_dc_dphi(&t->ref, t->th, gphi);
 		for (int r = 0; r < BKD_NC; r++) {
 			double s = 0.0;
 
@@ -384,6 +390,115 @@ static void emit(struct bkd_tracker *t, const struct bkd_pose *pose, struct bkd_
 	t->have_last = true;
 }
 
+static void hist_push(struct bkd_tracker *t, const struct bkd_pose *p)
+{
+	double *q = t->hist_q[t->hist_head];
+
+	q[0] = p->boom_angle;
+	q[1] = p->stick_angle;
+	q[2] = p->bucket_angle;
+	t->hist_head = (t->hist_head + 1) % BKD_TRACKER_HIST;
+	if (t->hist_n < BKD_TRACKER_HIST)
+		t->hist_n++;
+}
+
+/*
+ * Least-squares straight line through the newest hist_window angles,
+ * evaluated at the newest sample: averages the noise without the lag of a
+ * plain mean while the bucket moves at a steady rate.
+ */
+static void hist_smooth(const struct bkd_tracker *t, double q[3])
+{
+	int n = t->hist_n < t->hist_window ? t->hist_n : t->hist_window;
+	int newest = (t->hist_head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
+
+	for (int c = 0; c < 3; c++) {
+		double q0 = t->hist_q[newest][c];
+		double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, den;
+
+		for (int i = 0; i < n; i++) {
+			int slot = (newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST;
+			double x = -(double)i;
+			double y = linkage_wrap(t->hist_q[slot][c] - q0);
+
+			sx += x;
+			sy += y;
+			sxx += x * x;
+			sxy += x * y;
+		}
+		den = n * sxx - sx * sx;
+		if (n < 3 || !(den > 0.0)) {
+			q[c] = q0;
+			continue;
+		}
+		/* intercept at x = 0, the newest sample */
+		q[c] = linkage_wrap(q0 + (sy * sxx - sx * sxy) / den);
+	}
+}
+
+/*
+ * The undistorted output (cfg output = undistorted): while the reference
+ * is deformed, the pose the TRUE geometry gives for the measured lengths,
+ * in the configured closure (the toggle pose where noise carries a length
+ * past what the loop can reach), smoothed over the last hist_window
+ * samples. The smoothed pose is pulled back into the closure if the line
+ * fit overshoots a toggle. Returns 0, or -1 (unresolved: the caller keeps
+ * the distorted output).
+ */
+static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
+		     struct bkd_pose *pose)
+{
+	struct bkd_params p = t->model.nominal;
+	double th[N], q[3], qs[3], ldv[BKD_NDV], mismatch = 0.0;
+	struct bkd_pose ps;
+	int rc;
+
+	rc = assembly_solve_near(&t->model, dv, t->und_valid ? t->und_th : t->th, th);
+	if (rc < 0)
+		return -1;
+	memcpy(p.dv, dv, sizeof(p.dv));
+	linkage_pose(&t->model, &p, th, &ps);
+	if (rc > 0) {
+		/* clamped: how far the lengths are from anything the machine
+		 * can reach; beyond residual_limit the data do not fit the
+		 * geometry and no undistorted pose can be claimed */
+		double qq[3] = { ps.boom_angle, ps.stick_angle, ps.bucket_angle };
+
+		if (assembly_inverse(&t->model, qq[0], qq[1], qq[2], ldv, NULL) == 0)
+			for (int k = 0; k < BKD_NDV; k++)
+				mismatch = fmax(mismatch, fabs(ldv[k] - dv[k]));
+		if (!(mismatch <= t->residual_limit))
+			return -1;
+	}
+	memcpy(t->und_th, th, sizeof(th));
+	t->und_valid = true;
+	hist_push(t, &ps);
+
+	hist_smooth(t, q);
+	if (assembly_inverse(&t->model, q[0], q[1], q[2], ldv, NULL)) {
+		/* the fit overshot a toggle: bisect back towards the sample */
+		double lo = 0.0, hi = 1.0;
+
+		qs[0] = ps.boom_angle;
+		qs[1] = ps.stick_angle;
+		qs[2] = ps.bucket_angle;
+		for (int it = 0; it < 40; it++) {
+			double mid = 0.5 * (lo + hi), qm[3];
+
+			for (int c = 0; c < 3; c++)
+				qm[c] = qs[c] + mid * linkage_wrap(q[c] - qs[c]);
+			if (assembly_inverse(&t->model, qm[0], qm[1], qm[2], ldv, NULL))
+				hi = mid;
+			else
+				lo = mid;
+		}
+		for (int c = 0; c < 3; c++)
+			q[c] = qs[c] + lo * linkage_wrap(q[c] - qs[c]);
+	}
+	linkage_pose_from_angles(&t->model, q, pose);
+	return 0;
+}
+
 void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], struct bkd_estimate *out)
 {
 	struct bkd_pose pose;
@@ -435,7 +550,21 @@ void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], str
 	if (t->singular)
 		out->flags |= BKD_EST_SINGULAR;
 	linkage_pose(&t->model, &t->ref, t->th, &pose);
-	if (out->deformation > 0.0)
-		out->flags |= BKD_EST_DISTORTED;
+	if (out->deformation > 0.0) {
+		struct bkd_pose und;
+
+		if (t->output != BKD_OUTPUT_UNDISTORTED) {
+			out->flags |= BKD_EST_DISTORTED;
+		} else if (undistort(t, length, &und) == 0) {
+			pose = und;
+		} else {
+			out->flags |= BKD_EST_DISTORTED | BKD_EST_UNRESOLVED;
+		}
+	} else if (t->output == BKD_OUTPUT_UNDISTORTED) {
+		/* the reference is the true geometry: its pose is the
+		 * per-sample solution the smoother needs as history */
+		hist_push(t, &pose);
+		t->und_valid = false;
+	}
 	emit(t, &pose, out);
 }

@@ -126,9 +126,28 @@ void linkage_dsigma(const struct bkd_params *p, const double th[BKD_NTH],
 		    double ds_dth[BKD_NTH], double ds_ddv[BKD_NDV],
 		    double ds_ddc[BKD_NDC], double ds_dphi[BKD_NPHI]);
 
+/*
+ * The total derivative (the paper's dagger) of sigma for parameters that
+ * move while theta_v follows C = 0:
+ *   dsigma+/dp = dsigma/dp - (dC/dp)^T w,  w = J^-T dsigma/dtheta_v.
+ * Inputs: w and the partials from linkage_dsigma(). Any output may be
+ * NULL (not computed). The tracker calls this; tests check it against
+ * finite differences of sigma along the constraint manifold.
+ */
+void linkage_dsigma_total(const struct bkd_params *p, const double th[BKD_NTH],
+			  const double w[BKD_NC], const double ds_ddv[BKD_NDV],
+			  const double ds_ddc[BKD_NDC], const double ds_dphi[BKD_NPHI],
+			  double t_dv[BKD_NDV], double t_dc[BKD_NDC],
+			  double t_phi[BKD_NPHI]);
+
 /* Boom, stick, bucket angles and the tooth tip of the state (p, th). */
 void linkage_pose(const struct bkd_linkage *m, const struct bkd_params *p,
 		  const double th[BKD_NTH], struct bkd_pose *out);
+
+/* The tooth tip of machine m at boom, stick and bucket angles q (the
+ * nominal d8, d13 and tip offset), filling out. */
+void linkage_pose_from_angles(const struct bkd_linkage *m, const double q[3],
+			      struct bkd_pose *out);
 
 /* Closure signs of the state (p, th), as in struct bkd_linkage.sign. */
 void linkage_closure(const struct bkd_params *p, const double th[BKD_NTH],

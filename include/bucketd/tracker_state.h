@@ -16,8 +16,8 @@
  * optimum and refuses if it is larger. */
 #define BKD_TRACKER_LWORK 1024
 
-/* Samples of history the undistorted stage keeps. */
-#define BKD_TRACKER_HIST 8
+/* Most samples of history the undistorted stage keeps. */
+#define BKD_TRACKER_HIST 32
 
 struct bkd_tracker {
 	/* settings, copied from the config */
@@ -47,9 +47,17 @@ struct bkd_tracker {
 	bool have_last;
 	struct bkd_pose last;
 
-	/* undistorted output stage: last solution on the true geometry */
+	/*
+	 * undistorted output stage: the last per-sample solution on the true
+	 * geometry, and a ring of the latest per-sample (boom, stick, bucket)
+	 * angles, newest at hist_head - 1
+	 */
 	bool und_valid;
 	double und_th[BKD_NTH];
+	int hist_window;           /* samples the smoother fits, <= BKD_TRACKER_HIST */
+	int hist_n;                /* samples in the ring */
+	int hist_head;             /* next slot */
+	double hist_q[BKD_TRACKER_HIST][3];
 
 	/* LAPACK workspaces, sized in tracker_init() */
 	int lwork;
