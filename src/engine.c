@@ -22,6 +22,11 @@
  * cylinder look fast when two samples arrive close together. */
 #define SPEED_ALLOWANCE_M 0.001
 
+/* Half a step of the Stroke signal (0.01 mm): a sensor at exactly full
+ * stroke decodes to a hair above it in binary floating point and must
+ * not be refused for that. */
+#define STROKE_TOLERANCE_M 0.000005
+
 /* Highest tick rate the grid arithmetic below is sized for. */
 #define RATE_HZ_MAX 100000.0
 
@@ -165,7 +170,7 @@ static void on_cylinder(struct bkd_engine *e, int c, const struct bkd_stamped_fr
 		return;
 	}
 	stroke = d.u.cylinder.stroke;
-	if (stroke < 0.0 || stroke > e->cfg.stroke[c]) {
+	if (stroke < 0.0 || stroke > e->cfg.stroke[c] + STROKE_TOLERANCE_M) {
 		e->counters.out_of_range++;
 		return;
 	}

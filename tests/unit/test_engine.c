@@ -1,0 +1,724 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * test_engine.c - the step code: tick grid, rejection rules and their
+ * counters, staleness, invalidity and recovery, decimation and rolling
+ * counters by tick index, filters, the 3-D tip and determinism.
+ *
+ * The engine is driven the way replay drives it (docs/architecture.md):
+ * before a frame stamped t, every tick with tick time < t runs.
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "bucketd/engine.h"
+#include "bucketd/frames.h"
+
+#define T0 1700000000000000ull /* a tick time at 200 Hz */
+#define MS 1000ull
+
+/* Frames the engine produced, with the tick that produced them. */
+#define CAP_MAX 8192
+struct capture {
+	size_t n;
+	uint64_t k[CAP_MAX];
+	struct bkd_frame f[CAP_MAX];
+};
+
+struct rig {
+	struct bkd_config cfg;
+	struct bkd_engine e;
+	uint64_t k;               /* next tick to run */
+	double pin_stroke[BKD_CYL_COUNT]; /* strokes at the configured pin pose */
+	struct capture cap;
+};
+
+static double dist(const double a[2], const double b[2])
+{
+	return hypot(a[0] - b[0], a[1] - b[1]);
+}
+
+static void rig_init_cfg(struct rig *r, uint64_t t_start)
+{
+	char err[BKD_ERR_MAX];
+
+	if (engine_init(&r->e, &r->cfg, err, sizeof(err)) != 0)
+		fail_msg("engine_init: %s", err);
+	r->k = engine_tick_index_at_or_after(&r->e, t_start);
+	r->pin_stroke[BKD_CYL_BOOM] = dist(r->cfg.pin[BKD_PIN_C], r->cfg.pin[BKD_PIN_E]) - r->cfg.retracted[BKD_CYL_BOOM];
+	r->pin_stroke[BKD_CYL_STICK] = dist(r->cfg.pin[BKD_PIN_D], r->cfg.pin[BKD_PIN_J]) - r->cfg.retracted[BKD_CYL_STICK];
+	r->pin_stroke[BKD_CYL_BUCKET] = dist(r->cfg.pin[BKD_PIN_H], r->cfg.pin[BKD_PIN_L]) - r->cfg.retracted[BKD_CYL_BUCKET];
+	r->cap.n = 0;
+}
+
+static struct rig *rig_new(void)
+{
+	struct rig *r = calloc(1, sizeof(*r));
+
+	assert_non_null(r);
+	config_defaults(&r->cfg);
+	return r;
+}
+
+/* Run every tick with tick time < t (replay's rule), capturing outputs. */
+static void run_before(struct rig *r, uint64_t t)
+{
+	while (engine_tick_time(&r->e, r->k) < t) {
+		struct bkd_frame out[BKD_ENGINE_MAX_OUT];
+		size_t n = engine_on_tick(&r->e, r->k, out);
+
+		assert_true(n <= BKD_ENGINE_MAX_OUT);
+		for (size_t i = 0; i < n; i++) {
+			assert_true(r->cap.n < CAP_MAX);
+			r->cap.k[r->cap.n] = r->k;
+			r->cap.f[r->cap.n++] = out[i];
+		}
+		r->k++;
+	}
+}
+
+static void feed_frame(struct rig *r, uint64_t t, const struct bkd_frame *f)
+{
+	struct bkd_stamped_frame sf = { t, *f };
+
+	run_before(r, t);
+	engine_on_frame(&r->e, &sf);
+}
+
+static void feed(struct rig *r, int cyl, uint64_t t, double stroke, uint8_t status)
+{
+	struct bkd_cylinder_msg v = { stroke, status };
+	struct bkd_frame f;
+
+	frames_encode_cylinder(frames_cylinder_msg((enum bkd_cyl)cyl), &v, &f);
+	feed_frame(r, t, &f);
+}
+
+/* All three cylinders at the pin pose, every 5 ms from t0 to t1 (both
+ * included), 1 ms after each tick; cylinders whose bit is in skip send
+ * nothing. */
+static void feed_steady(struct rig *r, uint64_t t0, uint64_t t1, unsigned skip)
+{
+	for (uint64_t t = t0; t <= t1; t += 5 * MS) {
+		for (int c = 0; c < BKD_CYL_COUNT; c++) {
+			if (!(skip & (1u << c)))
+				feed(r, c, t, r->pin_stroke[c], 0);
+		}
+	}
+}
+
+static size_t count_msg(const struct capture *c, enum bkd_msg m)
+{
+	size_t n = 0;
+
+	for (size_t i = 0; i < c->n; i++)
+		n += frames_lookup(c->f[i].id, c->f[i].extended) == m;
+	return n;
+}
+
+/* The last frame of message m produced at tick k or before; fails if none. */
+static struct bkd_decoded last_msg(const struct capture *c, enum bkd_msg m, uint64_t *k)
+{
+	char err[128];
+	struct bkd_decoded d;
+
+	for (size_t i = c->n; i-- > 0;) {
+		if (frames_lookup(c->f[i].id, c->f[i].extended) != m)
+			continue;
+		if (frames_decode(&c->f[i], &d, err, sizeof(err)) != 0)
+			fail_msg("engine produced an undecodable %s: %s", frames_name(m), err);
+		if (k)
+			*k = c->k[i];
+		return d;
+	}
+	fail_msg("no %s produced", frames_name(m));
+	return d;
+}
+
+/* ------------------------------------------------------------ init */
+
+static void test_init_refuses_bad_rates(void **state)
+{
+	struct rig *r = rig_new();
+	char err[BKD_ERR_MAX];
+
+	(void)state;
+	r->cfg.output_rate_hz = 30.0; /* 200 / 30 is not whole */
+	assert_int_equal(engine_init(&r->e, &r->cfg, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "output_rate_hz"));
+	config_defaults(&r->cfg);
+	r->cfg.status_rate_hz = 0.0;
+	assert_int_equal(engine_init(&r->e, &r->cfg, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "status_rate_hz"));
+	config_defaults(&r->cfg);
+	r->cfg.rate_hz = -1.0;
+	assert_int_equal(engine_init(&r->e, &r->cfg, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "rate_hz"));
+	config_defaults(&r->cfg);
+	r->cfg.max_speed_mps = 0.0;
+	assert_int_equal(engine_init(&r->e, &r->cfg, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "max_speed_mps"));
+	config_defaults(&r->cfg);
+	assert_int_equal(engine_init(&r->e, &r->cfg, err, sizeof(err)), 0);
+	free(r);
+}
+
+static void test_filters(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_filter fl[8];
+	const uint32_t want[] = { 0x18FF1081, 0x18FF1182, 0x18FF1283, 0x18FF1384 };
+	size_t n;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	n = engine_filters(&r->e, fl, 8);
+	assert_int_equal(n, 4);
+	for (size_t i = 0; i < n; i++) {
+		assert_int_equal(fl[i].id, want[i]);
+		assert_int_equal(fl[i].mask, 0x1FFFFFFF);
+		assert_true(fl[i].extended);
+	}
+	assert_int_equal(engine_filters(&r->e, fl, 2), 2);
+	assert_int_equal(engine_filters(&r->e, fl, 0), 0);
+	free(r);
+}
+
+/* ------------------------------------------------------------ tick grid */
+
+static void test_tick_grid(void **state)
+{
+	struct rig *r = rig_new();
+	uint64_t k;
+
+	(void)state;
+	rig_init_cfg(r, 0);
+	assert_true(engine_tick_time(&r->e, 0) == 0);
+	assert_true(engine_tick_time(&r->e, 3) == 15000);
+	/* far from the epoch, where a double of k * 1e6 would lose microseconds */
+	k = T0 / 5000;
+	assert_true(engine_tick_time(&r->e, k) == T0);
+	assert_true(engine_tick_time(&r->e, k + 1) == T0 + 5000);
+	assert_true(engine_tick_index_at_or_after(&r->e, T0) == k);
+	assert_true(engine_tick_index_at_or_after(&r->e, T0 + 1) == k + 1);
+	assert_true(engine_tick_index_at_or_after(&r->e, T0 - 1) == k);
+	assert_true(engine_tick_index_at_or_after(&r->e, 0) == 0);
+
+	/* a rate that does not divide a second: floor(k * 1e6 / rate) */
+	r->cfg.rate_hz = 300.0;
+	r->cfg.output_rate_hz = 100.0;
+	r->cfg.status_rate_hz = 30.0;
+	rig_init_cfg(r, 0);
+	assert_true(engine_tick_time(&r->e, 1) == 3333);
+	assert_true(engine_tick_time(&r->e, 2) == 6666);
+	assert_true(engine_tick_time(&r->e, 3) == 10000);
+	for (uint64_t t = T0; t < T0 + 20000; t += 777) {
+		k = engine_tick_index_at_or_after(&r->e, t);
+		assert_true(engine_tick_time(&r->e, k) >= t);
+		assert_true(k == 0 || engine_tick_time(&r->e, k - 1) < t);
+	}
+	free(r);
+}
+
+/* ------------------------------------------------------------ outputs */
+
+static void test_before_all_seen_only_status(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_decoded d;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	run_before(r, T0 + 100 * MS);
+	/* nothing seen: status (and counters) at 20 Hz only */
+	assert_int_equal(count_msg(&r->cap, BKD_MSG_BUCKET_ANGLES), 0);
+	assert_int_equal(count_msg(&r->cap, BKD_MSG_TRACKER_STATUS), 2);
+	d = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
+	assert_false(d.u.status.valid);
+	assert_int_equal(d.u.status.stale_sensors, 7);
+
+	/* boom and stick but never the bucket: still only status */
+	feed_steady(r, T0 + 101 * MS, T0 + 300 * MS, BKD_STALE_BIT(BKD_CYL_BUCKET));
+	run_before(r, T0 + 301 * MS);
+	assert_int_equal(count_msg(&r->cap, BKD_MSG_BUCKET_ANGLES), 0);
+	assert_int_equal(count_msg(&r->cap, BKD_MSG_BUCKET_TIP), 0);
+	d = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
+	assert_false(d.u.status.valid);
+	assert_int_equal(d.u.status.stale_sensors, BKD_STALE_BIT(BKD_CYL_BUCKET));
+	assert_int_equal(r->cap.n, count_msg(&r->cap, BKD_MSG_TRACKER_STATUS) * 2);
+	free(r);
+}
+
+static void test_valid_at_pin_pose(void **state)
+{
+	struct rig *r = rig_new();
+	const double *t = r->cfg.pin[BKD_PIN_T];
+	struct bkd_decoded a, tip, st;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 101 * MS, 0);
+	run_before(r, T0 + 102 * MS);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
+	tip = last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL);
+	st = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
+	assert_true(a.u.angles.bits.valid);
+	assert_false(a.u.angles.bits.stale);
+	assert_true(tip.u.tip.bits.valid);
+	assert_true(st.u.status.valid);
+	assert_int_equal(st.u.status.stale_sensors, 0);
+	/* the pins are a valid pose: the tracker must land on them */
+	assert_true(fabs(tip.u.tip.x - t[0]) < 2e-3);
+	assert_true(fabs(tip.u.tip.y - t[1]) < 2e-3);
+	assert_true(fabs(a.u.angles.boom - atan2(r->cfg.pin[BKD_PIN_I][1], r->cfg.pin[BKD_PIN_I][0])) < 1e-3);
+	assert_true(st.u.status.sigma > 0.1);
+	/* no swing sensor, no 3-D tip */
+	assert_int_equal(count_msg(&r->cap, BKD_MSG_BUCKET_TIP_3D), 0);
+	assert_true(engine_counters(&r->e)->reseeds >= 1);
+	assert_true(engine_last_estimate(&r->e)->flags & BKD_EST_VALID);
+	free(r);
+}
+
+static void test_decimation_and_counters_by_tick(void **state)
+{
+	struct rig *r = rig_new();
+	size_t angles = 0, status = 0;
+
+	(void)state;
+	r->cfg.output_rate_hz = 100.0;
+	r->cfg.status_rate_hz = 20.0;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 400 * MS, 0);
+	run_before(r, T0 + 401 * MS);
+	for (size_t i = 0; i < r->cap.n; i++) {
+		enum bkd_msg m = frames_lookup(r->cap.f[i].id, true);
+		struct bkd_decoded d;
+		unsigned counter;
+
+		assert_int_equal(frames_decode(&r->cap.f[i], &d, NULL, 0), 0);
+		switch (m) {
+		case BKD_MSG_BUCKET_ANGLES: counter = d.u.angles.bits.counter; angles++;
+			assert_int_equal(r->cap.k[i] % 2, 0); break;
+		case BKD_MSG_BUCKET_TIP: counter = d.u.tip.bits.counter;
+			assert_int_equal(r->cap.k[i] % 2, 0); break;
+		case BKD_MSG_TRACKER_STATUS: counter = d.u.status.counter; status++;
+			assert_int_equal(r->cap.k[i] % 10, 0); break;
+		case BKD_MSG_TRACKER_COUNTERS: counter = d.u.counters.counter;
+			assert_int_equal(r->cap.k[i] % 10, 0); break;
+		default: fail_msg("unexpected %s", frames_name(m)); return;
+		}
+		/* the rolling counter is the tick index, not a frame count */
+		assert_int_equal(counter, r->cap.k[i] & 0x0F);
+		assert_int_equal(r->cap.f[i].id & 0xFF, 0xB0);
+	}
+	/* ticks T0+5ms .. T0+400ms: 80 ticks, angles on the 40 even ones
+	 * (the first tick, at T0, came before any frame) */
+	assert_int_equal(angles, 40);
+	assert_int_equal(status, 9); /* ticks 0, 10, ..., 80 */
+	assert_int_equal(engine_counters(&r->e)->frames_out, r->cap.n);
+	free(r);
+}
+
+static void test_source_address(void **state)
+{
+	struct rig *r = rig_new();
+
+	(void)state;
+	r->cfg.source_address = 0x2A;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 50 * MS, 0);
+	run_before(r, T0 + 51 * MS);
+	assert_true(r->cap.n > 0);
+	for (size_t i = 0; i < r->cap.n; i++)
+		assert_int_equal(r->cap.f[i].id & 0xFF, 0x2A);
+	free(r);
+}
+
+/* ------------------------------------------------------------ rejection */
+
+static void test_rejection_rules(void **state)
+{
+	struct rig *r = rig_new();
+	const struct bkd_counters *c;
+	struct bkd_frame f;
+	struct bkd_cylinder_msg v = { 1.0, 0 };
+	struct bkd_decoded st, cm;
+	uint64_t t = T0 + 1 * MS;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	c = engine_counters(&r->e);
+
+	feed(r, BKD_CYL_BOOM, t, 1.0, 0);
+	assert_int_equal(c->frames_in, 1);
+
+	/* wrong DLC */
+	frames_encode_cylinder(BKD_MSG_BOOM_CYLINDER, &v, &f);
+	f.len = 7;
+	feed_frame(r, t + 1, &f);
+	assert_int_equal(c->bad_dlc, 1);
+
+	/* SensorStatus != 0 */
+	feed(r, BKD_CYL_BOOM, t + 2, 1.0, 3);
+	assert_int_equal(c->sensor_fault, 1);
+
+	/* outside 0..stroke (boom stroke 2.5 m) */
+	feed(r, BKD_CYL_BOOM, t + 3, 2.5001, 0);
+	assert_int_equal(c->out_of_range, 1);
+	feed(r, BKD_CYL_BOOM, t + 4, 2.5, 0); /* the end itself is in */
+	assert_int_equal(c->out_of_range, 1);
+	assert_int_equal(c->too_fast, 1); /* ... but 1.5 m in 4 us is too fast */
+
+	/* too fast: 1 m/s over 5 ms is 5 mm, plus the 1 mm allowance */
+	feed(r, BKD_CYL_BOOM, t + 5 * MS, 1.0065, 0);
+	assert_int_equal(c->too_fast, 2);
+	feed(r, BKD_CYL_BOOM, t + 5 * MS, 1.0055, 0);
+	assert_int_equal(c->too_fast, 2);
+	assert_int_equal(c->frames_in, 2);
+	/* measured from the last ACCEPTED sample (1.0055 at t + 5 ms) */
+	feed(r, BKD_CYL_BOOM, t + 10 * MS, 1.0055 + 0.0059, 0);
+	assert_int_equal(c->too_fast, 2);
+	assert_int_equal(c->frames_in, 3);
+
+	/* a stale sensor takes the next in-range sample whatever the jump,
+	 * or one glitch during a dropout would lock it out for good */
+	feed(r, BKD_CYL_BOOM, t + 200 * MS, 2.0, 0);
+	assert_int_equal(c->too_fast, 2);
+	assert_int_equal(c->frames_in, 4);
+
+	/* unknown ids: standard, another source address, a remote request */
+	f = (struct bkd_frame){ .id = 0x123, .len = 8 };
+	feed_frame(r, t + 201 * MS, &f);
+	frames_encode_cylinder(BKD_MSG_BOOM_CYLINDER, &v, &f);
+	f.id = 0x18FF1080;
+	feed_frame(r, t + 201 * MS, &f);
+	frames_encode_cylinder(BKD_MSG_BOOM_CYLINDER, &v, &f);
+	f.rtr = true;
+	feed_frame(r, t + 201 * MS, &f);
+	assert_int_equal(c->unknown_id, 3);
+
+	/* error frames */
+	f = (struct bkd_frame){ .id = 0x04, .error = true, .len = 8 };
+	feed_frame(r, t + 202 * MS, &f);
+	assert_int_equal(c->error_frames, 1);
+
+	/* swing: bad DLC and faults are counted as for the cylinders */
+	{
+		struct bkd_swing_msg s = { 0.5, 1 };
+
+		frames_encode_swing(&s, &f);
+		feed_frame(r, t + 203 * MS, &f);
+		assert_int_equal(c->sensor_fault, 2);
+		f.len = 2;
+		feed_frame(r, t + 203 * MS, &f);
+		assert_int_equal(c->bad_dlc, 2);
+	}
+	assert_int_equal(c->frames_in, 4);
+
+	/* the counts on the bus */
+	run_before(r, t + 300 * MS);
+	st = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
+	cm = last_msg(&r->cap, BKD_MSG_TRACKER_COUNTERS, NULL);
+	assert_int_equal(st.u.status.rejected, 2 + 2 + 1 + 2);
+	assert_int_equal(cm.u.counters.bad_dlc, 2);
+	assert_int_equal(cm.u.counters.sensor_fault, 2);
+	assert_int_equal(cm.u.counters.out_of_range, 1);
+	assert_int_equal(cm.u.counters.too_fast, 2);
+	assert_int_equal(cm.u.counters.unknown_id, 3);
+	assert_int_equal(cm.u.counters.error_frames, 1);
+	free(r);
+}
+
+/* ------------------------------------------------------------ staleness */
+
+static void check_finite_frames(const struct capture *cap)
+{
+	for (size_t i = 0; i < cap->n; i++) {
+		struct bkd_decoded d;
+		const double *v;
+		size_t nv;
+
+		assert_int_equal(frames_decode(&cap->f[i], &d, NULL, 0), 0);
+		switch (d.msg) {
+		case BKD_MSG_BUCKET_ANGLES: v = &d.u.angles.boom; nv = 3;
+			assert_false(d.u.angles.bits.saturated); break;
+		case BKD_MSG_BUCKET_TIP: v = &d.u.tip.x; nv = 2;
+			assert_false(d.u.tip.bits.saturated); break;
+		case BKD_MSG_BUCKET_TIP_3D: v = &d.u.tip3d.x; nv = 3; break;
+		case BKD_MSG_TRACKER_STATUS: v = &d.u.status.sigma; nv = 3; break;
+		default: continue;
+		}
+		for (size_t j = 0; j < nv; j++)
+			assert_true(isfinite(v[j]));
+	}
+}
+
+static void test_stale_invalid_recover(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_decoded a, tip, st;
+	uint64_t k, reseeds;
+	const unsigned bucket = BKD_STALE_BIT(BKD_CYL_BUCKET);
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 101 * MS, 0);
+	reseeds = engine_counters(&r->e)->reseeds;
+
+	/* the bucket sensor goes quiet after T0 + 101 ms; 40 ms later it is
+	 * not stale yet (stale_after 50 ms) */
+	feed_steady(r, T0 + 106 * MS, T0 + 141 * MS, bucket);
+	run_before(r, T0 + 142 * MS);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
+	assert_false(a.u.angles.bits.stale);
+	assert_true(a.u.angles.bits.valid);
+
+	/* 100 ms of silence: stale, held, still valid */
+	feed_steady(r, T0 + 146 * MS, T0 + 201 * MS, bucket);
+	run_before(r, T0 + 202 * MS);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
+	tip = last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL);
+	st = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
+	assert_true(a.u.angles.bits.stale);
+	assert_true(a.u.angles.bits.valid);
+	assert_true(tip.u.tip.bits.stale);
+	assert_true(fabs(tip.u.tip.x - r->cfg.pin[BKD_PIN_T][0]) < 2e-3);
+	assert_int_equal(st.u.status.stale_sensors, bucket);
+	assert_true(st.u.status.valid);
+
+	/* stale for longer than invalid_after (250 ms): invalid, zero */
+	feed_steady(r, T0 + 206 * MS, T0 + 500 * MS, bucket);
+	run_before(r, T0 + 501 * MS);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, &k);
+	tip = last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL);
+	st = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
+	assert_false(a.u.angles.bits.valid);
+	assert_true(a.u.angles.bits.stale);
+	assert_true(a.u.angles.boom == 0.0 && a.u.angles.stick == 0.0 && a.u.angles.bucket == 0.0);
+	assert_false(tip.u.tip.bits.valid);
+	assert_true(tip.u.tip.x == 0.0 && tip.u.tip.y == 0.0);
+	assert_false(st.u.status.valid);
+	assert_int_equal(st.u.status.stale_sensors, bucket);
+	assert_false(engine_last_estimate(&r->e)->flags & BKD_EST_VALID);
+	/* the boundary: valid while the age is at most stale + invalid */
+	{
+		bool seen_valid_late = false;
+
+		for (size_t i = 0; i < r->cap.n; i++) {
+			struct bkd_decoded d;
+			uint64_t tt = engine_tick_time(&r->e, r->cap.k[i]);
+
+			if (frames_lookup(r->cap.f[i].id, true) != BKD_MSG_BUCKET_ANGLES)
+				continue;
+			frames_decode(&r->cap.f[i], &d, NULL, 0);
+			if (tt > T0 + 101 * MS + 300 * MS)
+				assert_false(d.u.angles.bits.valid);
+			else if (tt >= T0 + 101 * MS && tt <= T0 + 101 * MS + 300 * MS)
+				seen_valid_late |= d.u.angles.bits.valid && tt > T0 + 380 * MS;
+		}
+		assert_true(seen_valid_late);
+	}
+	check_finite_frames(&r->cap);
+
+	/* the sensor returns: valid again by itself, from a fresh seed */
+	feed_steady(r, T0 + 506 * MS, T0 + 600 * MS, 0);
+	run_before(r, T0 + 601 * MS);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
+	st = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
+	assert_true(a.u.angles.bits.valid);
+	assert_false(a.u.angles.bits.stale);
+	assert_int_equal(st.u.status.stale_sensors, 0);
+	assert_true(engine_counters(&r->e)->reseeds > reseeds);
+	tip = last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL);
+	assert_true(fabs(tip.u.tip.x - r->cfg.pin[BKD_PIN_T][0]) < 2e-3);
+	check_finite_frames(&r->cap);
+	free(r);
+}
+
+/* Samples that cannot assemble: the tracker says so, the outputs go
+ * invalid and carry no NaN. */
+static void test_unassemblable_gives_invalid_not_nan(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_decoded a;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	for (uint64_t t = T0 + 1 * MS; t < T0 + 200 * MS; t += 5 * MS) {
+		feed(r, BKD_CYL_BOOM, t, 0.0, 0);
+		feed(r, BKD_CYL_STICK, t, r->cfg.stroke[BKD_CYL_STICK], 0);
+		feed(r, BKD_CYL_BUCKET, t, 0.0, 0);
+	}
+	run_before(r, T0 + 201 * MS);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
+	check_finite_frames(&r->cap);
+	if (!a.u.angles.bits.valid)
+		assert_true(a.u.angles.boom == 0.0 && a.u.angles.stick == 0.0);
+	free(r);
+}
+
+/* ------------------------------------------------------------ swing */
+
+static void test_swing_3d(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_decoded t2, t3;
+	struct bkd_frame f;
+	const double psi = 0.7;
+	double rad;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	for (uint64_t t = T0 + 1 * MS; t <= T0 + 101 * MS; t += 5 * MS) {
+		struct bkd_swing_msg s = { psi, 0 };
+
+		for (int c = 0; c < BKD_CYL_COUNT; c++)
+			feed(r, c, t, r->pin_stroke[c], 0);
+		frames_encode_swing(&s, &f);
+		feed_frame(r, t, &f);
+	}
+	run_before(r, T0 + 102 * MS);
+	assert_true(count_msg(&r->cap, BKD_MSG_BUCKET_TIP_3D) > 0);
+	assert_int_equal(count_msg(&r->cap, BKD_MSG_BUCKET_TIP_3D), count_msg(&r->cap, BKD_MSG_BUCKET_TIP));
+	t2 = last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL);
+	t3 = last_msg(&r->cap, BKD_MSG_BUCKET_TIP_3D, NULL);
+	assert_true(t3.u.tip3d.bits.valid);
+	rad = r->cfg.boom_foot_ahead_of_swing + t2.u.tip.x;
+	assert_true(fabs(t3.u.tip3d.x - rad * cos(psi)) < 1.5e-3);
+	assert_true(fabs(t3.u.tip3d.y - rad * sin(psi)) < 1.5e-3);
+	assert_true(fabs(t3.u.tip3d.z - (r->cfg.boom_foot_height + t2.u.tip.y)) < 1.5e-3);
+
+	/* the swing sensor stops: no 3-D tip once its sample is stale */
+	r->cap.n = 0;
+	feed_steady(r, T0 + 106 * MS, T0 + 300 * MS, 0);
+	run_before(r, T0 + 301 * MS);
+	for (size_t i = 0; i < r->cap.n; i++) {
+		if (frames_lookup(r->cap.f[i].id, true) == BKD_MSG_BUCKET_TIP_3D)
+			assert_true(engine_tick_time(&r->e, r->cap.k[i]) <= T0 + 101 * MS + 50 * MS);
+	}
+	assert_true(last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL).u.tip.bits.valid);
+	free(r);
+}
+
+/* ------------------------------------------------------------ determinism */
+
+/* A scripted input with noise, a dropout, glitches and foreign frames. */
+static void scripted_run(struct rig *r, uint64_t t_start)
+{
+	uint64_t seed = 12345;
+
+	rig_init_cfg(r, t_start);
+	for (uint64_t t = T0 + 2 * MS; t < T0 + 1500 * MS; t += 5 * MS) {
+		for (int c = 0; c < BKD_CYL_COUNT; c++) {
+			double s = r->pin_stroke[c] + 0.2 * sin((double)(t - T0) * 1e-6 * (1.0 + c));
+			struct bkd_frame f;
+
+			seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+			s += ((double)(seed >> 40) / (double)(1ull << 24) - 0.5) * 4e-4;
+			if (c == BKD_CYL_STICK && t > T0 + 600 * MS && t < T0 + 1000 * MS)
+				continue; /* dropout past invalid_after */
+			if ((seed >> 20) % 97 == 0)
+				s += 0.3; /* glitch */
+			if (t < t_start)
+				continue;
+			feed(r, c, t + (uint64_t)c * 300, s, 0);
+			if ((seed >> 30) % 53 == 0) {
+				f = (struct bkd_frame){ .id = 0x0C000000u | (uint32_t)(seed & 0xFFFF), .extended = true, .len = 8 };
+				feed_frame(r, t + 1000, &f);
+			}
+		}
+	}
+	run_before(r, T0 + 1500 * MS);
+}
+
+static void test_determinism(void **state)
+{
+	struct rig *a = rig_new(), *b = rig_new();
+
+	(void)state;
+	scripted_run(a, T0);
+	scripted_run(b, T0);
+	assert_true(a->cap.n > 500);
+	assert_int_equal(a->cap.n, b->cap.n);
+	assert_memory_equal(a->cap.k, b->cap.k, a->cap.n * sizeof(a->cap.k[0]));
+	assert_memory_equal(a->cap.f, b->cap.f, a->cap.n * sizeof(a->cap.f[0]));
+	assert_true(memcmp(engine_counters(&a->e), engine_counters(&b->e), sizeof(struct bkd_counters)) == 0);
+	check_finite_frames(&a->cap);
+	/* the scripted dropout made it invalid at some point and it recovered */
+	{
+		bool invalid = false, valid_after = false;
+
+		for (size_t i = 0; i < a->cap.n; i++) {
+			struct bkd_decoded d;
+
+			if (frames_lookup(a->cap.f[i].id, true) != BKD_MSG_BUCKET_ANGLES)
+				continue;
+			frames_decode(&a->cap.f[i], &d, NULL, 0);
+			if (!d.u.angles.bits.valid && engine_tick_time(&a->e, a->cap.k[i]) > T0 + 600 * MS)
+				invalid = true;
+			if (invalid && d.u.angles.bits.valid)
+				valid_after = true;
+		}
+		assert_true(invalid);
+		assert_true(valid_after);
+	}
+	assert_true(engine_counters(&a->e)->too_fast > 0);
+	free(a);
+	free(b);
+}
+
+/* A run that starts later (the daemon restarted) produces, once it has
+ * recovered, frames at the same ticks with the same counters as one that
+ * ran all along: decimation and counters come from the tick index. */
+static void test_late_start_agrees(void **state)
+{
+	struct rig *a = rig_new(), *b = rig_new();
+	size_t ia = 0, ib = 0, compared = 0;
+	const uint64_t cut = T0 + 1200 * MS;
+
+	(void)state;
+	scripted_run(a, T0);
+	scripted_run(b, T0 + 1003 * MS);
+	for (; ia < a->cap.n && engine_tick_time(&a->e, a->cap.k[ia]) < cut; ia++)
+		;
+	for (; ib < b->cap.n && engine_tick_time(&b->e, b->cap.k[ib]) < cut; ib++)
+		;
+	for (; ia < a->cap.n && ib < b->cap.n; ia++, ib++) {
+		assert_true(a->cap.k[ia] == b->cap.k[ib]);
+		assert_int_equal(a->cap.f[ia].id, b->cap.f[ib].id);
+		/* the counter nibble of byte 7 */
+		assert_int_equal(a->cap.f[ia].data[7] >> 4, b->cap.f[ib].data[7] >> 4);
+		compared++;
+	}
+	assert_true(compared > 50);
+	free(a);
+	free(b);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_init_refuses_bad_rates),
+		cmocka_unit_test(test_filters),
+		cmocka_unit_test(test_tick_grid),
+		cmocka_unit_test(test_before_all_seen_only_status),
+		cmocka_unit_test(test_valid_at_pin_pose),
+		cmocka_unit_test(test_decimation_and_counters_by_tick),
+		cmocka_unit_test(test_source_address),
+		cmocka_unit_test(test_rejection_rules),
+		cmocka_unit_test(test_stale_invalid_recover),
+		cmocka_unit_test(test_unassemblable_gives_invalid_not_nan),
+		cmocka_unit_test(test_swing_3d),
+		cmocka_unit_test(test_determinism),
+		cmocka_unit_test(test_late_start_agrees),
+	};
+
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
