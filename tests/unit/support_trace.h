@@ -86,4 +86,16 @@ int trace_bucket_toggle(const struct bkd_linkage *m, double boom, double stick,
  * the strokes and away from the toggles. Returns the key count (<= max). */
 size_t trace_dig_cycle(const struct bkd_linkage *m, struct trace_key *k, size_t max);
 
+/*
+ * cmocka's assert_float_equal() compares floats; this compares doubles.
+ * For test files that include cmocka.h.
+ */
+#define assert_close(a, b, tol)                                                  \
+	do {                                                                     \
+		double a_ = (a), b_ = (b);                                       \
+		if (!(fabs(a_ - b_) <= (tol)))                                   \
+			fail_msg("%s = %.17g, %s = %.17g, |diff| %.3g > %g", #a, \
+				 a_, #b, b_, fabs(a_ - b_), (double)(tol));      \
+	} while (0)
+
 #endif

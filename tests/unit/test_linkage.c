@@ -1,0 +1,345 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * test_linkage.c - the linkage model: geometry from the pins, and every
+ * derivative (J, dC/ddv, dC/ddc, dC/dphi, dsigma/dp = u^T (dJ/dp) v and
+ * the total derivative dsigma+/dp) against central finite differences at
+ * poses spread over the strokes.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <cmocka.h>
+#include <lapacke.h>
+
+#include "bucketd/assembly.h"
+#include "bucketd/linkage.h"
+#include "support_trace.h"
+
+#define NPOSES 20
+#define FD_H 1e-6
+
+struct fixture {
+	struct bkd_config cfg;
+	struct bkd_linkage m;
+	struct bkd_params p[NPOSES];
+	double th[NPOSES][BKD_NTH];
+};
+
+static struct fixture fx;
+
+/* Poses at random stroke fractions of the reference machine (those that
+ * assemble), each with its exact theta. */
+static int setup(void **state)
+{
+	struct trace_rng r;
+	char err[BKD_ERR_MAX];
+	int n = 0;
+
+	(void)state;
+	config_defaults(&fx.cfg);
+	if (linkage_from_config(&fx.cfg, &fx.m, err, sizeof(err)))
+		return -1;
+	trace_rng_seed(&r, 7);
+	for (int tries = 0; n < NPOSES && tries < 10000; tries++) {
+		double dv[3];
+
+		for (int i = 0; i < 3; i++)
+			dv[i] = fx.m.dv_min[i] + trace_rng_uniform(&r) * (fx.m.dv_max[i] - fx.m.dv_min[i]);
+		if (assembly_solve(&fx.m, dv, fx.th[n]))
+			continue;
+		fx.p[n] = fx.m.nominal;
+		memcpy(fx.p[n].dv, dv, sizeof(dv));
+		n++;
+	}
+	return n == NPOSES ? 0 : -1;
+}
+
+/* Smallest singular value of J at (p, th), with its vectors. */
+static double sigma_of(const struct bkd_params *p, const double th[BKD_NTH],
+		       double u[BKD_NC], double v[BKD_NTH])
+{
+	double j[64], s[8], uu[64], vt[64], work[512];
+
+	linkage_jacobian(p, th, j);
+	assert_int_equal(LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, 'A', 'A', 8, 8, j, 8, s,
+					     uu, 8, vt, 8, work, 512), 0);
+	for (int i = 0; i < 8; i++) {
+		if (u)
+			u[i] = uu[i + 8 * 7];
+		if (v)
+			v[i] = vt[7 + 8 * i];
+	}
+	return s[7];
+}
+
+/* A pointer to parameter i of the kind: 0 theta, 1 dv, 2 dc, 3 phi. */
+static double *param(struct bkd_params *p, double th[BKD_NTH], int kind, int i)
+{
+	switch (kind) {
+	case 0: return &th[i];
+	case 1: return &p->dv[i];
+	case 2: return &p->dc[i];
+	default: return &p->phi[i];
+	}
+}
+
+static const int kind_count[4] = { BKD_NTH, BKD_NDV, BKD_NDC, BKD_NPHI };
+
+/* Every column of every dC/dx against central differences of C. */
+static void test_constraint_jacobians(void **state)
+{
+	double worst = 0.0;
+
+	(void)state;
+	for (int n = 0; n < NPOSES; n++) {
+		double an[4][BKD_NC * BKD_NDC];
+
+		linkage_jacobian(&fx.p[n], fx.th[n], an[0]);
+		linkage_dc_ddv(&fx.p[n], fx.th[n], an[1]);
+		linkage_dc_ddc(&fx.p[n], fx.th[n], an[2]);
+		linkage_dc_dphi(&fx.p[n], fx.th[n], an[3]);
+		for (int kind = 0; kind < 4; kind++) {
+			for (int i = 0; i < kind_count[kind]; i++) {
+				struct bkd_params p = fx.p[n];
+				double th[BKD_NTH], cp[BKD_NC], cm[BKD_NC], *x, x0;
+
+				memcpy(th, fx.th[n], sizeof(th));
+				x = param(&p, th, kind, i);
+				x0 = *x;
+				*x = x0 + FD_H;
+				linkage_constraints(&p, th, cp);
+				*x = x0 - FD_H;
+				linkage_constraints(&p, th, cm);
+				for (int r = 0; r < BKD_NC; r++) {
+					double fd = (cp[r] - cm[r]) / (2 * FD_H);
+					double e = fabs(fd - an[kind][r + BKD_NC * i]);
+
+					if (e > worst)
+						worst = e;
+					if (e > 1e-7)
+						fail_msg("pose %d kind %d param %d row %d: analytic %.9g, fd %.9g",
+							 n, kind, i, r, an[kind][r + BKD_NC * i], fd);
+				}
+			}
+		}
+	}
+	print_message("dC/dx vs finite differences: worst %.2e\n", worst);
+}
+
+/* dsigma/dp = u^T (dJ/dp) v against central differences of sigma. */
+static void test_dsigma_partial(void **state)
+{
+	double worst = 0.0;
+
+	(void)state;
+	for (int n = 0; n < NPOSES; n++) {
+		double u[8], v[8], an[4][BKD_NDC];
+
+		sigma_of(&fx.p[n], fx.th[n], u, v);
+		linkage_dsigma(&fx.p[n], fx.th[n], u, v, an[0], an[1], an[2], an[3]);
+		for (int kind = 0; kind < 4; kind++) {
+			for (int i = 0; i < kind_count[kind]; i++) {
+				struct bkd_params p = fx.p[n];
+				double th[BKD_NTH], sp, sm, fd, *x, x0, e;
+
+				memcpy(th, fx.th[n], sizeof(th));
+				x = param(&p, th, kind, i);
+				x0 = *x;
+				*x = x0 + FD_H;
+				sp = sigma_of(&p, th, NULL, NULL);
+				*x = x0 - FD_H;
+				sm = sigma_of(&p, th, NULL, NULL);
+				fd = (sp - sm) / (2 * FD_H);
+				e = fabs(fd - an[kind][i]);
+				if (e > worst)
+					worst = e;
+				if (e > 1e-6)
+					fail_msg("pose %d kind %d param %d: u'(dJ/dp)v %.9g, fd %.9g",
+						 n, kind, i, an[kind][i], fd);
+			}
+		}
+	}
+	print_message("dsigma/dp vs finite differences: worst %.2e\n", worst);
+}
+
+/* Newton on C(p, theta) = 0 from th, to rounding. */
+static void follow(const struct bkd_params *p, double th[BKD_NTH])
+{
+	for (int it = 0; it < 20; it++) {
+		double c[8], j[64];
+
+		linkage_constraints(p, th, c);
+		linkage_jacobian(p, th, j);
+		assert_int_equal(linkage_solve(j, c), 0);
+		for (int i = 0; i < 8; i++)
+			th[i] -= c[i];
+	}
+	assert_true(linkage_residual(p, th) < 1e-12);
+}
+
+/*
+ * The dagger: moving p while theta_v stays on C = 0. Finite differences
+ * of sigma after re-solving theta at p +- h.
+ */
+static void test_dsigma_total(void **state)
+{
+	double worst = 0.0;
+
+	(void)state;
+	for (int n = 0; n < NPOSES; n++) {
+		double u[8], v[8], w[8], j[64], jt[64], ds[4][BKD_NDC], tot[4][BKD_NDC];
+
+		sigma_of(&fx.p[n], fx.th[n], u, v);
+		linkage_dsigma(&fx.p[n], fx.th[n], u, v, ds[0], ds[1], ds[2], ds[3]);
+		linkage_jacobian(&fx.p[n], fx.th[n], j);
+		for (int r = 0; r < 8; r++)
+			for (int c = 0; c < 8; c++)
+				jt[c + 8 * r] = j[r + 8 * c];
+		memcpy(w, ds[0], sizeof(w));
+		assert_int_equal(linkage_solve(jt, w), 0);
+		linkage_dsigma_total(&fx.p[n], fx.th[n], w, ds[1], ds[2], ds[3],
+				     tot[1], tot[2], tot[3]);
+		for (int kind = 1; kind < 4; kind++) {
+			for (int i = 0; i < kind_count[kind]; i++) {
+				struct bkd_params pp = fx.p[n], pm = fx.p[n];
+				double thp[8], thm[8], fd, e;
+
+				memcpy(thp, fx.th[n], sizeof(thp));
+				memcpy(thm, fx.th[n], sizeof(thm));
+				*param(&pp, thp, kind, i) += FD_H;
+				*param(&pm, thm, kind, i) -= FD_H;
+				follow(&pp, thp);
+				follow(&pm, thm);
+				fd = (sigma_of(&pp, thp, NULL, NULL) - sigma_of(&pm, thm, NULL, NULL)) /
+				     (2 * FD_H);
+				e = fabs(fd - tot[kind][i]);
+				if (e > worst)
+					worst = e;
+				if (e > 1e-5)
+					fail_msg("pose %d kind %d param %d: dsigma+ %.9g, fd %.9g",
+						 n, kind, i, tot[kind][i], fd);
+			}
+		}
+	}
+	print_message("dsigma+/dp vs finite differences: worst %.2e\n", worst);
+}
+
+/* The model reproduces the pins: the pin pose closes, its outputs are the
+ * pins' own directions and t, and the closure signs are non-zero. */
+static void test_geometry_from_pins(void **state)
+{
+	const double (*pin)[2] = (const double (*)[2])fx.cfg.pin;
+	struct bkd_pose pose;
+
+	(void)state;
+	assert_true(linkage_residual(&fx.m.nominal, fx.m.theta_pin) < 1e-12);
+	linkage_pose(&fx.m, &fx.m.nominal, fx.m.theta_pin, &pose);
+	assert_close(pose.boom_angle, atan2(pin[BKD_PIN_I][1] - pin[BKD_PIN_A][1],
+						  pin[BKD_PIN_I][0] - pin[BKD_PIN_A][0]), 1e-12);
+	assert_close(pose.stick_angle, atan2(pin[BKD_PIN_K][1] - pin[BKD_PIN_I][1],
+						   pin[BKD_PIN_K][0] - pin[BKD_PIN_I][0]), 1e-12);
+	assert_close(pose.bucket_angle, atan2(pin[BKD_PIN_T][1] - pin[BKD_PIN_K][1],
+						    pin[BKD_PIN_T][0] - pin[BKD_PIN_K][0]), 1e-12);
+	assert_close(pose.tip_x, pin[BKD_PIN_T][0] - pin[BKD_PIN_A][0], 1e-12);
+	assert_close(pose.tip_y, pin[BKD_PIN_T][1] - pin[BKD_PIN_A][1], 1e-12);
+	assert_close(fx.m.nominal.dv[BKD_CYL_BOOM],
+			   hypot(pin[BKD_PIN_E][0] - pin[BKD_PIN_C][0],
+				 pin[BKD_PIN_E][1] - pin[BKD_PIN_C][1]), 1e-12);
+	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+		assert_true(fx.m.sign[l] == 1 || fx.m.sign[l] == -1);
+	assert_close(fx.m.dv_max[BKD_CYL_STICK],
+			   fx.cfg.retracted[BKD_CYL_STICK] + fx.cfg.stroke[BKD_CYL_STICK], 1e-12);
+	/* the boom branch holds the pin pose and the whole boom stroke */
+	assert_true(fx.m.boom_th1_lo < fx.m.theta_pin[BKD_TH1]);
+	assert_true(fx.m.boom_th1_hi > fx.m.theta_pin[BKD_TH1]);
+	assert_true(fmin(fx.m.boom_d5_lo, fx.m.boom_d5_hi) < fx.m.dv_min[BKD_CYL_BOOM]);
+	assert_true(fmax(fx.m.boom_d5_lo, fx.m.boom_d5_hi) > fx.m.dv_max[BKD_CYL_BOOM]);
+}
+
+/* The pose of the closure is the one of the pins: mirror pin l through the
+ * line k-h and the model's bucket closure flips. */
+static void test_closure_from_pins(void **state)
+{
+	struct bkd_config c = fx.cfg;
+	struct bkd_linkage m2;
+	char err[BKD_ERR_MAX];
+	double kx = c.pin[BKD_PIN_K][0], ky = c.pin[BKD_PIN_K][1];
+	double dx = c.pin[BKD_PIN_H][0] - kx, dy = c.pin[BKD_PIN_H][1] - ky;
+	double lx = c.pin[BKD_PIN_L][0] - kx, ly = c.pin[BKD_PIN_L][1] - ky;
+	double d2 = dx * dx + dy * dy, s = (lx * dx + ly * dy) / d2;
+
+	(void)state;
+	c.pin[BKD_PIN_L][0] = kx + 2 * s * dx - lx;
+	c.pin[BKD_PIN_L][1] = ky + 2 * s * dy - ly;
+	assert_int_equal(linkage_from_config(&c, &m2, err, sizeof(err)), 0);
+	assert_int_equal(m2.sign[BKD_LOOP_BUCKET], -fx.m.sign[BKD_LOOP_BUCKET]);
+	assert_int_equal(m2.sign[BKD_LOOP_BOOM], fx.m.sign[BKD_LOOP_BOOM]);
+}
+
+static void test_bad_pins_refused(void **state)
+{
+	struct bkd_config c = fx.cfg;
+	struct bkd_linkage m2;
+	char err[BKD_ERR_MAX] = "";
+
+	(void)state;
+	c.pin[BKD_PIN_G][0] = c.pin[BKD_PIN_F][0];
+	c.pin[BKD_PIN_G][1] = c.pin[BKD_PIN_F][1];
+	assert_int_equal(linkage_from_config(&c, &m2, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "coincide"));
+
+	c = fx.cfg;
+	c.pin[BKD_PIN_T][0] = NAN;
+	assert_int_equal(linkage_from_config(&c, &m2, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "t"));
+
+	/* l on the line k-h: the bucket loop sits at its toggle */
+	c = fx.cfg;
+	c.pin[BKD_PIN_L][0] = 0.5 * (c.pin[BKD_PIN_K][0] + c.pin[BKD_PIN_H][0]);
+	c.pin[BKD_PIN_L][1] = 0.5 * (c.pin[BKD_PIN_K][1] + c.pin[BKD_PIN_H][1]);
+	assert_int_equal(linkage_from_config(&c, &m2, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "toggle"));
+
+	c = fx.cfg;
+	c.stroke[BKD_CYL_BUCKET] = -1.0;
+	assert_int_equal(linkage_from_config(&c, &m2, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "bucket"));
+}
+
+/* The numbering is the paper's: z1 rotates with theta1, z8 with theta1 +
+ * phi(8-1), and vector 12 follows eq. 2. */
+static void test_vectors(void **state)
+{
+	double d[16], a[16];
+
+	(void)state;
+	linkage_vectors(&fx.p[0], fx.th[0], d, a);
+	assert_close(a[0], fx.th[0][BKD_TH1], 1e-15);
+	assert_close(a[7], fx.th[0][BKD_TH1] + fx.p[0].phi[BKD_PHI8_1], 1e-15);
+	assert_close(d[4], fx.p[0].dv[BKD_CYL_BOOM], 1e-15);
+	assert_close(d[14], fx.p[0].dv[BKD_CYL_BUCKET], 1e-15);
+	/* loop 4 with vector 12 itself: 12 + 13 + 14 + 15 = 0 */
+	assert_close(d[11] * cos(a[11]) + d[12] * cos(a[12]) + d[13] * cos(a[13]) +
+			   d[14] * cos(a[14]), 0.0, 1e-10);
+	assert_close(d[11] * sin(a[11]) + d[12] * sin(a[12]) + d[13] * sin(a[13]) +
+			   d[14] * sin(a[14]), 0.0, 1e-10);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_geometry_from_pins),
+		cmocka_unit_test(test_closure_from_pins),
+		cmocka_unit_test(test_bad_pins_refused),
+		cmocka_unit_test(test_vectors),
+		cmocka_unit_test(test_constraint_jacobians),
+		cmocka_unit_test(test_dsigma_partial),
+		cmocka_unit_test(test_dsigma_total),
+	};
+
+	return cmocka_run_group_tests(tests, setup, NULL);
+}
