@@ -1,0 +1,271 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * bucketd-decode - show bucketd's CAN frames as readable lines, from a live
+ * interface or from a candump -l log: the C counterpart of
+ * `candump -L can0 | python3 -m cantools decode dbc/bucketd.dbc`, for a
+ * gateway without Python. See bucketd-decode(1).
+ *
+ *   (1700000000.123456) can0 18FF1081#A086010000000000 :: BoomCylinder(Stroke: 1.00000 m, SensorStatus: 0)
+ *
+ * Frames that are not bucketd's are shown raw, as the log line alone.
+ * The live socket only ever receives: this tool never sends on the bus.
+ */
+#define _DEFAULT_SOURCE /* SO_TIMESTAMP, struct timeval in cmsgs */
+#include <errno.h>
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <linux/can.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
+
+#include "bucketd/can_frame.h"
+#include "bucketd/canbus.h"
+#include "bucketd/candump.h"
+#include "bucketd/frames.h"
+
+#define PROG "bucketd-decode"
+
+static void usage(FILE *to)
+{
+	fprintf(to,
+		"usage: " PROG " [-o] [-n COUNT] -i IFACE\n"
+		"       " PROG " [-o] [-n COUNT] [FILE | -]\n"
+		"Decode bucketd's CAN frames (dbc/bucketd.dbc) into readable lines with\n"
+		"message and signal names, values and units.\n"
+		"\n"
+		"  -i, --interface IFACE  read live from a SocketCAN interface (raw socket,\n"
+		"                         receive only; error frames included)\n"
+		"  FILE                   read a candump -l log; '-' or none: standard input\n"
+		"  -o, --only-ours        leave out frames that are not bucketd's\n"
+		"  -n, --count COUNT      stop after COUNT frames\n"
+		"  -h, --help             this text\n"
+		"\n"
+		"Each frame is printed as its candump -l line; bucketd's frames are followed\n"
+		"by ' :: ' and the decoded message, malformed ones by ' :: ! ' and the reason:\n"
+		"  (1700000000.123456) can0 18FF1081#A086010000000000 :: BoomCylinder(Stroke: 1.00000 m, SensorStatus: 0)\n"
+		"Outputs are recognised with any source address. Unparsable log lines are\n"
+		"reported on standard error with their line number and skipped.\n"
+		"Exit status: 0 done, 1 input or output error, 2 usage.\n");
+}
+
+struct opts {
+	const char *ifname;
+	const char *path;
+	bool only_ours;
+	unsigned long long count; /* 0: no limit */
+};
+
+/* Print one frame; returns false when it was left out. */
+static bool show(const struct opts *o, const struct bkd_stamped_frame *sf, const char *ifname)
+{
+	char line[BKD_CANDUMP_LINE_MAX];
+	char text[512];
+	int n;
+
+	n = frames_describe(&sf->f, text, sizeof(text));
+	if (n < 0 && o->only_ours && frames_lookup(sf->f.id, sf->f.extended) == BKD_MSG_NONE &&
+	    !sf->f.error)
+		return false;
+	candump_format_line(sf, ifname, line, sizeof(line));
+	if (n >= 0)
+		printf("%s :: %s\n", line, text);
+	else if (sf->f.error)
+		printf("%s :: ! error frame, class 0x%08X\n", line, (unsigned)sf->f.id);
+	else if (frames_lookup(sf->f.id, sf->f.extended) != BKD_MSG_NONE)
+		printf("%s :: ! %s\n", line, text);
+	else
+		printf("%s\n", line);
+	return true;
+}
+
+static int decode_log(const struct opts *o)
+{
+	FILE *in = stdin;
+	char *buf = NULL;
+	size_t cap = 0;
+	unsigned long long lineno = 0, bad = 0, shown = 0, first_bad = 0;
+	int rc = 0;
+
+	if (o->path && strcmp(o->path, "-") != 0) {
+		in = fopen(o->path, "r");
+		if (!in) {
+			fprintf(stderr, PROG ": %s: %s\n", o->path, strerror(errno));
+			return 1;
+		}
+	}
+	while (getline(&buf, &cap, in) >= 0) {
+		struct bkd_candump_line l;
+		char err[160];
+
+		lineno++;
+		switch (candump_parse_line(buf, &l, err, sizeof(err))) {
+		case BKD_CANDUMP_FRAME:
+			if (show(o, &l.sf, l.ifname) && o->count && ++shown >= o->count)
+				goto done;
+			break;
+		case BKD_CANDUMP_BLANK:
+			break;
+		default:
+			/* Every bad line is worth a note here: this is an
+			 * inspection tool, read by a person. */
+			fprintf(stderr, PROG ": %s:%llu: %s\n", o->path ? o->path : "-", lineno, err);
+			if (!bad++)
+				first_bad = lineno;
+			break;
+		}
+	}
+	if (ferror(in)) {
+		fprintf(stderr, PROG ": %s: read error: %s\n", o->path ? o->path : "-", strerror(errno));
+		rc = 1;
+	}
+done:
+	if (bad)
+		fprintf(stderr, PROG ": %llu bad line(s) skipped, the first at line %llu\n", bad, first_bad);
+	free(buf);
+	if (in != stdin)
+		fclose(in);
+	return rc;
+}
+
+static uint64_t realtime_us(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_REALTIME, &ts);
+	return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
+}
+
+static int decode_live(const struct opts *o)
+{
+	struct sockaddr_can addr = { .can_family = AF_CAN };
+	can_err_mask_t errmask = CAN_ERR_MASK;
+	int on = 1, fd;
+	unsigned long long shown = 0;
+
+	addr.can_ifindex = (int)if_nametoindex(o->ifname);
+	if (addr.can_ifindex == 0) {
+		fprintf(stderr, PROG ": %s: no such interface\n", o->ifname);
+		return 1;
+	}
+	fd = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+	if (fd < 0) {
+		fprintf(stderr, PROG ": CAN socket: %s\n", strerror(errno));
+		return 1;
+	}
+	/* Error frames too, so a faulty bus shows up in the listing; kernel
+	 * receive time stamps, so the times are those of the bus. */
+	setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &errmask, sizeof(errmask));
+	setsockopt(fd, SOL_SOCKET, SO_TIMESTAMP, &on, sizeof(on));
+	if (bind(fd, (struct sockaddr *)&addr, sizeof(addr)) < 0) {
+		fprintf(stderr, PROG ": %s: bind: %s\n", o->ifname, strerror(errno));
+		close(fd);
+		return 1;
+	}
+	for (;;) {
+		struct can_frame kf;
+		char ctrl[CMSG_SPACE(sizeof(struct timeval))];
+		struct iovec iov = { &kf, sizeof(kf) };
+		struct msghdr msg = { .msg_iov = &iov, .msg_iovlen = 1,
+				      .msg_control = ctrl, .msg_controllen = sizeof(ctrl) };
+		struct bkd_stamped_frame sf;
+		struct cmsghdr *c;
+		ssize_t n = recvmsg(fd, &msg, 0);
+
+		if (n < 0) {
+			if (errno == EINTR)
+				continue;
+			fprintf(stderr, PROG ": %s: %s\n", o->ifname, strerror(errno));
+			close(fd);
+			return 1;
+		}
+		if ((size_t)n < sizeof(kf))
+			continue; /* not a classic CAN frame */
+		sf.t_us = 0;
+		for (c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
+			if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMP) {
+				struct timeval tv;
+
+				memcpy(&tv, CMSG_DATA(c), sizeof(tv));
+				sf.t_us = (uint64_t)tv.tv_sec * 1000000u + (uint64_t)tv.tv_usec;
+			}
+		}
+		if (!sf.t_us)
+			sf.t_us = realtime_us();
+		canbus_frame_from_kernel(&kf, &sf.f);
+		if (show(o, &sf, o->ifname)) {
+			fflush(stdout);
+			if (o->count && ++shown >= o->count)
+				break;
+		}
+		if (ferror(stdout))
+			break;
+	}
+	close(fd);
+	return 0;
+}
+
+int main(int argc, char **argv)
+{
+	static const struct option longopts[] = {
+		{ "interface", required_argument, NULL, 'i' },
+		{ "only-ours", no_argument, NULL, 'o' },
+		{ "count", required_argument, NULL, 'n' },
+		{ "help", no_argument, NULL, 'h' },
+		{ NULL, 0, NULL, 0 },
+	};
+	struct opts o = { 0 };
+	int c, rc;
+
+	while ((c = getopt_long(argc, argv, "i:on:h", longopts, NULL)) != -1) {
+		switch (c) {
+		case 'i':
+			o.ifname = optarg;
+			break;
+		case 'o':
+			o.only_ours = true;
+			break;
+		case 'n': {
+			char *end;
+
+			errno = 0;
+			o.count = strtoull(optarg, &end, 10);
+			if (errno || end == optarg || *end || optarg[0] == '-' || o.count == 0) {
+				fprintf(stderr, PROG ": --count: expected a positive number, got '%s'\n", optarg);
+				return 2;
+			}
+			break;
+		}
+		case 'h':
+			usage(stdout);
+			return 0;
+		default:
+			usage(stderr);
+			return 2;
+		}
+	}
+	if (optind < argc)
+		o.path = argv[optind++];
+	if (optind < argc || (o.ifname && o.path)) {
+		fprintf(stderr, PROG ": give one interface (-i) or one log file\n");
+		usage(stderr);
+		return 2;
+	}
+	if (o.ifname && strlen(o.ifname) >= IF_NAMESIZE) {
+		fprintf(stderr, PROG ": %s: interface name too long\n", o.ifname);
+		return 2;
+	}
+
+	rc = o.ifname ? decode_live(&o) : decode_log(&o);
+	if (fflush(stdout) != 0 || ferror(stdout)) {
+		fprintf(stderr, PROG ": standard output: %s\n", strerror(errno));
+		rc = 1;
+	}
+	return rc;
+}
