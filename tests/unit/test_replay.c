@@ -1,0 +1,353 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * test_replay.c - replay mode's log reader and writer (src/replay.c):
+ * good lines are fed and every output line is a candump -l line on the
+ * tick grid with the input's interface name; corrupt lines, overlong
+ * lines and backward time stamps are skipped and counted without
+ * changing the output; two runs give the same bytes; a closed pipe or a
+ * full disk ends the replay with an error, not a crash.
+ *
+ * The input is built here from the reference machine's pin pose (strokes
+ * that assemble), encoded with the frames layer.
+ */
+#include <errno.h>
+#include <math.h>
+#include <setjmp.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "bucketd/candump.h"
+#include "bucketd/engine.h"
+#include "bucketd/frames.h"
+#include "bucketd/replay.h"
+
+#define T0 1765584000001234ull /* off the grid on purpose */
+#define LOG_MAX (1 << 20)
+
+static struct bkd_config cfg;
+static struct bkd_engine eng;
+static char logbuf[LOG_MAX];
+static size_t loglen;
+
+static double dist(const double *p, const double *q)
+{
+	return hypot(p[0] - q[0], p[1] - q[1]);
+}
+
+static void add_line(const char *s)
+{
+	size_t n = strlen(s);
+
+	assert_true(loglen + n + 1 < LOG_MAX);
+	memcpy(logbuf + loglen, s, n);
+	loglen += n;
+	logbuf[loglen++] = '\n';
+	logbuf[loglen] = '\0';
+}
+
+/* Samples from..from+n-1 of three sensors at 200 Hz (0.7 ms apart),
+ * strokes moving slowly around the pin pose, as candump -l lines. Calls
+ * with consecutive ranges build one log that callers can interleave with
+ * lines of their own. */
+static void add_samples(unsigned from, unsigned n)
+{
+	static const enum bkd_pin ends[BKD_CYL_COUNT][2] = {
+		{ BKD_PIN_C, BKD_PIN_E }, { BKD_PIN_D, BKD_PIN_J }, { BKD_PIN_H, BKD_PIN_L },
+	};
+	unsigned i;
+	int c;
+
+	for (i = from; i < from + n; i++) {
+		for (c = 0; c < BKD_CYL_COUNT; c++) {
+			struct bkd_cylinder_msg v = { 0 };
+			struct bkd_stamped_frame sf;
+			char line[BKD_CANDUMP_LINE_MAX];
+			double len0 = dist(cfg.pin[ends[c][0]], cfg.pin[ends[c][1]]);
+
+			v.stroke = len0 - cfg.retracted[c] + 0.05 * sin(0.01 * i + c);
+			assert_int_equal(frames_encode_cylinder(frames_cylinder_msg((enum bkd_cyl)c),
+								&v, &sf.f),
+					 0);
+			sf.t_us = T0 + (uint64_t)i * 5000u + (uint64_t)c * 700u;
+			candump_format_line(&sf, "vcan7", line, sizeof(line));
+			add_line(line);
+		}
+	}
+}
+
+static int setup(void **state)
+{
+	(void)state;
+	config_defaults(&cfg);
+	loglen = 0;
+	logbuf[0] = '\0';
+	/* Replay writes to pipes in one test: EPIPE, not death by SIGPIPE. */
+	signal(SIGPIPE, SIG_IGN);
+	return 0;
+}
+
+/* Replay text through a fresh engine into *out (malloc'd, NUL-ended). */
+static int replay_text(const char *text, size_t len, char **out, size_t *outlen,
+		       struct bkd_replay_stats *st, char *err, size_t errlen)
+{
+	char engerr[BKD_ERR_MAX];
+	FILE *in, *o;
+	int rc;
+
+	assert_int_equal(engine_init(&eng, &cfg, engerr, sizeof(engerr)), 0);
+	in = fmemopen((void *)text, len, "r");
+	assert_non_null(in);
+	o = open_memstream(out, outlen);
+	assert_non_null(o);
+	rc = replay_run(&eng, in, o, st, err, errlen);
+	fclose(in);
+	fclose(o);
+	return rc;
+}
+
+static void test_good_lines(void **state)
+{
+	struct bkd_replay_stats st;
+	char err[256], *out = NULL, *line, *save = NULL;
+	size_t outlen = 0;
+	uint64_t first_k, last_t, k_expected, lines = 0;
+
+	(void)state;
+	add_samples(0, 200); /* 1 s */
+	assert_int_equal(replay_text(logbuf, loglen, &out, &outlen, &st, err, sizeof(err)), 0);
+	assert_int_equal(st.lines, 600);
+	assert_int_equal(st.frames_in, 600);
+	assert_int_equal(st.bad_lines, 0);
+	assert_int_equal(st.backwards, 0);
+	assert_int_equal(engine_counters(&eng)->frames_in, 600);
+
+	/* Ticks: from the first grid point at or after the first frame, every
+	 * tick before the last frame, none after it. */
+	first_k = engine_tick_index_at_or_after(&eng, T0);
+	last_t = T0 + 199 * 5000u + 2 * 700u;
+	k_expected = engine_tick_index_at_or_after(&eng, last_t) - first_k;
+	assert_int_equal(st.ticks, k_expected);
+	assert_true(st.frames_out > 0);
+
+	for (line = strtok_r(out, "\n", &save); line; line = strtok_r(NULL, "\n", &save)) {
+		struct bkd_candump_line cl;
+		char why[128];
+		uint64_t k;
+
+		assert_int_equal(candump_parse_line(line, &cl, why, sizeof(why)), BKD_CANDUMP_FRAME);
+		assert_string_equal(cl.ifname, "vcan7");
+		k = engine_tick_index_at_or_after(&eng, cl.sf.t_us);
+		assert_int_equal(engine_tick_time(&eng, k), cl.sf.t_us); /* on the grid */
+		assert_true(k >= first_k && k < first_k + k_expected);
+		assert_true(frames_is_output(frames_lookup(cl.sf.f.id, cl.sf.f.extended)));
+		lines++;
+	}
+	assert_int_equal(lines, st.frames_out);
+	free(out);
+}
+
+static void test_byte_identical_runs(void **state)
+{
+	struct bkd_replay_stats st1, st2;
+	char err[256], *a = NULL, *b = NULL;
+	size_t alen = 0, blen = 0;
+
+	(void)state;
+	add_samples(0, 400);
+	assert_int_equal(replay_text(logbuf, loglen, &a, &alen, &st1, err, sizeof(err)), 0);
+	assert_int_equal(replay_text(logbuf, loglen, &b, &blen, &st2, err, sizeof(err)), 0);
+	assert_true(alen > 0);
+	assert_int_equal(alen, blen);
+	assert_memory_equal(a, b, alen);
+	free(a);
+	free(b);
+}
+
+/* Corrupt lines, an overlong line, comments and blank lines: skipped,
+ * counted, the first bad line named, and the output exactly that of the
+ * clean log. */
+static void test_corrupt_lines_skipped(void **state)
+{
+	static char clean[LOG_MAX];
+	size_t cleanlen;
+	struct bkd_replay_stats st, st_clean;
+	char err[256], *a = NULL, *b = NULL, longline[2000];
+	size_t alen = 0, blen = 0;
+
+	(void)state;
+	add_samples(0, 300);
+	memcpy(clean, logbuf, loglen + 1);
+	cleanlen = loglen;
+
+	loglen = 0;
+	add_line("# a header comment");
+	add_samples(0, 100);               /* lines 2..301 */
+	add_line("garbage");               /* line 302: the first bad one */
+	add_line("(1765584000.5) vcan7 18FF1081##1AABB"); /* CAN FD */
+	add_line("");
+	add_samples(100, 100);
+	memset(longline, '0', sizeof(longline) - 1);
+	longline[sizeof(longline) - 1] = '\0';
+	memcpy(longline, "(1765584001.000000) vcan7 18FF1081#", 35);
+	add_line(longline);                /* too long for the reader */
+	add_line("(1765584001.1) vcan7 18FF1081#00112233445566778899");
+	add_line("(17655");
+	add_samples(200, 100);
+
+	assert_int_equal(replay_text(logbuf, loglen, &a, &alen, &st, err, sizeof(err)), 0);
+	assert_int_equal(st.bad_lines, 5);
+	assert_int_equal(st.first_bad_line, 302);
+	assert_true(strlen(st.first_bad_reason) > 0);
+	assert_int_equal(st.comments, 2);
+	assert_int_equal(st.frames_in, 900);
+
+	assert_int_equal(replay_text(clean, cleanlen, &b, &blen, &st_clean, err, sizeof(err)), 0);
+	assert_int_equal(st_clean.bad_lines, 0);
+	assert_int_equal(alen, blen);
+	assert_memory_equal(a, b, alen);
+	free(a);
+	free(b);
+}
+
+/* A frame stamped before its predecessor is skipped and counted. */
+static void test_backwards_frame_skipped(void **state)
+{
+	static char clean[LOG_MAX];
+	size_t cleanlen;
+	struct bkd_replay_stats st, st_clean;
+	char err[256], *a = NULL, *b = NULL;
+	size_t alen = 0, blen = 0;
+
+	(void)state;
+	add_samples(0, 200);
+	memcpy(clean, logbuf, loglen + 1);
+	cleanlen = loglen;
+
+	loglen = 0;
+	add_samples(0, 100);
+	add_line("(1765584000.100000) vcan7 18FF1081#E803000000000000"); /* line 301 */
+	add_samples(100, 100);
+	assert_int_equal(replay_text(logbuf, loglen, &a, &alen, &st, err, sizeof(err)), 0);
+	assert_int_equal(st.backwards, 1);
+	assert_int_equal(st.first_backwards_line, 301);
+	assert_int_equal(st.bad_lines, 0);
+	assert_int_equal(st.frames_in, 600);
+
+	assert_int_equal(replay_text(clean, cleanlen, &b, &blen, &st_clean, err, sizeof(err)), 0);
+	assert_int_equal(alen, blen);
+	assert_memory_equal(a, b, alen);
+	free(a);
+	free(b);
+}
+
+static void test_empty_input(void **state)
+{
+	struct bkd_replay_stats st;
+	char err[256], *out = NULL;
+	size_t outlen = 0;
+
+	(void)state;
+	assert_int_equal(replay_text("", 0, &out, &outlen, &st, err, sizeof(err)), 0);
+	assert_int_equal(st.lines, 0);
+	assert_int_equal(st.ticks, 0);
+	assert_int_equal(outlen, 0);
+	free(out);
+	assert_int_equal(replay_text("# only\n\n", 8, &out, &outlen, &st, err, sizeof(err)), 0);
+	assert_int_equal(st.comments, 2);
+	assert_int_equal(outlen, 0);
+	free(out);
+}
+
+/* A gap of a day between two frames does not run 17 million ticks. */
+static void test_long_gap(void **state)
+{
+	struct bkd_replay_stats st;
+	char err[256], *out = NULL;
+	size_t outlen = 0;
+	char line[BKD_CANDUMP_LINE_MAX];
+	struct bkd_stamped_frame sf;
+	struct bkd_cylinder_msg v = { .stroke = 1.0 };
+
+	(void)state;
+	add_samples(0, 10);
+	frames_encode_cylinder(BKD_MSG_BOOM_CYLINDER, &v, &sf.f);
+	sf.t_us = T0 + 86400ull * 1000000u;
+	candump_format_line(&sf, "vcan7", line, sizeof(line));
+	add_line(line);
+	assert_int_equal(replay_text(logbuf, loglen, &out, &outlen, &st, err, sizeof(err)), 0);
+	assert_int_equal(st.gaps, 1);
+	assert_true(st.ticks < 20);
+	free(out);
+}
+
+/* Replay into a FILE on fd; returns replay_run's result. */
+static int replay_to_fd(int fd, char *err, size_t errlen)
+{
+	struct bkd_replay_stats st;
+	char engerr[BKD_ERR_MAX];
+	FILE *in, *o;
+	int rc;
+
+	assert_int_equal(engine_init(&eng, &cfg, engerr, sizeof(engerr)), 0);
+	in = fmemopen(logbuf, loglen, "r");
+	o = fdopen(fd, "w");
+	assert_non_null(in);
+	assert_non_null(o);
+	rc = replay_run(&eng, in, o, &st, err, errlen);
+	fclose(in);
+	fclose(o);
+	return rc;
+}
+
+/* The reader of our stdout went away (a pipe into head): an error with
+ * the reason, not a crash or a silent success. */
+static void test_closed_output(void **state)
+{
+	char err[256] = "";
+	int p[2];
+
+	(void)state;
+	add_samples(0, 2000); /* far more output than a pipe buffer */
+	assert_int_equal(pipe(p), 0);
+	close(p[0]);
+	assert_int_equal(replay_to_fd(p[1], err, sizeof(err)), -1);
+	assert_non_null(strstr(err, strerror(EPIPE)));
+}
+
+/* A full disk: ENOSPC, reported. */
+static void test_full_disk(void **state)
+{
+	char err[256] = "";
+	FILE *full = fopen("/dev/full", "w");
+
+	(void)state;
+	if (!full)
+		fail_msg("/dev/full: %s", strerror(errno));
+	add_samples(0, 100);
+	assert_int_equal(replay_to_fd(dup(fileno(full)), err, sizeof(err)), -1);
+	fclose(full);
+	assert_non_null(strstr(err, strerror(ENOSPC)));
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test_setup(test_good_lines, setup),
+		cmocka_unit_test_setup(test_byte_identical_runs, setup),
+		cmocka_unit_test_setup(test_corrupt_lines_skipped, setup),
+		cmocka_unit_test_setup(test_backwards_frame_skipped, setup),
+		cmocka_unit_test_setup(test_empty_input, setup),
+		cmocka_unit_test_setup(test_long_gap, setup),
+		cmocka_unit_test_setup(test_closed_output, setup),
+		cmocka_unit_test_setup(test_full_disk, setup),
+	};
+
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
