@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 APT_PKGS=(build-essential pkg-config liblapacke-dev liblapack-dev libblas-dev
 	libcmocka-dev libsystemd-dev can-utils iproute2 kmod python3-venv
 	qemu-system-x86 busybox-static linux-image-amd64 clang valgrind
-	systemd)
+	systemd strace)
 
 missing=()
 for p in "${APT_PKGS[@]}"; do

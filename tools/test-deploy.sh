@@ -11,6 +11,8 @@
 #   5. the sd_notify contract (READY, STATUS, WATCHDOG, a stalled loop,
 #      SIGHUP valid and invalid, SIGTERM) with a socket this test owns
 #      (tools/test-deploy-notify.py);
+#   6. the system calls bucketd makes (strace) against the unit's
+#      SystemCallFilter= (tools/test-deploy-syscalls.py).
 # systemd is not PID 1 on the project's machines, so the unit is not
 # started here: what systemd would do with it is checked offline, and what
 # bucketd must do under it is checked by playing the manager's side.
@@ -150,6 +152,43 @@ if "$PYTHON" tools/test-deploy-notify.py "$BUILD/bucketd" etc/reference-machine.
 else
 	cat "$T/notify.log"
 	bad "sd_notify contract (tools/test-deploy-notify.py)"
+fi
+
+# ---------------------------------------------------------------- 6. system call filter
+# What bucketd calls (strace -f) on the paths this host can drive, against
+# the unit's SystemCallFilter=: without systemd as PID 1 this is how the
+# filter is known not to kill the daemon.
+S=$T/strace
+mkdir -p "$S"
+if command -v strace >/dev/null; then
+	NOTIFY_SOCKET=$S/nobody.sock WATCHDOG_USEC=400000 strace -f -qq -o "$S/live.st" \
+		/bin/sh -c 'echo $$ >"$0"; exec "$@"' "$S/pid" \
+		"$BUILD/bucketd" -i bkdtest0 -c etc/reference-machine.ini 2>"$S/live.err" &
+	tracer=$!
+	for _ in $(seq 50); do [ -s "$S/pid" ] && break; sleep 0.1; done
+	bpid=$(cat "$S/pid" 2>/dev/null)
+	if [ -n "$bpid" ]; then
+		sleep 2; kill -HUP "$bpid"; sleep 1; kill -TERM "$bpid"
+	fi
+	wait "$tracer"
+	strace -f -qq -o "$S/replay.st" "$BUILD/bucketd" --replay tests/traces/toggle.log \
+		-c etc/reference-machine.ini -q >/dev/null 2>&1
+	if "$PYTHON" tools/test-deploy-syscalls.py systemd/$UNIT "$S/live.st" "$S/replay.st" >"$S/check.log" 2>&1; then
+		sed 's/^/      /' "$S/check.log"
+		ok "every system call seen (live retry, watchdog, SIGHUP, SIGTERM, replay) passes SystemCallFilter="
+	else
+		cat "$S/check.log"
+		bad "system calls refused by SystemCallFilter="
+	fi
+	# The check can fail: a call in ~@privileged.
+	echo '1 reboot(LINUX_REBOOT_MAGIC1, LINUX_REBOOT_MAGIC2, LINUX_REBOOT_CMD_RESTART) = -1 EPERM' >"$S/bad.st"
+	if "$PYTHON" tools/test-deploy-syscalls.py systemd/$UNIT "$S/bad.st" >/dev/null 2>&1; then
+		bad "the system call check refuses reboot()"
+	else
+		ok "the system call check refuses reboot() (it can fail)"
+	fi
+else
+	bad "strace missing (tools/deps.sh installs it): the system call filter is untested"
 fi
 
 echo
