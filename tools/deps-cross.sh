@@ -17,7 +17,7 @@ esac
 
 SUDO=; [ "$(id -u)" -eq 0 ] || SUDO=sudo
 
-PKGS=("gcc-$TRIPLET" "libc6-dev:$ARCH" qemu-user
+PKGS=("gcc-$TRIPLET" "libc6-dev:$ARCH" qemu-user file
 	"liblapacke-dev:$ARCH" "liblapack-dev:$ARCH" "libblas-dev:$ARCH"
 	"libcmocka-dev:$ARCH" "libsystemd-dev:$ARCH")
 
