@@ -20,33 +20,62 @@
 #define BISECT_ITERS 64
 #define POLISH_ITERS 8
 
+/* What a loop does when its circles do not meet. */
+enum past { PAST_FAIL, PAST_CLAMP, PAST_MIRROR };
+
 /*
  * Intersection of the circles (p, r1) and (q, r2) on the side s of the line
- * p->q: the point x with sign((q - p) x (x - p)) = s. Returns -1 when the
- * circles do not meet (the loop cannot close).
+ * p->q: the point x with sign((q - p) x (x - p)) = s. When the circles do
+ * not meet (r2 past the toggle length, where x lies on the line p-q):
+ * PAST_FAIL returns -1; PAST_CLAMP returns 1 with the toggle point;
+ * PAST_MIRROR returns 1 with the reflection, through the toggle, of the
+ * pose that r2 reflected about the toggle length gives: the point as far
+ * past the toggle (on the circle around p) as the length is past it.
  */
-static int circles_clamped(double px, double py, double r1, double qx, double qy,
-			   double r2, int s, bool clamp, double *x, double *y)
+static int circles_past(double px, double py, double r1, double qx, double qy,
+			double r2, int s, enum past past, double *x, double *y)
 {
 	double dx = qx - px, dy = qy - py;
-	double l = hypot(dx, dy), a, h2, h;
+	double l = hypot(dx, dy), a, h2, h, ux, uy;
+	double dtog, r2m, xm, ym, at, am;
 
 	if (!(l > 1e-12))
 		return -1;
 	a = (r1 * r1 - r2 * r2 + l * l) / (2.0 * l);
 	h2 = r1 * r1 - a * a;
-	if (!(h2 >= 0.0)) {
-		/* past the toggle: the nearest pose is on the line p-q, at the
-		 * end of circle 1 nearest the other circle */
-		if (!clamp || !isfinite(h2))
-			return -1;
-		a = a > 0.0 ? r1 : -r1;
-		h2 = 0.0;
+	if (h2 >= 0.0) {
+		h = sqrt(h2);
+		*x = px + (a * dx - s * h * dy) / l;
+		*y = py + (a * dy + s * h * dx) / l;
+		return 0;
 	}
-	h = sqrt(h2);
-	*x = px + (a * dx - s * h * dy) / l;
-	*y = py + (a * dy + s * h * dx) / l;
-	return h2 > 0.0 || !clamp ? 0 : 1;
+	if (past == PAST_FAIL || !isfinite(h2))
+		return -1;
+	/* the toggle point: on the line p-q, at the end of circle 1 nearest
+	 * circle 2 (towards q if circle 2 is too short, away if too long) */
+	ux = dx / l;
+	uy = dy / l;
+	a = a > 0.0 ? r1 : -r1;
+	*x = px + a * ux;
+	*y = py + a * uy;
+	if (past == PAST_CLAMP)
+		return 1;
+	dtog = hypot(qx - *x, qy - *y);
+	r2m = 2.0 * dtog - r2;
+	if (circles_past(px, py, r1, qx, qy, r2m, s, PAST_FAIL, &xm, &ym))
+		return 1; /* too far past to mirror: the toggle point */
+	at = atan2(*y - py, *x - px);
+	am = atan2(ym - py, xm - px);
+	am = at - linkage_wrap(am - at);
+	*x = px + r1 * cos(am);
+	*y = py + r1 * sin(am);
+	return 1;
+}
+
+static int circles_clamped(double px, double py, double r1, double qx, double qy,
+			   double r2, int s, bool clamp, double *x, double *y)
+{
+	return circles_past(px, py, r1, qx, qy, r2, s, clamp ? PAST_CLAMP : PAST_FAIL, x, y);
 }
 
 static int circles(double px, double py, double r1, double qx, double qy,
@@ -84,15 +113,15 @@ static int boom_loop(const struct bkd_linkage *m, const struct bkd_params *p,
 
 /* Stick loop given theta1 and d10: theta9, theta10. */
 static int stick_loop_c(const struct bkd_linkage *m, const struct bkd_params *p,
-			double d10, bool clamp, double th[BKD_NTH])
+			double d10, enum past past, double th[BKD_NTH])
 {
 	const double *dc = p->dc, *ph = p->phi;
 	double a8 = th[BKD_TH1] + ph[BKD_PHI8_1], a11 = th[BKD_TH1] + ph[BKD_PHI11_1];
 	double ix = dc[BKD_D8] * cos(a8), iy = dc[BKD_D8] * sin(a8);
 	double dx = -dc[BKD_D11] * cos(a11), dy = -dc[BKD_D11] * sin(a11);
 	double jx, jy;
-	int rc = circles_clamped(ix, iy, dc[BKD_D9], dx, dy, d10, m->sign[BKD_LOOP_STICK],
-				 clamp, &jx, &jy);
+	int rc = circles_past(ix, iy, dc[BKD_D9], dx, dy, d10, m->sign[BKD_LOOP_STICK],
+			      past, &jx, &jy);
 
 	if (rc < 0)
 		return -1;
@@ -104,7 +133,7 @@ static int stick_loop_c(const struct bkd_linkage *m, const struct bkd_params *p,
 static int stick_loop(const struct bkd_linkage *m, const struct bkd_params *p,
 		      double d10, double th[BKD_NTH])
 {
-	return stick_loop_c(m, p, d10, false, th);
+	return stick_loop_c(m, p, d10, PAST_FAIL, th);
 }
 
 /* Pins k and h given theta1, theta2, theta9. */
@@ -123,14 +152,14 @@ static void pins_kh(const struct bkd_params *p, const double th[BKD_NTH],
 
 /* Bucket loop given theta1, theta2, theta9 and d15: theta14, theta15. */
 static int bucket_loop_c(const struct bkd_linkage *m, const struct bkd_params *p,
-			 double d15, bool clamp, double th[BKD_NTH])
+			 double d15, enum past past, double th[BKD_NTH])
 {
 	double kx, ky, hx, hy, lx, ly;
 	int rc;
 
 	pins_kh(p, th, &kx, &ky, &hx, &hy);
-	rc = circles_clamped(kx, ky, p->dc[BKD_D14], hx, hy, d15, m->sign[BKD_LOOP_BUCKET],
-			     clamp, &lx, &ly);
+	rc = circles_past(kx, ky, p->dc[BKD_D14], hx, hy, d15, m->sign[BKD_LOOP_BUCKET],
+			  past, &lx, &ly);
 	if (rc < 0)
 		return -1;
 	th[BKD_TH14] = atan2(ly - ky, lx - kx);
@@ -141,7 +170,7 @@ static int bucket_loop_c(const struct bkd_linkage *m, const struct bkd_params *p
 static int bucket_loop(const struct bkd_linkage *m, const struct bkd_params *p,
 		       double d15, double th[BKD_NTH])
 {
-	return bucket_loop_c(m, p, d15, false, th);
+	return bucket_loop_c(m, p, d15, PAST_FAIL, th);
 }
 
 int assembly_prepare(struct bkd_linkage *m, char *err, size_t errlen)
@@ -258,8 +287,8 @@ int assembly_solve(const struct bkd_linkage *m, const double dv[BKD_NDV],
 	return 0;
 }
 
-int assembly_solve_near(const struct bkd_linkage *m, const double dv[BKD_NDV],
-			const double guess[BKD_NTH], double th[BKD_NTH])
+static int solve_past(const struct bkd_linkage *m, const double dv[BKD_NDV],
+		      const double guess[BKD_NTH], enum past past, double th[BKD_NTH])
 {
 	struct bkd_params p = m->nominal;
 	double lo = m->boom_th1_lo, hi = m->boom_th1_hi, dlo = m->boom_d5_lo;
@@ -308,16 +337,28 @@ int assembly_solve_near(const struct bkd_linkage *m, const double dv[BKD_NDV],
 	}
 	if (boom_loop(m, &p, x, out, &d5))
 		return -1;
-	rc = stick_loop_c(m, &p, dv[1], true, out);
+	rc = stick_loop_c(m, &p, dv[1], past, out);
 	if (rc < 0)
 		return -1;
 	clamped |= rc;
-	rc = bucket_loop_c(m, &p, dv[2], true, out);
+	rc = bucket_loop_c(m, &p, dv[2], past, out);
 	if (rc < 0)
 		return -1;
 	clamped |= rc;
 	memcpy(th, out, sizeof(out));
 	return clamped;
+}
+
+int assembly_solve_near(const struct bkd_linkage *m, const double dv[BKD_NDV],
+			const double guess[BKD_NTH], double th[BKD_NTH])
+{
+	return solve_past(m, dv, guess, PAST_CLAMP, th);
+}
+
+int assembly_solve_virtual(const struct bkd_linkage *m, const double dv[BKD_NDV],
+			   const double guess[BKD_NTH], double th[BKD_NTH])
+{
+	return solve_past(m, dv, guess, PAST_MIRROR, th);
 }
 
 int assembly_inverse(const struct bkd_linkage *m, double boom_angle,

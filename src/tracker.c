@@ -405,7 +405,9 @@ static void hist_push(struct bkd_tracker *t, const struct bkd_pose *p)
 /*
  * Least-squares straight line through the newest hist_window angles,
  * evaluated at the newest sample: averages the noise without the lag of a
- * plain mean while the bucket moves at a steady rate.
+ * plain mean while the bucket moves at a steady rate. (Switching to the
+ * plain mean where the slope is not significant was tried: it helps a
+ * held pose a little and lags on a fast pass, so it is not done.)
  */
 static void hist_smooth(const struct bkd_tracker *t, double q[3])
 {
@@ -413,87 +415,119 @@ static void hist_smooth(const struct bkd_tracker *t, double q[3])
 	int newest = (t->hist_head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
 
 	for (int c = 0; c < 3; c++) {
-		double q0 = t->hist_q[newest][c];
-		double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, den;
+		double q0 = t->hist_q[newest][c], y[BKD_TRACKER_HIST];
+		double mx = 0.0, my = 0.0, sxx = 0.0, sxy = 0.0, b;
 
-		for (int i = 0; i < n; i++) {
-			int slot = (newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST;
-			double x = -(double)i;
-			double y = linkage_wrap(t->hist_q[slot][c] - q0);
-
-			sx += x;
-			sy += y;
-			sxx += x * x;
-			sxy += x * y;
-		}
-		den = n * sxx - sx * sx;
-		if (n < 3 || !(den > 0.0)) {
+		if (n < 3) {
 			q[c] = q0;
 			continue;
 		}
-		/* intercept at x = 0, the newest sample */
-		q[c] = linkage_wrap(q0 + (sy * sxx - sx * sxy) / den);
+		for (int i = 0; i < n; i++) {
+			int slot = (newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST;
+
+			y[i] = linkage_wrap(t->hist_q[slot][c] - q0);
+			mx += -(double)i;
+			my += y[i];
+		}
+		mx /= n;
+		my /= n;
+		for (int i = 0; i < n; i++) {
+			double dx = -(double)i - mx;
+
+			sxx += dx * dx;
+			sxy += dx * (y[i] - my);
+		}
+		b = sxy / sxx;
+		/* the line at x = 0, the newest sample */
+		q[c] = linkage_wrap(q0 + my - b * mx);
 	}
+}
+
+/* True if angles q are a pose of the model's closure. */
+static bool in_closure(const struct bkd_tracker *t, const double q[3])
+{
+	double dv[BKD_NDV];
+
+	return assembly_inverse(&t->model, q[0], q[1], q[2], dv, NULL) == 0;
+}
+
+static void pose_angles(const struct bkd_pose *p, double q[3])
+{
+	q[0] = p->boom_angle;
+	q[1] = p->stick_angle;
+	q[2] = p->bucket_angle;
 }
 
 /*
  * The undistorted output (cfg output = undistorted): while the reference
  * is deformed, the pose the TRUE geometry gives for the measured lengths,
- * in the configured closure (the toggle pose where noise carries a length
- * past what the loop can reach), smoothed over the last hist_window
- * samples. The smoothed pose is pulled back into the closure if the line
- * fit overshoots a toggle. Returns 0, or -1 (unresolved: the caller keeps
- * the distorted output).
+ * smoothed over the last hist_window samples.
+ *
+ * Near a toggle a length barely changes with the angle, so noise moves the
+ * per-sample solution a lot, and past the toggle length there is no
+ * solution at all. Clamping those samples to the toggle would bias every
+ * average away from it; instead each sample past the toggle enters the
+ * history as its mirror image (assembly_solve_virtual()), and only the
+ * smoothed pose is brought back into the configured closure, by bisection
+ * towards the last output. Returns 0, or -1 (unresolved: the lengths are
+ * further from anything the geometry can reach than residual_limit; the
+ * caller keeps the distorted output).
  */
 static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 		     struct bkd_pose *pose)
 {
 	struct bkd_params p = t->model.nominal;
-	double th[N], q[3], qs[3], ldv[BKD_NDV], mismatch = 0.0;
+	double th[N], thc[N], q[3], qa[3], ldv[BKD_NDV];
 	struct bkd_pose ps;
 	int rc;
 
-	rc = assembly_solve_near(&t->model, dv, t->und_valid ? t->und_th : t->th, th);
+	rc = assembly_solve_virtual(&t->model, dv, t->und_valid ? t->und_th : t->th, th);
 	if (rc < 0)
 		return -1;
 	memcpy(p.dv, dv, sizeof(p.dv));
-	linkage_pose(&t->model, &p, th, &ps);
 	if (rc > 0) {
-		/* clamped: how far the lengths are from anything the machine
-		 * can reach; beyond residual_limit the data do not fit the
-		 * geometry and no undistorted pose can be claimed */
-		double qq[3] = { ps.boom_angle, ps.stick_angle, ps.bucket_angle };
+		/* past a toggle: how far the lengths are from the nearest
+		 * pose the machine can take */
+		double mismatch = 0.0;
 
-		if (assembly_inverse(&t->model, qq[0], qq[1], qq[2], ldv, NULL) == 0)
+		if (assembly_solve_near(&t->model, dv, th, thc) < 0)
+			return -1;
+		linkage_pose(&t->model, &p, thc, &ps);
+		pose_angles(&ps, q);
+		if (assembly_inverse(&t->model, q[0], q[1], q[2], ldv, NULL) == 0)
 			for (int k = 0; k < BKD_NDV; k++)
 				mismatch = fmax(mismatch, fabs(ldv[k] - dv[k]));
 		if (!(mismatch <= t->residual_limit))
 			return -1;
+		memcpy(t->und_th, thc, sizeof(thc));
+	} else {
+		memcpy(t->und_th, th, sizeof(th));
 	}
-	memcpy(t->und_th, th, sizeof(th));
 	t->und_valid = true;
+	linkage_pose(&t->model, &p, th, &ps);
 	hist_push(t, &ps);
 
 	hist_smooth(t, q);
-	if (assembly_inverse(&t->model, q[0], q[1], q[2], ldv, NULL)) {
-		/* the fit overshot a toggle: bisect back towards the sample */
+	if (!in_closure(t, q)) {
 		double lo = 0.0, hi = 1.0;
 
-		qs[0] = ps.boom_angle;
-		qs[1] = ps.stick_angle;
-		qs[2] = ps.bucket_angle;
+		/* the last output is a pose of the closure (it was checked when
+		 * it was made); without one, nothing sound to pull towards */
+		pose_angles(&t->last, qa);
+		if (!t->have_last || !in_closure(t, qa))
+			return -1;
 		for (int it = 0; it < 40; it++) {
 			double mid = 0.5 * (lo + hi), qm[3];
 
 			for (int c = 0; c < 3; c++)
-				qm[c] = qs[c] + mid * linkage_wrap(q[c] - qs[c]);
-			if (assembly_inverse(&t->model, qm[0], qm[1], qm[2], ldv, NULL))
-				hi = mid;
-			else
+				qm[c] = qa[c] + mid * linkage_wrap(q[c] - qa[c]);
+			if (in_closure(t, qm))
 				lo = mid;
+			else
+				hi = mid;
 		}
 		for (int c = 0; c < 3; c++)
-			q[c] = qs[c] + lo * linkage_wrap(q[c] - qs[c]);
+			q[c] = qa[c] + lo * linkage_wrap(q[c] - qa[c]);
 	}
 	linkage_pose_from_angles(&t->model, q, pose);
 	return 0;

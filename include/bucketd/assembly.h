@@ -42,6 +42,18 @@ int assembly_solve_near(const struct bkd_linkage *m, const double dv[BKD_NDV],
 			const double guess[BKD_NTH], double th[BKD_NTH]);
 
 /*
+ * As assembly_solve_near(), but past a toggle the loop takes the mirror
+ * image of the pose it would have on the near side: the length reflected
+ * about the toggle length, the angle reflected through the toggle angle.
+ * The result then lies OUTSIDE the closure, as far past the toggle as the
+ * length says, so averaging noisy samples near a toggle is not biased
+ * away from it. The caller must bring averages back into the closure.
+ * Returns as assembly_solve_near().
+ */
+int assembly_solve_virtual(const struct bkd_linkage *m, const double dv[BKD_NDV],
+			   const double guess[BKD_NTH], double th[BKD_NTH]);
+
+/*
  * The inverse: boom angle (a->i), stick angle (i->k) and bucket angle
  * (k->t) to the three pin-to-pin cylinder lengths dv, and the tracked
  * angles th (may be NULL). Returns 0, or -1 if the pose does not assemble

@@ -185,6 +185,49 @@ static void test_solve_near(void **state)
 	fail_msg("no side of the toggle fails to assemble");
 }
 
+/* solve_virtual past the toggle: the mirror image, outside the closure,
+ * further past the further the length is past; exact where it closes. */
+static void test_solve_virtual(void **state)
+{
+	const double f[3] = { 0.5, 0.25, 0.5 };
+	double q[3], tog, dv[3], th[BKD_NTH], tv[BKD_NTH], prev = 0.0;
+	struct bkd_params p = m.nominal;
+	int sign[BKD_LOOP_COUNT], side = 0;
+
+	(void)state;
+	assert_int_equal(trace_pose_at_strokes(&m, f, q), 0);
+	assert_int_equal(trace_bucket_toggle(&m, q[0], q[1], &tog), 0);
+	for (int s = -1; s <= 1 && !side; s += 2)
+		if (assembly_inverse(&m, q[0], q[1], tog + s * 1e-4, dv, NULL) == 0)
+			side = s;
+	assert_int_not_equal(side, 0);
+	assert_int_equal(assembly_solve(&m, dv, th), 0);
+	assert_int_equal(assembly_solve_virtual(&m, dv, th, tv), 0);
+	for (int i = 0; i < BKD_NTH; i++)
+		assert_close(linkage_wrap(tv[i] - th[i]), 0.0, 1e-9);
+	for (int s = -1; s <= 1; s += 2) {
+		double dd[3] = { dv[0], dv[1], dv[2] + s * 1e-3 };
+
+		if (assembly_solve(&m, dd, th) == 0)
+			continue;
+		for (int k = 1; k <= 4; k++) {
+			double off;
+
+			dd[2] = dv[2] + s * 1e-3 * k;
+			assert_int_equal(assembly_solve_virtual(&m, dd, m.theta_pin, tv), 1);
+			memcpy(p.dv, dd, sizeof(dd));
+			linkage_closure(&p, tv, sign);
+			assert_int_equal(sign[BKD_LOOP_BUCKET], -m.sign[BKD_LOOP_BUCKET]);
+			assert_int_equal(sign[BKD_LOOP_STICK], m.sign[BKD_LOOP_STICK]);
+			off = fabs(linkage_wrap(tv[BKD_TH14] + m.tip_ang - tog));
+			assert_true(off > prev);
+			prev = off;
+		}
+		return;
+	}
+	fail_msg("no side of the toggle fails to assemble");
+}
+
 static void test_in_stroke(void **state)
 {
 	double dv[3] = { m.dv_min[0], m.dv_max[1], 0.5 * (m.dv_min[2] + m.dv_max[2]) };
@@ -208,6 +251,7 @@ int main(void)
 		cmocka_unit_test(test_round_trip),
 		cmocka_unit_test(test_refused),
 		cmocka_unit_test(test_solve_near),
+		cmocka_unit_test(test_solve_virtual),
 		cmocka_unit_test(test_in_stroke),
 	};
 
