@@ -129,7 +129,7 @@ static int try_open(struct bkd_canbus *cb)
 {
 	struct sockaddr_can addr;
 	struct ifreq ifr;
-	int one = 1, rc;
+	int one = 1, rcvbuf = BKD_CANBUS_RCVBUF, rc;
 	unsigned int ifindex;
 
 	cb->fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
@@ -158,6 +158,9 @@ static int try_open(struct bkd_canbus *cb)
 	cb->kernel_timestamps = setsockopt(cb->fd, SOL_SOCKET, SO_TIMESTAMP, &one, sizeof(one)) == 0;
 	/* Kernel drop counter, if this kernel has it; harmless if not. */
 	(void)setsockopt(cb->fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof(one));
+	/* Room for a stall of a few hundred ms at full bus load: the kernel
+	 * caps this at net.core.rmem_max without privilege, which is fine. */
+	(void)setsockopt(cb->fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
 
 	memset(&addr, 0, sizeof(addr));
 	addr.can_family = AF_CAN;

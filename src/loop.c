@@ -391,8 +391,9 @@ out:
 	notify_stopping(&l->notify);
 	if (l->engine_ok) {
 		status_line(l, status, sizeof(status));
-		log_info("stopped: %s; %llu output frames dropped", status,
-			 (unsigned long long)l->bus.tx_dropped);
+		log_info("stopped: %s; %llu output frames dropped, %llu input frames lost in the kernel",
+			 status, (unsigned long long)l->bus.tx_dropped,
+			 (unsigned long long)l->bus.rx_kernel_drops);
 	}
 	teardown(l);
 	free(l);

@@ -21,6 +21,9 @@
 
 #define BKD_CANBUS_MAX_FILTERS 16
 
+/* Receive buffer asked for (bytes; the kernel may give less). */
+#define BKD_CANBUS_RCVBUF (1 << 20)
+
 /* How long to wait between attempts to reopen a lost interface. */
 #define BKD_CANBUS_RETRY_US 1000000u
 
