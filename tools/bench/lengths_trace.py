@@ -7,10 +7,15 @@ lengths are pin-to-pin cylinder lengths in metres, tip_* the true tooth tip
 (NaN where unknown). tests/bench/bench_replay_steps.c reads the same file, so
 the C tracker and the Python alternatives step through identical samples.
 
-`python3 lengths_trace.py OUT` writes the bench trace: dig cycles at the
-configured rate whose top curls the bucket back into the bucket toggle
-(sigma below sigma_t), with 0.1 mm quantisation and 0.2 mm noise so that it
-exercises Algorithm 3 the way a real sensor does.
+`lengths_trace.py OUT --from-log LOG` turns a candump log of the sensors
+(the harness's tools/tracegen, with its LOG.truth.csv) into that file: at
+each tick k of the configured grid, the newest sample of each sensor
+stamped at or before tick_time(k), as the engine feeds them
+(docs/architecture.md), decoded through the DBC.
+
+`lengths_trace.py OUT` without --from-log writes a stand-in for when
+tracegen is missing: dig cycles whose top curls the bucket back into the
+bucket toggle (sigma below sigma_t), 0.1 mm quantisation, 0.2 mm noise.
 """
 import argparse
 import sys
@@ -56,16 +61,75 @@ def dig_cycles(model, rate_hz, seconds, period_s=20.0, seed=1,
     return t_us, lengths, tips
 
 
+def from_log(log, cfg_cyl, rate_hz, dbc_path, truth_path=None):
+    import csv
+
+    import cantools
+
+    db = cantools.database.load_file(dbc_path)
+    ids = {db.get_message_by_name(m).frame_id: j for j, m in
+           enumerate(("BoomCylinder", "StickCylinder", "BucketCylinder"))}
+    retracted = [cfg_cyl[c][0] for c in linkage_np.CYLINDERS]
+    rate_i = int(rate_hz)
+    newest = [None, None, None]
+    t_out, rows = [], []
+    k = None
+    with open(log) as f:
+        for line in f:
+            parts = line.split()
+            if len(parts) < 3 or "#" not in parts[2]:
+                continue
+            ident, _, payload = parts[2].partition("#")
+            j = ids.get(int(ident, 16))
+            if j is None:
+                continue
+            t = int(round(float(parts[0].strip("()")) * 1e6))
+            if k is None:
+                k = -(-t * rate_i // 1000000)
+            # ticks strictly before this frame run first (the replay rule)
+            while (k * 1000000) // rate_i < t:
+                if all(v is not None for v in newest):
+                    t_out.append((k * 1000000) // rate_i)
+                    rows.append(list(newest))
+                k += 1
+            msg = db.get_message_by_frame_id(int(ident, 16))
+            sig = msg.decode(bytes.fromhex(payload), decode_choices=False)
+            if sig["SensorStatus"] == 0:
+                newest[j] = retracted[j] + sig["Stroke"]
+    tips = np.full((len(rows), 2), np.nan)
+    if truth_path:
+        truth = {}
+        with open(truth_path) as f:
+            for r in csv.DictReader(f):
+                truth[int(round(float(r["time"]) * 1e6))] = (float(r["tip_x"]), float(r["tip_y"]))
+        for i, t in enumerate(t_out):
+            if t in truth:
+                tips[i] = truth[t]
+    return np.array(t_out, dtype=np.int64), np.array(rows), tips
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("out")
     ap.add_argument("--config", default="etc/reference-machine.ini")
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--from-log", help="candump log of the sensors (tools/tracegen)")
+    ap.add_argument("--truth", help="its truth CSV (default LOG without .log + .truth.csv)")
+    ap.add_argument("--dbc", default="dbc/bucketd.dbc")
     a = ap.parse_args(argv)
-    pins, _, tracker = linkage_np.load_config(a.config)
-    model = linkage_np.Model(pins)
-    t_us, lengths, tips = dig_cycles(model, tracker["rate_hz"], a.seconds, seed=a.seed)
+    pins, cyl, tracker = linkage_np.load_config(a.config)
+    if a.from_log:
+        truth = a.truth
+        if truth is None:
+            base = a.from_log[:-4] if a.from_log.endswith(".log") else a.from_log
+            truth = base + ".truth.csv"
+        import os
+        t_us, lengths, tips = from_log(a.from_log, cyl, tracker["rate_hz"], a.dbc,
+                                       truth if os.path.exists(truth) else None)
+    else:
+        model = linkage_np.Model(pins)
+        t_us, lengths, tips = dig_cycles(model, tracker["rate_hz"], a.seconds, seed=a.seed)
     write(a.out, t_us, lengths, tips)
     return 0
 
