@@ -198,7 +198,7 @@ static void reload(struct live *l)
 	    engine_init(l->spare, &cfg, err, sizeof(err))) {
 		log_warn("SIGHUP: configuration refused, keeping the running one: %s", err);
 		status_line(l, status, sizeof(status));
-		notify_reloaded(&l->notify, status);
+		notify_reloaded(&l->notify, mono_us(), status);
 		return;
 	}
 	old = l->engine;
@@ -213,7 +213,7 @@ static void reload(struct live *l)
 	log_notice("SIGHUP: configuration reloaded from %s (%s, %.0f Hz); tracker re-seeds",
 		   source, cfg.name, cfg.rate_hz);
 	status_line(l, status, sizeof(status));
-	notify_reloaded(&l->notify, status);
+	notify_reloaded(&l->notify, mono_us(), status);
 }
 
 static int handle_signals(struct live *l)
@@ -353,7 +353,7 @@ int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const ch
 			/* READY only now: the loop is about to wait for its
 			 * first tick, whatever the state of the bus. */
 			status_line(l, status, sizeof(status));
-			notify_ready(&l->notify, status);
+			notify_ready(&l->notify, now, status);
 			ready = true;
 		}
 		n = epoll_wait(l->ep, evs, 4, timeout);

@@ -40,8 +40,9 @@ void notify_init(struct bkd_notify *n, uint64_t now_mono_us)
 	}
 }
 
-void notify_ready(struct bkd_notify *n, const char *status)
+void notify_ready(struct bkd_notify *n, uint64_t now_mono_us, const char *status)
 {
+	n->last_status_us = now_mono_us; /* this STATUS counts as the refresh */
 	if (!n->active)
 		return;
 	sd_notifyf(0, "READY=1\nSTATUS=%s", status);
@@ -58,8 +59,7 @@ void notify_watchdog(struct bkd_notify *n, uint64_t now_mono_us)
 
 bool notify_status_due(const struct bkd_notify *n, uint64_t now_mono_us)
 {
-	return n->active && (n->last_status_us == 0 ||
-			     now_mono_us - n->last_status_us >= BKD_NOTIFY_STATUS_US);
+	return n->active && now_mono_us - n->last_status_us >= BKD_NOTIFY_STATUS_US;
 }
 
 void notify_status(struct bkd_notify *n, uint64_t now_mono_us, const char *status)
@@ -80,9 +80,9 @@ void notify_reloading(struct bkd_notify *n, uint64_t now_mono_us)
 		   (unsigned long long)now_mono_us);
 }
 
-void notify_reloaded(struct bkd_notify *n, const char *status)
+void notify_reloaded(struct bkd_notify *n, uint64_t now_mono_us, const char *status)
 {
-	notify_ready(n, status);
+	notify_ready(n, now_mono_us, status);
 }
 
 void notify_stopping(struct bkd_notify *n)

@@ -28,7 +28,7 @@ struct bkd_notify {
 void notify_init(struct bkd_notify *n, uint64_t now_mono_us);
 
 /* READY=1 (and the first STATUS): call once the loop runs. */
-void notify_ready(struct bkd_notify *n, const char *status);
+void notify_ready(struct bkd_notify *n, uint64_t now_mono_us, const char *status);
 
 /* Ping WATCHDOG=1 if half the interval has passed. Call from the main loop
  * only, after real work, so a stalled loop stops the pings. */
@@ -40,7 +40,7 @@ void notify_status(struct bkd_notify *n, uint64_t now_mono_us, const char *statu
 
 /* RELOADING=1 before a SIGHUP reload, READY=1 after it. */
 void notify_reloading(struct bkd_notify *n, uint64_t now_mono_us);
-void notify_reloaded(struct bkd_notify *n, const char *status);
+void notify_reloaded(struct bkd_notify *n, uint64_t now_mono_us, const char *status);
 
 /* STOPPING=1 on the way out. */
 void notify_stopping(struct bkd_notify *n);
