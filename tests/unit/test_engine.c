@@ -127,7 +127,7 @@ static size_t count_msg(const struct capture *c, enum bkd_msg m)
 static struct bkd_decoded last_msg(const struct capture *c, enum bkd_msg m, uint64_t *k)
 {
 	char err[128];
-	struct bkd_decoded d;
+	struct bkd_decoded d = { .msg = BKD_MSG_NONE };
 
 	for (size_t i = c->n; i-- > 0;) {
 		if (frames_lookup(c->f[i].id, c->f[i].extended) != m)
