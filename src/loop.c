@@ -317,7 +317,8 @@ static void after_ticks(struct live *l, uint64_t ran, uint64_t now)
 				"late by %llu ticks: ran them in order (%llu late wake-ups so far)",
 				(unsigned long long)(ran - 1), (unsigned long long)l->sched.catchups);
 	if (l->sched.gaps != l->logged_gaps) {
-		log_warn("clock jumped by more than %d s: tick grid restarted", MAX_CATCHUP_S);
+		log_warn("no tick for more than %d s (a stall or a clock step): tick grid restarted",
+			 MAX_CATCHUP_S);
 		l->logged_gaps = l->sched.gaps;
 	}
 }
@@ -394,6 +395,11 @@ out:
 		log_info("stopped: %s; %llu output frames dropped, %llu input frames lost in the kernel",
 			 status, (unsigned long long)l->bus.tx_dropped,
 			 (unsigned long long)l->bus.rx_kernel_drops);
+		log_info("ticks: %llu run, %llu late wake-ups (at most %llu ticks at once), "
+			 "%llu frames held for a pending tick, %llu late frames, %llu grid restarts",
+			 (unsigned long long)l->sched.ticks, (unsigned long long)l->sched.catchups,
+			 (unsigned long long)l->sched.max_run, (unsigned long long)l->sched.held_total,
+			 (unsigned long long)l->sched.late, (unsigned long long)l->sched.gaps);
 	}
 	teardown(l);
 	free(l);
