@@ -214,44 +214,97 @@ enum bkd_candump_kind candump_parse_line(const char *line, struct bkd_candump_li
 	return BKD_CANDUMP_FRAME;
 }
 
-int candump_format_frame(const struct bkd_frame *f, char *buf, size_t len)
+/* Hex and decimal by hand: replay writes a line per output frame, and
+ * snprintf() costs several times the rest of the work. */
+static const char hex_digits[] = "0123456789ABCDEF";
+
+static size_t put_hex(char *p, uint32_t v, int digits)
 {
-	static const char hex[] = "0123456789ABCDEF";
-	char tmp[32];
+	for (int i = digits - 1; i >= 0; i--, v >>= 4)
+		p[i] = hex_digits[v & 0xF];
+	return (size_t)digits;
+}
+
+/* Decimal of v, at least min_digits wide with leading zeros. */
+static size_t put_dec(char *p, uint64_t v, int min_digits)
+{
+	char tmp[20];
+	int n = 0;
+
+	do {
+		tmp[n++] = (char)('0' + v % 10);
+		v /= 10;
+	} while (v);
+	while (n < min_digits)
+		tmp[n++] = '0';
+	for (int i = 0; i < n; i++)
+		p[i] = tmp[n - 1 - i];
+	return (size_t)n;
+}
+
+/* Frame text into p (room for 26 characters), without a NUL. */
+static size_t put_frame(char *p, const struct bkd_frame *f)
+{
 	size_t n;
 	unsigned dlc = f->len > 8 ? 8 : f->len;
 
 	if (f->error)
-		n = (size_t)snprintf(tmp, sizeof(tmp), "%08X#", (unsigned)(BKD_CANDUMP_ERR_FLAG | (f->id & EFF_MASK)));
+		n = put_hex(p, BKD_CANDUMP_ERR_FLAG | (f->id & EFF_MASK), 8);
 	else if (f->extended)
-		n = (size_t)snprintf(tmp, sizeof(tmp), "%08X#", (unsigned)(f->id & EFF_MASK));
+		n = put_hex(p, f->id & EFF_MASK, 8);
 	else
-		n = (size_t)snprintf(tmp, sizeof(tmp), "%03X#", (unsigned)(f->id & SFF_MASK));
-
+		n = put_hex(p, f->id & SFF_MASK, 3);
+	p[n++] = '#';
 	if (f->rtr && !f->error) {
-		tmp[n++] = 'R';
+		p[n++] = 'R';
 		if (dlc)
-			tmp[n++] = (char)('0' + dlc);
+			p[n++] = (char)('0' + dlc);
 	} else {
 		for (unsigned i = 0; i < dlc; i++) {
-			tmp[n++] = hex[f->data[i] >> 4];
-			tmp[n++] = hex[f->data[i] & 0xF];
+			p[n++] = hex_digits[f->data[i] >> 4];
+			p[n++] = hex_digits[f->data[i] & 0xF];
 		}
 	}
-	tmp[n] = '\0';
-	return snprintf(buf, len, "%s", tmp);
+	return n;
+}
+
+/* snprintf semantics for a finished text of n characters. */
+static int copy_out(const char *text, size_t n, char *buf, size_t len)
+{
+	if (len) {
+		size_t m = n < len - 1 ? n : len - 1;
+
+		memcpy(buf, text, m);
+		buf[m] = '\0';
+	}
+	return (int)n;
+}
+
+int candump_format_frame(const struct bkd_frame *f, char *buf, size_t len)
+{
+	char tmp[32];
+
+	return copy_out(tmp, put_frame(tmp, f), buf, len);
 }
 
 int candump_format_line(const struct bkd_stamped_frame *sf, const char *ifname,
 			char *buf, size_t len)
 {
-	char frame[32];
+	char tmp[BKD_CANDUMP_LINE_MAX];
+	size_t n = 0, ilen;
 
 	if (!ifname || !ifname[0])
 		ifname = "can0";
-	candump_format_frame(&sf->f, frame, sizeof(frame));
-	return snprintf(buf, len, "(%010llu.%06llu) %.*s %s",
-			(unsigned long long)(sf->t_us / 1000000u),
-			(unsigned long long)(sf->t_us % 1000000u),
-			BKD_IFNAME_MAX - 1, ifname, frame);
+	ilen = strnlen(ifname, BKD_IFNAME_MAX - 1);
+	tmp[n++] = '(';
+	n += put_dec(tmp + n, sf->t_us / 1000000u, 10);
+	tmp[n++] = '.';
+	n += put_dec(tmp + n, sf->t_us % 1000000u, 6);
+	tmp[n++] = ')';
+	tmp[n++] = ' ';
+	memcpy(tmp + n, ifname, ilen);
+	n += ilen;
+	tmp[n++] = ' ';
+	n += put_frame(tmp + n, &sf->f);
+	return copy_out(tmp, n, buf, len);
 }
