@@ -356,3 +356,25 @@ def test_c_encoder_reports_clamping(db, helper):
     assert a["BoomAngle"] == 0 and a["Valid"] == 0 and a["Saturated"] == 1
     s = db.decode_message(fid3, d3, decode_choices=False)
     assert s["Sigma"] == 0 and abs(s["Residual"] - 0.065535) < 1e-12
+
+
+def test_bucketd_decode_usage_and_errors(tmp_path):
+    r = subprocess.run([str(DECODE), "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "--interface" in r.stdout and "candump -l" in r.stdout
+    r = subprocess.run([str(DECODE), "--bogus"], capture_output=True, text=True)
+    assert r.returncode == 2
+    r = subprocess.run([str(DECODE), "-i", "can0", "x.log"], capture_output=True, text=True)
+    assert r.returncode == 2
+    r = subprocess.run([str(DECODE), "-n", "0"], capture_output=True, text=True)
+    assert r.returncode == 2
+    r = subprocess.run([str(DECODE), str(tmp_path / "missing.log")], capture_output=True, text=True)
+    assert r.returncode == 1 and "missing.log" in r.stderr
+    r = subprocess.run([str(DECODE), "-i", "nosuchcan9"], capture_output=True, text=True)
+    assert r.returncode == 1 and "nosuchcan9" in r.stderr
+    # stdin, --count and --only-ours
+    text = ("(1.000000) can0 123#00\n(1.000001) can0 18FF1081#A086010000000000\n"
+            "(1.000002) can0 18FF1081#A086010000000000\n")
+    r = subprocess.run([str(DECODE), "-o", "-n", "1", "-"], input=text, capture_output=True, text=True)
+    assert r.returncode == 0
+    assert r.stdout.splitlines() == [
+        "(0000000001.000001) can0 18FF1081#A086010000000000 :: BoomCylinder(Stroke: 1.00000 m, SensorStatus: 0)"]
