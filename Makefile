@@ -141,11 +141,11 @@ demo: deps cmds
 bench: cmds benches
 	tools/bench.sh $(BUILD)
 
-bench-live: cmds $(BUILD)/tools/canecho
+bench-live: cmds $(BUILD)/tools/canecho $(BUILD)/tools/canpace
 	tools/bench-live.sh $(BUILD)
 
-# The echo baseline of bench-live: a test tool, never installed.
-$(BUILD)/tools/canecho: tools/canecho.c
+# bench-live's echo baseline and paced sender: test tools, never installed.
+$(BUILD)/tools/%: tools/%.c
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ $<
 

@@ -10,10 +10,15 @@ bucketd's outputs and the echo's replies, every line stamped by the kernel
 taken once when it is queued, so the recorder's stamp of an input is the
 stamp bucketd's socket saw and its engine fed.
 
-For each BucketAngles frame, the tick k it belongs to follows from its
-rolling Counter (k mod 16) and its arrival: the latest k at or before the
-arrival with that counter (unambiguous while a tick is less than 16 periods
-late; a repeated k is reported as aliased). Then:
+For each BucketAngles frame, the tick k it belongs to comes from
+--replay-out, bucketd --replay of the same recording (the sensor frames
+with their kernel stamps): live and replay outputs agree frame for frame
+(docs/architecture.md), and replay stamps each output with its tick time,
+so the live frame with the same identifier and bytes (counter included) is
+the tick's. A live frame without a replayed twin is reported as unmatched.
+Without --replay-out, k follows from the rolling Counter (k mod 16) and the
+arrival: the latest such k at or before it, which aliases once a tick is
+16 periods late (reported as repeated). Then:
   tick lateness   = arrival - tick_time(k)   (timer wake-up, drain, step,
                     encode, send: bucketd's own cost plus the scheduler's)
   input-to-output = arrival - stamp of the newest sensor frame with
@@ -65,6 +70,7 @@ def main(argv=None):
     ap.add_argument("--echo-in", type=lambda s: int(s, 16), default=0x18FF1283)
     ap.add_argument("--echo-out", type=lambda s: int(s, 16), default=0x18FFEEB1)
     ap.add_argument("--label", default="")
+    ap.add_argument("--replay-out", help="bucketd --replay output of REC (tick times)")
     a = ap.parse_args(argv)
 
     db = cantools.database.load_file(a.dbc)
@@ -102,12 +108,29 @@ def main(argv=None):
     # bucketd
     sel = np.nonzero(ids == out_id)[0]
     tout = t[sel]
-    cnt = np.array([int(data[i][2 * cbyte:2 * cbyte + 2], 16) >> 4 for i in sel], dtype=np.int64)
-    # latest tick at or before the arrival, then back to the counter's tick
-    k_est = (tout * rate_i) // 1000000
-    k_est = np.where(tick_time(k_est + 1) <= tout, k_est + 1, k_est)
-    k_est = np.where(tick_time(k_est) > tout, k_est - 1, k_est)
-    k = k_est - ((k_est - cnt) % 16)
+    unmatched = 0
+    if a.replay_out:
+        rt, rids, rdata = parse(a.replay_out)
+        twins = {}
+        for i in np.nonzero(rids == out_id)[0]:
+            twins.setdefault(rdata[i], []).append(int(rt[i]))
+        k = np.empty(len(sel), dtype=np.int64)
+        ok_m = np.zeros(len(sel), dtype=bool)
+        for n, i in enumerate(sel):
+            cands = [c for c in twins.get(data[i], ()) if c <= tout[n]]
+            if cands:
+                # tick time back to its index: the first k with tick_time(k) >= it
+                k[n] = -(-max(cands) * rate_i // 1000000)
+                ok_m[n] = True
+        unmatched = int((~ok_m & (tout >= lo) & (tout <= hi)).sum())
+        tout, k = tout[ok_m], k[ok_m]
+    else:
+        cnt = np.array([int(data[i][2 * cbyte:2 * cbyte + 2], 16) >> 4 for i in sel], dtype=np.int64)
+        # latest tick at or before the arrival, then back to the counter's tick
+        k_est = (tout * rate_i) // 1000000
+        k_est = np.where(tick_time(k_est + 1) <= tout, k_est + 1, k_est)
+        k_est = np.where(tick_time(k_est) > tout, k_est - 1, k_est)
+        k = k_est - ((k_est - cnt) % 16)
     keep = (tout >= lo) & (tout <= hi)
     tout, k = tout[keep], k[keep]
     tt = tick_time(k)
@@ -145,7 +168,7 @@ def main(argv=None):
     print(f"live{lab}: rate {rate:g} Hz, {len(tin)} sensor frames, window "
           f"{(hi - lo) / 1e6:.1f} s (first/last {a.skip:g} s ignored)")
     print(f"  bucketd ticks with output: {len(uniq)} of {expected} expected; "
-          f"lost {lost}, aliased/repeated {int((counts > 1).sum())}, "
+          f"lost {lost}, repeated {int((counts > 1).sum())}, unmatched {unmatched}, "
           f"later than one period ({period_us / 1e3:.3f} ms): {int((late > period_us).sum())}")
     print(f"  bucketd tick lateness     {pcts(late)}")
     print(f"  bucketd input-to-output   {pcts(in2out)}")

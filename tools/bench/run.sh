@@ -2,6 +2,7 @@
 # tools/bench/run.sh BUILD - parts 2-4 of `make bench` (issue 8), called by
 # tools/bench.sh after the tracker step bench. Prints figures, never judges.
 #
+#   1b. the tracker's 8x8 LAPACK calls one by one, and the alternatives
 #   2. the same trace stepped by bucketd's C tracker, a NumPy transcription
 #      of Algorithms 2+3 and SciPy optimize.root: per-step times, ratios,
 #      tip differences
@@ -22,7 +23,7 @@ DATA=$B/bench-data
 mkdir -p "$DATA"
 pin() { taskset -c "$CPU" "$@"; }
 
-for f in "$B/bucketd" "$B/bench/bench_replay_steps" "$B/bench/bench_replay"; do
+for f in "$B/bucketd" "$B/bench/bench_replay_steps" "$B/bench/bench_replay" "$B/bench/bench_linalg"; do
 	[ -x "$f" ] || { echo "bench: $f is missing (make cmds benches)" >&2; exit 1; }
 done
 
@@ -59,6 +60,10 @@ else
 fi
 # A minute of the hour for callgrind (about 40 s under valgrind).
 head -n 80000 "$DATA/hour.log" > "$DATA/minute.log"
+
+echo
+echo "== 1b. the tracker's 8x8 linear algebra per call, and LAPACK's alternatives"
+pin "$B/bench/bench_linalg" 2000
 
 echo
 echo "== 2. one trace, three solvers (bucketd C step, NumPy Alg 2+3, SciPy root)"

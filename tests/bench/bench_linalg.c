@@ -1,0 +1,276 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * bench_linalg.c - what the tracker's 8x8 linear algebra costs, call by
+ * call, and what the alternatives inside LAPACK would cost, on the real
+ * Jacobian of the reference machine (at the pin pose, sigma about 0.6, and
+ * next to the bucket toggle, sigma about 0.02).
+ *
+ *   bench_linalg [CALLS]
+ *
+ * The tracker needs, per step, sigma and the singular vectors u, v of the
+ * smallest singular value, and solves with J and J^T. Timed here:
+ *   dgesvd  A/A       what tracker.c calls now (all vectors)
+ *   dgesvd  N/N       singular values only (Algorithm 1's sigma report)
+ *   dgesdd  A         divide and conquer
+ *   dgesvj  G/U/V     one-sided Jacobi (accurate small singular values)
+ *   dsyevr  J^T J     smallest eigenpair of J^T J, u = J v / sigma
+ *   dgetrf + dgetrs   LU of J and one solve
+ *   lu8               a plain C 8x8 LU with partial pivoting and one
+ *                     solve, to show LAPACK's per-call overhead at n = 8
+ * Each line prints ns per call (median of 15 batches) and, for the SVD
+ * routes, the relative error of sigma and the angle of v against dgesvd.
+ * A bench, not a test: it prints figures and never judges them.
+ */
+#include <lapacke.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "bucketd/assembly.h"
+#include "bucketd/config.h"
+#include "bucketd/linkage.h"
+
+#define N 8
+#define BATCHES 15
+
+static double now_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+static int cmp_d(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+
+	return (x > y) - (x < y);
+}
+
+struct job {
+	const double *j;  /* J, column-major */
+	double a[N * N], u[N * N], vt[N * N], s[N], work[2048], b[N];
+	lapack_int iwork[8 * N], ipiv[N], isuppz[2 * N];
+	lapack_int lwork;
+	double sigma, v[N]; /* the result of the route */
+};
+
+static void r_gesvd_a(struct job *w)
+{
+	memcpy(w->a, w->j, sizeof(w->a));
+	LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, 'A', 'A', N, N, w->a, N, w->s, w->u, N, w->vt, N,
+			    w->work, w->lwork);
+	w->sigma = w->s[N - 1];
+	for (int i = 0; i < N; i++)
+		w->v[i] = w->vt[(N - 1) + N * i];
+}
+
+static void r_gesvd_n(struct job *w)
+{
+	memcpy(w->a, w->j, sizeof(w->a));
+	LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, 'N', 'N', N, N, w->a, N, w->s, w->u, N, w->vt, N,
+			    w->work, w->lwork);
+	w->sigma = w->s[N - 1];
+}
+
+static void r_gesdd(struct job *w)
+{
+	memcpy(w->a, w->j, sizeof(w->a));
+	LAPACKE_dgesdd_work(LAPACK_COL_MAJOR, 'A', N, N, w->a, N, w->s, w->u, N, w->vt, N,
+			    w->work, w->lwork, w->iwork);
+	w->sigma = w->s[N - 1];
+	for (int i = 0; i < N; i++)
+		w->v[i] = w->vt[(N - 1) + N * i];
+}
+
+static void r_gesvj(struct job *w)
+{
+	/* A is overwritten by U; V comes back in u[] here (mv = 0, ldv = N). */
+	memcpy(w->a, w->j, sizeof(w->a));
+	LAPACKE_dgesvj_work(LAPACK_COL_MAJOR, 'G', 'U', 'V', N, N, w->a, N, w->s, 0, w->u, N,
+			    w->work, w->lwork);
+	/* dgesvj sorts descending; scale factor in work[0] */
+	w->sigma = w->s[N - 1] * w->work[0];
+	for (int i = 0; i < N; i++)
+		w->v[i] = w->u[i + N * (N - 1)];
+}
+
+static void r_syevr(struct job *w)
+{
+	lapack_int m;
+	double jtj[N * N], z[N];
+
+	for (int c = 0; c < N; c++)
+		for (int r = 0; r < N; r++) {
+			double acc = 0.0;
+
+			for (int k = 0; k < N; k++)
+				acc += w->j[k + N * r] * w->j[k + N * c];
+			jtj[r + N * c] = acc;
+		}
+	LAPACKE_dsyevr_work(LAPACK_COL_MAJOR, 'V', 'I', 'U', N, jtj, N, 0.0, 0.0, 1, 1, 0.0, &m,
+			    w->s, z, N, w->isuppz, w->work, w->lwork, w->iwork, 10 * N);
+	w->sigma = sqrt(fmax(w->s[0], 0.0));
+	memcpy(w->v, z, sizeof(z));
+}
+
+static void r_getrf(struct job *w)
+{
+	memcpy(w->a, w->j, sizeof(w->a));
+	LAPACKE_dgetrf_work(LAPACK_COL_MAJOR, N, N, w->a, N, w->ipiv);
+	for (int i = 0; i < N; i++)
+		w->b[i] = 1.0 + i;
+	LAPACKE_dgetrs_work(LAPACK_COL_MAJOR, 'N', N, 1, w->a, N, w->ipiv, w->b, N);
+}
+
+static void r_lu8(struct job *w)
+{
+	double *a = w->a, *b = w->b;
+	int p[N];
+
+	memcpy(a, w->j, sizeof(w->a));
+	for (int i = 0; i < N; i++)
+		b[i] = 1.0 + i;
+	for (int k = 0; k < N; k++) {
+		int piv = k;
+
+		for (int r = k + 1; r < N; r++)
+			if (fabs(a[r + N * k]) > fabs(a[piv + N * k]))
+				piv = r;
+		p[k] = piv;
+		if (piv != k) {
+			for (int c = 0; c < N; c++) {
+				double t = a[k + N * c];
+
+				a[k + N * c] = a[piv + N * c];
+				a[piv + N * c] = t;
+			}
+			double t = b[k];
+
+			b[k] = b[piv];
+			b[piv] = t;
+		}
+		for (int r = k + 1; r < N; r++) {
+			double f = a[r + N * k] / a[k + N * k];
+
+			a[r + N * k] = f;
+			for (int c = k + 1; c < N; c++)
+				a[r + N * c] -= f * a[k + N * c];
+			b[r] -= f * b[k];
+		}
+	}
+	for (int k = N - 1; k >= 0; k--) {
+		double acc = b[k];
+
+		for (int c = k + 1; c < N; c++)
+			acc -= a[k + N * c] * b[c];
+		b[k] = acc / a[k + N * k];
+	}
+	(void)p;
+}
+
+static double time_route(void (*fn)(struct job *), struct job *w, long calls)
+{
+	double t[BATCHES];
+
+	for (int b = 0; b < BATCHES; b++) {
+		double t0 = now_ns();
+
+		for (long i = 0; i < calls; i++)
+			fn(w);
+		t[b] = (now_ns() - t0) / (double)calls;
+	}
+	qsort(t, BATCHES, sizeof(t[0]), cmp_d);
+	return t[BATCHES / 2];
+}
+
+static void run(const char *label, const double j[N * N], long calls)
+{
+	static const struct {
+		const char *name;
+		void (*fn)(struct job *);
+		int svd;
+	} routes[] = {
+		{ "dgesvd A/A (tracker now)", r_gesvd_a, 2 },
+		{ "dgesvd N/N (values only)", r_gesvd_n, 1 },
+		{ "dgesdd A", r_gesdd, 2 },
+		{ "dgesvj G/U/V (Jacobi)", r_gesvj, 2 },
+		{ "dsyevr on J^T J, 1 pair", r_syevr, 2 },
+		{ "dgetrf + dgetrs", r_getrf, 0 },
+		{ "plain C LU 8x8 + solve", r_lu8, 0 },
+	};
+	static struct job ref, w;
+	double sig_ref;
+
+	memset(&ref, 0, sizeof(ref));
+	ref.j = j;
+	ref.lwork = 2048;
+	r_gesvd_a(&ref);
+	sig_ref = ref.sigma;
+	printf("%s: sigma %.6g\n", label, sig_ref);
+	for (size_t r = 0; r < sizeof(routes) / sizeof(routes[0]); r++) {
+		double ns;
+
+		memset(&w, 0, sizeof(w));
+		w.j = j;
+		w.lwork = 2048;
+		ns = time_route(routes[r].fn, &w, calls);
+		printf("  %-26s %8.0f ns", routes[r].name, ns);
+		if (routes[r].svd) {
+			printf("   sigma rel. err %.1e", fabs(w.sigma - sig_ref) / sig_ref);
+			if (routes[r].svd == 2) {
+				double dot = 0.0;
+
+				for (int i = 0; i < N; i++)
+					dot += w.v[i] * ref.v[i];
+				printf(", angle(v) %.1e rad", acos(fmin(1.0, fabs(dot))));
+			}
+		}
+		printf("\n");
+	}
+}
+
+int main(int argc, char **argv)
+{
+	long calls = argc > 1 ? atol(argv[1]) : 2000;
+	struct bkd_config cfg;
+	struct bkd_linkage m;
+	double j[N * N], th[N], sig_best = 1e9, best[N * N];
+	char err[256];
+
+	config_defaults(&cfg);
+	if (linkage_from_config(&cfg, &m, err, sizeof(err)) || assembly_prepare(&m, err, sizeof(err))) {
+		fprintf(stderr, "bench_linalg: %s\n", err);
+		return 1;
+	}
+	linkage_jacobian(&m.nominal, m.theta_pin, j);
+	run("J at the pin pose", j, calls);
+
+	/* Near the bucket toggle: curl the bucket back along its stroke and
+	 * keep the J of smallest sigma. */
+	for (int i = 0; i <= 400; i++) {
+		struct bkd_params p = m.nominal;
+		struct job w;
+		double dv[BKD_NDV] = { m.nominal.dv[0], m.nominal.dv[1],
+				       m.dv_min[2] + (m.dv_max[2] - m.dv_min[2]) * i / 400.0 };
+
+		memcpy(p.dv, dv, sizeof(dv));
+		if (assembly_solve(&m, dv, th))
+			continue;
+		linkage_jacobian(&p, th, j);
+		memset(&w, 0, sizeof(w));
+		w.j = j;
+		w.lwork = 2048;
+		r_gesvd_n(&w);
+		if (w.sigma < sig_best) {
+			sig_best = w.sigma;
+			memcpy(best, j, sizeof(best));
+		}
+	}
+	if (sig_best < 1e9)
+		run("J next to the bucket toggle", best, calls);
+	return 0;
+}

@@ -1,0 +1,96 @@
+#!/usr/bin/env bash
+# bench-live.sh [BUILD] - `make bench-live`: bucketd's latency on a real
+# SocketCAN bus, against a minimal echo program on the same bus in the same
+# run, at 200 Hz and at 1 kHz. Prints figures, never judges them.
+#
+# Per rate, on vcan0 (tools/guest.sh: the host's if it has vcan, else a
+# QEMU guest): a candump -L recorder, build/tools/canecho (echoes each
+# BucketCylinder frame), bucketd -i vcan0 at that rate with outputs at that
+# rate, and build/tools/canpace sending tracegen's sensor log at its own
+# pace. Then tools/bench/latency.py reads the recording: tick lateness,
+# input-to-output latency, lost and late ticks, and the echo's latency;
+# bucketd's peak RSS is read from /proc before it is stopped.
+# docs/performance.md says what the figures mean.
+#
+# Environment: BENCH_LIVE_SECONDS (default 300 per rate), BENCH_LIVE_RATES
+# (default "200 1000"); tools/guest.sh's BUCKETD_GUEST_* settings.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+B=${1:-build}
+PY=${PYTHON:-.venv/bin/python}
+SECONDS_PER_RATE=${BENCH_LIVE_SECONDS:-300}
+RATES=${BENCH_LIVE_RATES:-200 1000}
+CFG=${BENCH_CONFIG:-etc/reference-machine.ini}
+OUT=$B/bench-live
+IFACE=vcan0
+ECHO_IN=18FF1283  # BucketCylinder (dbc/bucketd.dbc)
+ECHO_OUT=18FFEEB1 # not in the DBC: nobody else sends or reads it
+
+# ------------------------------------------------ inside: vcan0 is up
+# (the settings come as arguments: guest.sh forwards only BUCKETD_* variables)
+if [ "${1:-}" = --inner ]; then
+	B=$2 SECONDS_PER_RATE=$3 RATES=$4 CFG=$5
+	OUT=$B/bench-live
+	tmp=$(mktemp -d)
+	trap 'rm -rf "$tmp"' EXIT
+	for r in $RATES; do
+		echo "bench-live: $r Hz for $SECONDS_PER_RATE s on $IFACE ($(uname -r), $(nproc) CPUs)"
+		# How fast the tracker runs here: under QEMU's TCG every floating-
+		# point instruction is emulated, so this is the figure that says
+		# whether live mode can keep up in this guest at all.
+		"$B/bucketd" -c "$CFG" --rate "$r" --output-rate "$r" --replay "$OUT/in_$r.log" --stats \
+			> /dev/null 2> "$OUT/guest_replay_$r.txt" || true
+		# Record into the guest's own file system: a 9p share is slow.
+		candump -L "$IFACE" > "$tmp/rec_$r.log" &
+		rec=$!
+		"$B/tools/canecho" "$IFACE" "$ECHO_IN" "$ECHO_OUT" 2> "$OUT/echo_$r.err" &
+		echo_pid=$!
+		"$B/bucketd" -i "$IFACE" -c "$CFG" --rate "$r" --output-rate "$r" \
+			2> "$OUT/bucketd_$r.err" &
+		bpid=$!
+		sleep 1
+		"$B/tools/canpace" "$IFACE" "$OUT/in_$r.log" 2> "$OUT/pace_$r.err"
+		sleep 0.5
+		grep -E '^(VmHWM|VmRSS|RssAnon|RssFile):' "/proc/$bpid/status" | tr -s ' \t' ' ' \
+			> "$OUT/rss_$r.txt" || true
+		kill "$bpid" "$echo_pid" 2>/dev/null || true
+		wait "$bpid" 2>/dev/null || true
+		wait "$echo_pid" 2>/dev/null || true
+		sleep 0.2
+		kill "$rec" 2>/dev/null || true
+		wait "$rec" 2>/dev/null || true
+		cp "$tmp/rec_$r.log" "$OUT/rec_$r.log"
+	done
+	exit 0
+fi
+
+# ------------------------------------------------ outside: the host
+for f in "$B/bucketd" "$B/tools/canecho" "$B/tools/canpace"; do
+	[ -x "$f" ] || { echo "bench-live: $f is missing (make bench-live builds it)" >&2; exit 1; }
+done
+mkdir -p "$OUT"
+rm -f "$OUT"/rec_*.log "$OUT"/rss_*.txt "$OUT/summary.txt"
+for r in $RATES; do
+	# Sensor input at the tick rate: normal dig cycles, tracegen's noise.
+	tools/tracegen --config "$CFG" --scenario normal --duration "$SECONDS_PER_RATE" \
+		--rate "$r" --truth-rate 10 --seed 1 -o "$OUT/in_$r.log" > /dev/null
+done
+# Everything the guest needs is under the repository (shared read-write).
+BUCKETD_GUEST_TIMEOUT=${BUCKETD_GUEST_TIMEOUT:-$(( 600 + 2 * SECONDS_PER_RATE * $(echo "$RATES" | wc -w) ))} \
+	tools/guest.sh tools/bench-live.sh --inner "$B" "$SECONDS_PER_RATE" "$RATES" "$CFG"
+
+{
+	echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) CPUs, host kernel $(uname -r)"
+	for r in $RATES; do
+		# The tick of every live output: replay the recorded input (kernel
+		# stamps) and match frames, as live and replay agree frame for frame.
+		"$B/bucketd" -c "$CFG" --rate "$r" --output-rate "$r" --replay "$OUT/rec_$r.log" \
+			> "$OUT/replay_$r.log" 2> /dev/null
+		"$PY" tools/bench/latency.py "$OUT/rec_$r.log" --rate "$r" --label "$r Hz" \
+			--replay-out "$OUT/replay_$r.log" --echo-in "$ECHO_IN" --echo-out "$ECHO_OUT"
+		echo "  bucketd --replay speed inside the guest: $(sed -n 's/^ *speed *//p' "$OUT/guest_replay_$r.txt")"
+		echo "  sender: $(cat "$OUT/pace_$r.err")"
+		[ -s "$OUT/rss_$r.txt" ] && echo "  bucketd live RSS at $r Hz: $(tr '\n' ' ' < "$OUT/rss_$r.txt")"
+		grep -hE 'late by|dropped|lost' "$OUT/bucketd_$r.err" | tail -n 3 | sed 's/^/  bucketd: /' || true
+	done
+} | tee "$OUT/summary.txt"
