@@ -88,9 +88,14 @@ int canbus_init(struct bkd_canbus *cb, const char *ifname, char *err, size_t err
 	return 0;
 }
 
+can_err_mask_t canbus_error_mask(void)
+{
+	return CAN_ERR_MASK;
+}
+
 static int apply_filters(struct bkd_canbus *cb)
 {
-	can_err_mask_t errmask = CAN_ERR_MASK; /* every error class: the engine counts them */
+	can_err_mask_t errmask = canbus_error_mask();
 
 	if (setsockopt(cb->fd, SOL_CAN_RAW, CAN_RAW_FILTER, cb->nfilters ? cb->filters : NULL,
 		       (socklen_t)(cb->nfilters * sizeof(cb->filters[0]))) < 0)

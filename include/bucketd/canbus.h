@@ -57,6 +57,11 @@ struct bkd_canbus {
 size_t canbus_build_filters(const struct bkd_filter *in, size_t n, struct can_filter *out,
 			    size_t max);
 
+/* The CAN_RAW_ERR_FILTER mask: every error class, since the engine counts
+ * error frames and a bus-off or a missing ACK is what an operator needs
+ * to see in TrackerStatus. */
+can_err_mask_t canbus_error_mask(void);
+
 /* Between the kernel's struct can_frame and the core's struct bkd_frame. */
 void canbus_frame_from_kernel(const struct can_frame *kf, struct bkd_frame *f);
 void canbus_frame_to_kernel(const struct bkd_frame *f, struct can_frame *kf);

@@ -83,6 +83,24 @@ static void test_filters_pass_inputs_only(void **state)
 	assert_false(passes(kf, nk, CAN_ERR_FLAG | CAN_ERR_BUSOFF));
 }
 
+/* Every error class reaches the engine. */
+static void test_error_filter(void **state)
+{
+	static const can_err_mask_t classes[] = {
+		CAN_ERR_TX_TIMEOUT, CAN_ERR_LOSTARB, CAN_ERR_CRTL, CAN_ERR_PROT,
+		CAN_ERR_TRX, CAN_ERR_ACK, CAN_ERR_BUSOFF, CAN_ERR_BUSERROR, CAN_ERR_RESTARTED,
+	};
+	can_err_mask_t m = canbus_error_mask();
+	size_t i;
+
+	(void)state;
+	for (i = 0; i < sizeof(classes) / sizeof(classes[0]); i++)
+		if (!(m & classes[i]))
+			fail_msg("error class 0x%X is filtered out", classes[i]);
+	/* Only class bits: the flag bits would make the kernel refuse it. */
+	assert_int_equal(m & ~CAN_ERR_MASK, 0);
+}
+
 static void test_filters_standard_and_masks(void **state)
 {
 	const struct bkd_filter in[] = {
@@ -230,6 +248,7 @@ int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_filters_pass_inputs_only),
+		cmocka_unit_test(test_error_filter),
 		cmocka_unit_test(test_filters_standard_and_masks),
 		cmocka_unit_test(test_frame_conversion),
 		cmocka_unit_test(test_interface_names),
