@@ -209,6 +209,10 @@ enum bkd_candump_kind candump_parse_line(const char *line, struct bkd_candump_li
 		return BKD_CANDUMP_BAD;
 	p += used;
 	p += strspn(p, " \t\r\n");
+	/* python-can's writer appends the direction, " R" (received) or
+	 * " T" (transmitted); can-utils' readers ignore it, so do we. */
+	if ((*p == 'R' || *p == 'T') && at_end(p[1]) && used > 0 && is_space(p[-1]))
+		p += 1 + strspn(p + 1, " \t\r\n");
 	if (*p != '\0')
 		return fail(err, errlen, "unexpected text after the frame"), BKD_CANDUMP_BAD;
 	return BKD_CANDUMP_FRAME;

@@ -55,7 +55,8 @@ int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t er
  *   "(1700000000.123456) can0 18FF1081#0011223344556677"
  * The time stamp has seconds, a '.', and 1 to 9 decimals (candump writes 6;
  * beyond the microsecond the decimals are cut). The interface name is 1 to
- * 15 characters. Nothing may follow the frame but white space.
+ * 15 characters. Nothing may follow the frame but white space and, as
+ * python-can writes it, a direction " R" or " T" (ignored).
  * Returns BKD_CANDUMP_FRAME with out filled, BKD_CANDUMP_BLANK for an empty
  * line or a comment ("# recorded on ..."), or BKD_CANDUMP_BAD with a reason
  * in err such as "timestamp: expected '(' at column 1" or "frame: CAN FD

@@ -378,3 +378,31 @@ def test_bucketd_decode_usage_and_errors(tmp_path):
     assert r.returncode == 0
     assert r.stdout.splitlines() == [
         "(0000000001.000001) can0 18FF1081#A086010000000000 :: BoomCylinder(Stroke: 1.00000 m, SensorStatus: 0)"]
+
+
+def test_python_can_logs_read_both_ways(db, tmp_path):
+    """Logs move between python-can and bucketd without glue."""
+    import can
+
+    m = db.get_message_by_name("StickCylinder")
+    sent = [can.Message(timestamp=1700000000.0 + i * 0.005, arbitration_id=m.frame_id,
+                        is_extended_id=True, data=m.encode({"Stroke": 0.1 * i, "SensorStatus": 0}))
+            for i in range(10)]
+    path = tmp_path / "pycan.log"
+    w = can.CanutilsLogWriter(str(path), channel="vcan0")
+    for msg in sent:
+        w.on_message_received(msg)
+    w.stop()
+    out, err = run_decode(path)
+    assert err == "" and len(out) == len(sent)
+    for i, line in enumerate(out):
+        name, vals = parse_described(line.split(" :: ", 1)[1])
+        assert name == "StickCylinder" and abs(vals["Stroke"] - 0.1 * i) < 1e-9
+
+    # and python-can reads what bucketd's formatter writes
+    r = subprocess.run([str(DECODE), str(path)], capture_output=True, text=True, check=True)
+    ours = tmp_path / "ours.log"
+    ours.write_text("".join(line.split(" :: ")[0] + "\n" for line in r.stdout.splitlines()))
+    back = list(can.CanutilsLogReader(str(ours)))
+    assert [(b.arbitration_id, b.is_extended_id, bytes(b.data)) for b in back] == \
+        [(s.arbitration_id, True, bytes(s.data)) for s in sent]

@@ -50,6 +50,12 @@ static void test_standard_and_dots(void **state)
 	assert_int_equal(l.sf.f.data[3], 0xEF);
 	assert_true(l.sf.t_us == 1000001ull);
 
+	/* python-can's direction suffix */
+	assert_int_equal(parse("(1.000000) vcan0 18FF1081#0001020304050607 R\n", &l, err), BKD_CANDUMP_FRAME);
+	assert_int_equal(l.sf.f.len, 8);
+	assert_int_equal(parse("(1.000000) vcan0 123#R T", &l, err), BKD_CANDUMP_FRAME);
+	assert_true(l.sf.f.rtr);
+
 	/* no data at all, and a CRLF ending */
 	assert_int_equal(parse("(5.000000) can1 123#\r\n", &l, err), BKD_CANDUMP_FRAME);
 	assert_int_equal(l.sf.f.len, 0);
@@ -138,6 +144,9 @@ static void test_malformed(void **state)
 		{ "(1.000000) can0 123#00x1", "not a hex digit" },
 		{ "(1.000000) can0 123#1122334455667788_E", "raw DLC" },
 		{ "(1.000000) can0 123#00 trailing", "after the frame" },
+		{ "(1.000000) can0 123#00 R R", "after the frame" },
+		{ "(1.000000) can0 123#00 X", "after the frame" },
+		{ "(1.000000) can0 123#00R", "not a hex digit" },
 		{ "(1.000000) can0 123", "no '#'" },
 		{ "(1.000000) can0 20000080#R", "remote" },
 	};
