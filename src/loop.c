@@ -163,6 +163,12 @@ static int arm_timer(struct live *l)
 	return 0;
 }
 
+/* MAX_CATCHUP_S in ticks of e's grid. */
+static uint64_t catchup_ticks(const struct bkd_engine *e)
+{
+	return engine_tick_index_at_or_after(e, engine_tick_time(e, 0) + MAX_CATCHUP_S * 1000000u);
+}
+
 static void apply_filters(struct live *l)
 {
 	struct bkd_filter f[BKD_CANBUS_MAX_FILTERS + 1];
@@ -206,9 +212,11 @@ static void reload(struct live *l)
 	l->spare = old;
 	l->cfg = cfg;
 	/* A new rate is a new grid; the held frames stay held for it. */
-	if (cfg.rate_hz != old_rate)
+	if (cfg.rate_hz != old_rate) {
+		l->sched.max_catchup = catchup_ticks(l->engine);
 		sched_start(&l->sched, engine_tick_index_at_or_after(l->engine,
 								     clock_us(CLOCK_REALTIME)));
+	}
 	apply_filters(l);
 	log_notice("SIGHUP: configuration reloaded from %s (%s, %.0f Hz); tracker re-seeds",
 		   source, cfg.name, cfg.rate_hz);
@@ -285,9 +293,7 @@ static int setup(struct live *l, const struct bkd_config *cfg)
 		log_err("epoll: %s", strerror(errno));
 		return -1;
 	}
-	sched_init(&l->sched, &live_ops, l,
-		   engine_tick_index_at_or_after(l->engine, engine_tick_time(l->engine, 0) +
-							       MAX_CATCHUP_S * 1000000u));
+	sched_init(&l->sched, &live_ops, l, catchup_ticks(l->engine));
 	sched_start(&l->sched, engine_tick_index_at_or_after(l->engine, clock_us(CLOCK_REALTIME)));
 	ratelimit_init(&l->drop_rl, 60u * 1000000u);
 	ratelimit_init(&l->catchup_rl, 60u * 1000000u);
