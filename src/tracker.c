@@ -170,7 +170,8 @@ static int seed(struct bkd_tracker *t, const double dv[BKD_NDV])
  * Algorithm 2): theta -= J^-1 (C + dC/ddv ddv), then dv_ref += ddv, then
  * newton_iterations - 1 further steps theta -= J^-1 C.
  */
-static int newton(struct bkd_tracker *t, const double j[N * N], const double ddv[BKD_NDV])
+static int newton(struct bkd_tracker *t, const double j[N * N], bool have_lu,
+		  const double ddv[BKD_NDV])
 {
 	double c[BKD_NC], g[BKD_NC * BKD_NDV], jj[N * N];
 
@@ -179,7 +180,8 @@ static int newton(struct bkd_tracker *t, const double j[N * N], const double ddv
 	for (int r = 0; r < BKD_NC; r++)
 		for (int k = 0; k < BKD_NDV; k++)
 			c[r] += g[r + BKD_NC * k] * ddv[k];
-	if (lu(t, j) || lu_solve(t, 'N', c))
+	/* have_lu: t->lu already holds the LU of this j */
+	if ((!have_lu && lu(t, j)) || lu_solve(t, 'N', c))
 		return -1;
 	for (int i = 0; i < N; i++)
 		t->th[i] -= c[i];
@@ -206,7 +208,7 @@ static int step_newton(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 		return -1;
 	for (int k = 0; k < BKD_NDV; k++)
 		ddv[k] = dv[k] - t->ref.dv[k];
-	return newton(t, j, ddv);
+	return newton(t, j, false, ddv);
 }
 
 static double dot(const double *a, const double *b, int n)
@@ -227,6 +229,7 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 	double tdv[BKD_NDV], tdc[BKD_NDC], tphi[BKD_NPHI];
 	double del_dv[BKD_NDV], del_dc[BKD_NDC], del_phi[BKD_NPHI], del_th[BKD_NC];
 	double sigma_e;
+	bool deformed = false;
 
 	/* Algorithm 2, step 1: the change relative to the deformed reference */
 	for (int k = 0; k < BKD_NDV; k++)
@@ -328,10 +331,12 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 			memcpy(t->ref.phi, t->model.nominal.phi, sizeof(t->ref.phi));
 		}
 		linkage_jacobian(&t->ref, t->th, j);
+		deformed = true;
 	}
 
-	/* step 4: the Newton step on the (possibly deformed) reference */
-	if (newton(t, j, ddv))
+	/* step 4: the Newton step on the (possibly deformed) reference; the
+	 * LU of step 2 still holds unless Algorithm 3 moved the reference */
+	if (newton(t, j, !deformed, ddv))
 		return -1;
 	if (!t->singular)
 		memcpy(t->ref.dv, dv, sizeof(t->ref.dv));

@@ -1,0 +1,254 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * bench_tracker.c - time per tracker step, and heap calls per step.
+ *
+ *   bench_tracker [STEPS]      (default 200000 per case, at least 100000)
+ *
+ * Cases, each on samples generated before timing (support_trace.c, the
+ * reference machine, 0.2 mm noise, 0.1 mm quantisation, 200 Hz):
+ *   alg1            Algorithm 1 on a dig cycle
+ *   alg2+3          Algorithms 2+3 on the dig cycle (never singular)
+ *   alg2+3 singular Algorithms 2+3 on a bucket-toggle approach, only the
+ *                   steps where Algorithm 3 deforms the reference
+ *   undistorted     the same steps with the undistorted output stage
+ *   reseed          exact assembly (tracker_reset() before every step)
+ *   dgesvd 8x8      LAPACKE_dgesvd_work alone ('A','A'), the floor under
+ *                   Algorithms 2+3 with reference LAPACK
+ * Each step is timed with CLOCK_MONOTONIC; median, 99th percentile and
+ * maximum are printed in microseconds. Pin it to one core (tools/bench.sh
+ * does). A bench, not a test: it prints figures and never judges them.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include <lapacke.h>
+
+#include "bucketd/assembly.h"
+#include "bucketd/tracker.h"
+#include "support_trace.h"
+
+#define RATE_HZ 200.0
+
+/* Heap calls while counting (as in test_tracker.c; not under ASan, which
+ * owns malloc; the bench is not built with it). */
+#if defined(__SANITIZE_ADDRESS__)
+#define UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define UNDER_ASAN 1
+#endif
+#endif
+
+static volatile int counting;
+static volatile long heap_calls;
+
+#ifndef UNDER_ASAN
+extern void *__libc_malloc(size_t n);
+extern void *__libc_calloc(size_t n, size_t m);
+extern void *__libc_realloc(void *p, size_t n);
+extern void __libc_free(void *p);
+
+void *malloc(size_t n)
+{
+	if (counting)
+		heap_calls++;
+	return __libc_malloc(n);
+}
+
+void *calloc(size_t n, size_t m)
+{
+	if (counting)
+		heap_calls++;
+	return __libc_calloc(n, m);
+}
+
+void *realloc(void *p, size_t n)
+{
+	if (counting)
+		heap_calls++;
+	return __libc_realloc(p, n);
+}
+
+void free(void *p)
+{
+	if (counting)
+		heap_calls++;
+	__libc_free(p);
+}
+#endif
+
+struct samples {
+	size_t n;
+	double (*dv)[3];
+};
+
+static int64_t now_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+static int cmp_i64(const void *a, const void *b)
+{
+	int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+
+	return (x > y) - (x < y);
+}
+
+static int gen(const struct bkd_linkage *m, const struct trace_key *k, size_t nk,
+	       double t_end, uint64_t seed, struct samples *s)
+{
+	struct trace_rng r;
+	size_t n = (size_t)(t_end * RATE_HZ);
+
+	s->dv = malloc(n * sizeof(*s->dv));
+	if (!s->dv)
+		return -1;
+	trace_rng_seed(&r, seed);
+	for (size_t i = 0; i < n; i++) {
+		struct trace_sample ts;
+
+		if (trace_sample_at(m, k, nk, i / RATE_HZ, 0.0002, 0.0001, &r, &ts))
+			return -1;
+		memcpy(s->dv[i], ts.dv, sizeof(ts.dv));
+	}
+	s->n = n;
+	return 0;
+}
+
+/*
+ * Step the samples round and round until `want` steps are timed; with
+ * only_flag, only steps whose estimate has that flag count. reset: call
+ * tracker_reset() before each step (outside the timing).
+ */
+static void bench(const char *name, const struct bkd_config *cfg, const struct samples *s,
+		  size_t want, uint32_t only_flag, int reset, int64_t *ns)
+{
+	struct bkd_tracker t;
+	char err[BKD_ERR_MAX];
+	size_t got = 0, steps = 0;
+	long calls;
+	double allsteps = 0;
+
+	if (tracker_init(&t, cfg, err, sizeof(err))) {
+		fprintf(stderr, "bench_tracker: %s\n", err);
+		exit(1);
+	}
+	heap_calls = 0;
+	counting = 1;
+	while (got < want && steps < want * 50) {
+		for (size_t i = 0; i < s->n && got < want; i++) {
+			struct bkd_estimate e;
+			int64_t t0, t1;
+
+			if (reset)
+				tracker_reset(&t);
+			t0 = now_ns();
+			tracker_step(&t, s->dv[i], &e);
+			t1 = now_ns();
+			steps++;
+			if (only_flag && !(e.flags & only_flag))
+				continue;
+			ns[got++] = t1 - t0;
+		}
+	}
+	counting = 0;
+	calls = heap_calls;
+	allsteps = (double)steps;
+	if (got == 0) {
+		printf("%-18s no steps with the flag\n", name);
+		return;
+	}
+	qsort(ns, got, sizeof(*ns), cmp_i64);
+	printf("%-18s %8zu steps  median %6.2f us  p99 %6.2f us  max %8.2f us  "
+	       "heap calls/step %.3g\n", name, got, ns[got / 2] / 1e3,
+	       ns[(size_t)(got * 0.99)] / 1e3, ns[got - 1] / 1e3, calls / allsteps);
+}
+
+int main(int argc, char **argv)
+{
+	size_t want = argc > 1 ? (size_t)strtoul(argv[1], NULL, 10) : 200000;
+	struct bkd_config cfg;
+	struct bkd_linkage m;
+	struct trace_key dig[16], tog[5];
+	struct samples sd, st;
+	size_t nd;
+	double q[3], tg, dv[3];
+	const double f[3] = { 0.5, 0.25, 0.5 };
+	char err[BKD_ERR_MAX];
+	int64_t *ns;
+	int side = 0;
+
+	if (want < 100000)
+		want = 100000;
+	config_defaults(&cfg);
+	cfg.rate_hz = RATE_HZ;
+	if (linkage_from_config(&cfg, &m, err, sizeof(err))) {
+		fprintf(stderr, "bench_tracker: %s\n", err);
+		return 1;
+	}
+	nd = trace_dig_cycle(&m, dig, 16);
+	/* the toggle approach of test_tracker.c, found from the geometry */
+	if (trace_pose_at_strokes(&m, f, q) || trace_bucket_toggle(&m, q[0], q[1], &tg))
+		return 1;
+	for (int s = -1; s <= 1 && !side; s += 2)
+		if (assembly_inverse(&m, q[0], q[1], tg + s * 1e-4, dv, NULL) == 0)
+			side = s;
+	tog[0].t = 0.0;
+	memcpy(tog[0].q, q, sizeof(q));
+	tog[1] = tog[0];
+	tog[1].t = 3.0;
+	tog[1].q[2] = linkage_wrap(tg + side * 5e-4);
+	tog[2] = tog[1];
+	tog[2].t = 3.5;
+	tog[3] = tog[0];
+	tog[3].t = 6.5;
+	tog[4] = tog[0];
+	tog[4].t = 8.0;
+	if (gen(&m, dig, nd, dig[nd - 1].t, 1, &sd) || gen(&m, tog, 5, 8.0, 2, &st)) {
+		fprintf(stderr, "bench_tracker: trace generation failed\n");
+		return 1;
+	}
+	ns = malloc(want * sizeof(*ns));
+	if (!ns)
+		return 1;
+
+	printf("tracker step, reference machine, %zu timed steps per case\n", want);
+	cfg.algorithm = BKD_ALG_NEWTON;
+	cfg.output = BKD_OUTPUT_DEFORMED;
+	bench("alg1", &cfg, &sd, want, 0, 0, ns);
+	cfg.algorithm = BKD_ALG_ROBUST;
+	bench("alg2+3", &cfg, &sd, want, 0, 0, ns);
+	bench("alg2+3 singular", &cfg, &st, want, BKD_EST_SINGULAR, 0, ns);
+	cfg.output = BKD_OUTPUT_UNDISTORTED;
+	bench("undistorted", &cfg, &st, want, BKD_EST_SINGULAR, 0, ns);
+	bench("undistorted all", &cfg, &st, want, 0, 0, ns);
+	bench("reseed", &cfg, &sd, want, 0, 1, ns);
+	{
+		double j[64], a[64], sv[8], u[64], vt[64], work[1024];
+
+		linkage_jacobian(&m.nominal, m.theta_pin, j);
+		for (size_t i = 0; i < want; i++) {
+			int64_t t0;
+
+			memcpy(a, j, sizeof(a));
+			t0 = now_ns();
+			LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, 'A', 'A', 8, 8, a, 8, sv, u, 8, vt,
+					    8, work, 1024);
+			ns[i] = now_ns() - t0;
+		}
+		qsort(ns, want, sizeof(*ns), cmp_i64);
+		printf("%-18s %8zu calls  median %6.2f us  p99 %6.2f us\n", "dgesvd 8x8", want,
+		       ns[want / 2] / 1e3, ns[(size_t)(want * 0.99)] / 1e3);
+	}
+	free(ns);
+	free(sd.dv);
+	free(st.dv);
+	return 0;
+}
