@@ -436,6 +436,41 @@ static void test_rejection_rules(void **state)
 	free(r);
 }
 
+/* The first sample after a dropout is taken whatever it is; if that one
+ * was a glitch, the true samples after it look too fast, are refused, and
+ * so let it go stale in turn: the sensor is back on the true value within
+ * stale_after_s, never locked on the glitch. */
+static void test_glitch_after_dropout_recovers(void **state)
+{
+	struct rig *r = rig_new();
+	const struct bkd_counters *c;
+	const double truth = 1.0, glitch = 2.0;
+	uint64_t t, back = 0;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	c = engine_counters(&r->e);
+	feed(r, BKD_CYL_BOOM, T0 + 1 * MS, truth, 0);
+	/* 100 ms dropout, then a glitch */
+	t = T0 + 101 * MS;
+	feed(r, BKD_CYL_BOOM, t, glitch, 0);
+	assert_int_equal(c->frames_in, 2);
+	assert_int_equal(c->too_fast, 0);
+	for (t += 5 * MS; t < T0 + 300 * MS; t += 5 * MS) {
+		uint32_t before = c->frames_in;
+
+		feed(r, BKD_CYL_BOOM, t, truth, 0);
+		if (c->frames_in > before && !back)
+			back = t;
+	}
+	assert_true(back != 0);
+	assert_true(c->too_fast >= 1);
+	/* refused while the glitch was fresh, accepted once it went stale */
+	assert_true(back > T0 + 101 * MS + 50 * MS);
+	assert_true(back <= T0 + 101 * MS + 50 * MS + 5 * MS);
+	free(r);
+}
+
 /* ------------------------------------------------------------ staleness */
 
 static void check_finite_frames(const struct capture *cap)
@@ -713,6 +748,7 @@ int main(void)
 		cmocka_unit_test(test_decimation_and_counters_by_tick),
 		cmocka_unit_test(test_source_address),
 		cmocka_unit_test(test_rejection_rules),
+		cmocka_unit_test(test_glitch_after_dropout_recovers),
 		cmocka_unit_test(test_stale_invalid_recover),
 		cmocka_unit_test(test_unassemblable_gives_invalid_not_nan),
 		cmocka_unit_test(test_swing_3d),
