@@ -126,6 +126,14 @@ def test_ik_round_trip(geo):
 		assert abs(np.angle(np.exp(1j * (rk - k[i])))) < 1e-8
 
 
+def test_exact_solve(geo):
+	b, s, k = geo.angles_from_fractions(*rand_fractions(300, seed=9))
+	L, _ = geo.lengths(b, s, k)
+	rb, rs, rk = geo.solve(L)
+	assert np.max(np.abs(rb - b)) < 1e-9 and np.max(np.abs(rs - s)) < 1e-9
+	assert np.max(np.abs(np.angle(np.exp(1j * (rk - k))))) < 1e-7
+
+
 def test_fraction_ends_are_stroke_ends_or_toggles(geo):
 	lo, hi = geo.boom_range()
 	L, _ = geo.lengths(np.array([lo, hi]), geo.stick0 - geo.boom0 + np.array([lo, hi]), 0.0)

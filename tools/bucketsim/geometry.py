@@ -366,6 +366,38 @@ class Geometry:
 		bucket = self.bucket_from_fraction(boom, stick, uk)
 		return boom, stick, bucket
 
+	# ------------------------------------------------------ exact solve
+	def solve(self, L):
+		"""Exact assembly: joint angles from cylinder lengths L[..., 3] on
+		this geometry, keeping the configured closure (lengths beyond a
+		toggle give the toggle pose). The yardstick for a tracker that is
+		given the wrong pins: its error cannot be expected to beat this
+		solve's on the same wrong pins. Vectorised bisection on the boom
+		(the boom cylinder length is monotonic over its range), closed
+		forms for the stick and the bucket."""
+		L = np.asarray(L, float)
+		lo, hi = self.boom_range()
+		a = np.full(L.shape[:-1], lo)
+		b = np.full(L.shape[:-1], hi)
+		pa, _ = self.boom_pins(a)
+		La = np.linalg.norm(pa["e"] - pa["c"], axis=-1)
+		sgn = np.sign(self.lengths(np.array(hi), 0.0, 0.0)[0][..., 0] - self.lengths(np.array(lo), 0.0, 0.0)[0][..., 0])
+		for _ in range(60):
+			m = 0.5 * (a + b)
+			pm, _ = self.boom_pins(m)
+			Lm = np.linalg.norm(pm["e"] - pm["c"], axis=-1)
+			below = (Lm - L[..., 0]) * sgn < 0
+			a = np.where(below, m, a)
+			b = np.where(below, b, m)
+		boom = 0.5 * (a + b)
+		del La
+		c = (self.r_id ** 2 + self.r_ij ** 2 - L[..., 1] ** 2) / (2 * self.r_id * self.r_ij)
+		psi_s = self.side_s * np.arccos(np.clip(c, -1.0, 1.0))
+		stick = boom + (self.stick0 - self.boom0) + (psi_s - self.psi_s0)
+		r, ang = self._bucket_frame(boom, stick)
+		bucket = self._bucket_angle_at_length(L[..., 2], r, ang)
+		return boom, stick, bucket
+
 	# ---------------------------------------------------- singular places
 	def bucket_toggle_end(self, boom, stick):
 		"""Which end of the bucket range is the bucket toggle (z14

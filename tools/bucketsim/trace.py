@@ -242,6 +242,8 @@ class _CandumpText:
 def write_frames(path, frames, fmt=None, channel="vcan0"):
 	fmt = format_for(path, fmt)
 	t, ids, ext, dlc, data = frames
+	d = os.path.dirname(os.path.abspath(path))
+	os.makedirs(d, exist_ok=True)
 	if fmt == "log":
 		writer = can.CanutilsLogWriter(_CandumpText(path), channel=channel)
 	else:
