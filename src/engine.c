@@ -385,3 +385,8 @@ const struct bkd_estimate *engine_last_estimate(const struct bkd_engine *e)
 {
 	return &e->last;
 }
+
+uint8_t engine_stale_mask(const struct bkd_engine *e)
+{
+	return e->stale_mask;
+}

@@ -62,4 +62,8 @@ size_t engine_filters(const struct bkd_engine *e, struct bkd_filter *out, size_t
 const struct bkd_counters *engine_counters(const struct bkd_engine *e);
 const struct bkd_estimate *engine_last_estimate(const struct bkd_engine *e);
 
+/* Stale cylinders at the last tick, as TrackerStatus.StaleSensors:
+ * boom = 1, stick = 2, bucket = 4 (never seen counts as stale). */
+uint8_t engine_stale_mask(const struct bkd_engine *e);
+
 #endif

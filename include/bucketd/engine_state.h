@@ -41,7 +41,7 @@ struct bkd_engine {
 
 	bool invalid;                /* outputs invalid, tracker reset */
 	bool reseeded;               /* a re-seed since the last TrackerStatus */
-	uint8_t stale_mask;          /* at the last tick, BKD_STALE_BIT()s */
+	uint8_t stale_mask;          /* at the last tick, BKD_STALE_BIT()s (engine_stale_mask()) */
 
 	struct bkd_estimate last;    /* of the last tick (zeroed when invalid) */
 	struct bkd_counters counters;

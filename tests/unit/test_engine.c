@@ -243,6 +243,7 @@ static void test_before_all_seen_only_status(void **state)
 	d = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
 	assert_false(d.u.status.valid);
 	assert_int_equal(d.u.status.stale_sensors, 7);
+	assert_int_equal(engine_stale_mask(&r->e), 7);
 
 	/* boom and stick but never the bucket: still only status */
 	feed_steady(r, T0 + 101 * MS, T0 + 300 * MS, BKD_STALE_BIT(BKD_CYL_BUCKET));
@@ -526,6 +527,7 @@ static void test_stale_invalid_recover(void **state)
 	assert_true(tip.u.tip.bits.stale);
 	assert_true(fabs(tip.u.tip.x - r->cfg.pin[BKD_PIN_T][0]) < 2e-3);
 	assert_int_equal(st.u.status.stale_sensors, bucket);
+	assert_int_equal(engine_stale_mask(&r->e), bucket);
 	assert_true(st.u.status.valid);
 
 	/* stale for longer than invalid_after (250 ms): invalid, zero */
