@@ -80,3 +80,5 @@ trace corrupt "normal cycles with corrupt lines of every kind, a backwards time 
 trace rejected "frames the engine must reject and count: wrong DLC, stroke out of range, a jump faster than max_speed, SensorStatus != 0, foreign identifiers (10 % bus load), CAN error frames" error_frames "" \
 	--scenario normal --duration 10 --seed 5 --bad-dlc stick:2:0.25:4 --out-of-range bucket:4:0.3:0.05 \
 	--glitch boom:6:0.2:0.3 --sensor-fault boom:8:0.5:3 --foreign-load 0.1
+trace swing "normal cycles with the optional swing sensor: BucketTip3D is sent too" "" "" \
+	--scenario swing --duration 8 --seed 6 --swing
