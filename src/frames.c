@@ -424,7 +424,9 @@ int frames_decode(const struct bkd_frame *f, struct bkd_decoded *out, char *err,
 /* ------------------------------------------------------------ describe */
 
 /* A line being built: snprintf semantics (n counts what would have been
- * written, the buffer always ends in a NUL). */
+ * written, the buffer always ends in a NUL). Numbers are written by hand:
+ * printf's %f costs more than everything else here, and a value that is
+ * raw * 10^-d prints exactly as the scaled integer with a decimal point. */
 struct line {
 	char *buf;
 	size_t len;
@@ -432,29 +434,72 @@ struct line {
 	int fields;
 };
 
-static void put(struct line *l, const char *fmt, ...)
+static void put_ch(struct line *l, char c)
 {
-	va_list ap;
-	size_t room = l->n < l->len ? l->len - l->n : 0;
-	int w;
-
-	va_start(ap, fmt);
-	w = vsnprintf(room ? l->buf + l->n : NULL, room, fmt, ap);
-	va_end(ap);
-	if (w > 0)
-		l->n += (size_t)w;
+	if (l->n + 1 < l->len) {
+		l->buf[l->n] = c;
+		l->buf[l->n + 1] = '\0';
+	}
+	l->n++;
 }
 
-/* One signal; decimals match the signal's resolution (0.0001 -> 4). */
+static void put(struct line *l, const char *s)
+{
+	while (*s)
+		put_ch(l, *s++);
+}
+
+/* v in decimal, at least min_digits wide with leading zeros. */
+static void put_u64(struct line *l, uint64_t v, int min_digits)
+{
+	char tmp[20];
+	int n = 0;
+
+	do {
+		tmp[n++] = (char)('0' + v % 10);
+		v /= 10;
+	} while (v);
+	while (n < min_digits)
+		tmp[n++] = '0';
+	while (n)
+		put_ch(l, tmp[--n]);
+}
+
+static void field(struct line *l, const char *name)
+{
+	if (l->fields++)
+		put(l, ", ");
+	put(l, name);
+	put(l, ": ");
+}
+
+/* One signal; decimals match the signal's resolution (0.0001 -> 4). The
+ * decoded values are finite and far inside 64 bits once scaled. */
 static void sig(struct line *l, const char *name, double v, int decimals, const char *unit)
 {
-	put(l, "%s%s: %.*f%s%s", l->fields++ ? ", " : "", name, decimals, v,
-	    unit[0] ? " " : "", unit);
+	static const double p10[] = { 1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6 };
+	long long scaled = llround(v * p10[decimals]);
+	uint64_t a = scaled < 0 ? (uint64_t)0 - (uint64_t)scaled : (uint64_t)scaled;
+	uint64_t p = (uint64_t)p10[decimals];
+
+	field(l, name);
+	if (scaled < 0)
+		put_ch(l, '-');
+	put_u64(l, a / p, 1);
+	if (decimals) {
+		put_ch(l, '.');
+		put_u64(l, a % p, decimals);
+	}
+	if (unit[0]) {
+		put_ch(l, ' ');
+		put(l, unit);
+	}
 }
 
 static void sigu(struct line *l, const char *name, unsigned v)
 {
-	put(l, "%s%s: %u", l->fields++ ? ", " : "", name, v);
+	field(l, name);
+	put_u64(l, v, 1);
 }
 
 static void bits(struct line *l, const struct bkd_out_bits *b)
@@ -476,7 +521,8 @@ int frames_describe(const struct bkd_frame *f, char *buf, size_t len)
 	if (frames_decode(f, &d, buf, len) < 0)
 		return -1;
 
-	put(&l, "%s(", frames_name(d.msg));
+	put(&l, frames_name(d.msg));
+	put_ch(&l, '(');
 	switch (d.msg) {
 	case BKD_MSG_BOOM_CYLINDER:
 	case BKD_MSG_STICK_CYLINDER:
@@ -531,6 +577,6 @@ int frames_describe(const struct bkd_frame *f, char *buf, size_t len)
 	default:
 		break;
 	}
-	put(&l, ")");
+	put_ch(&l, ')');
 	return (int)l.n;
 }
