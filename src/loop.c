@@ -52,6 +52,7 @@ struct live {
 	struct bkd_sched sched;
 	struct bkd_notify notify;
 	int ep, tfd, sfd;
+	uint64_t armed_t;           /* tick time the timer is set for, 0: none */
 	bool running;
 	uint64_t frames_sent;
 	struct bkd_ratelimit drop_rl;
@@ -148,6 +149,8 @@ static void status_line(const struct live *l, char *buf, size_t len)
 		 (unsigned long long)l->frames_sent, rejects, c->error_frames, c->reseeds);
 }
 
+/* Arm the timer on the next pending tick, unless it already is: frames
+ * wake the loop far more often than ticks, and each re-arm is a syscall. */
 static int arm_timer(struct live *l)
 {
 	uint64_t t = sched_next_time(&l->sched);
@@ -156,10 +159,13 @@ static int arm_timer(struct live *l)
 			      .tv_nsec = (long)(t % 1000000u) * 1000 },
 	};
 
+	if (t == l->armed_t)
+		return 0;
 	if (timerfd_settime(l->tfd, TFD_TIMER_ABSTIME | TFD_TIMER_CANCEL_ON_SET, &its, NULL) < 0) {
 		log_err("timerfd_settime: %s", strerror(errno));
 		return -1;
 	}
+	l->armed_t = t;
 	return 0;
 }
 
@@ -375,10 +381,14 @@ int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const ch
 				uint64_t exp;
 
 				/* The count is not used: due ticks come from the
-				 * clock. ECANCELED (clock set) just wakes us. */
-				if (read(l->tfd, &exp, sizeof(exp)) < 0 && errno != EAGAIN &&
-				    errno != ECANCELED)
-					log_debug("timerfd read: %s", strerror(errno));
+				 * clock. ECANCELED: the clock was set, which
+				 * disarmed the timer; arm it again. */
+				if (read(l->tfd, &exp, sizeof(exp)) < 0) {
+					if (errno == ECANCELED)
+						l->armed_t = 0;
+					else if (errno != EAGAIN)
+						log_debug("timerfd read: %s", strerror(errno));
+				}
 			}
 		}
 		/* The contract: drain the socket, then run the due ticks;
