@@ -128,7 +128,9 @@ uint64_t engine_tick_index_at_or_after(const struct bkd_engine *e, uint64_t t_us
 	 * first grid point at or after t. */
 	uint64_t k = (t_us / 1000000000u) * m + (t_us % 1000000000u) * m / 1000000000u;
 
-	while (engine_tick_time(e, k) < t_us)
+	/* The grid ends where tick times would pass 2^64 us (some 580,000
+	 * years out): never step past it into a wrapped time. */
+	while (engine_tick_time(e, k) < t_us && engine_tick_time(e, k + 1) > engine_tick_time(e, k))
 		k++;
 	while (k > 0 && engine_tick_time(e, k - 1) >= t_us)
 		k--;

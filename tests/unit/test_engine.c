@@ -210,6 +210,9 @@ static void test_tick_grid(void **state)
 	assert_true(engine_tick_index_at_or_after(&r->e, T0 + 1) == k + 1);
 	assert_true(engine_tick_index_at_or_after(&r->e, T0 - 1) == k);
 	assert_true(engine_tick_index_at_or_after(&r->e, 0) == 0);
+	/* the far end of the grid returns (does not spin on a wrapped time) */
+	k = engine_tick_index_at_or_after(&r->e, UINT64_MAX);
+	assert_true(engine_tick_time(&r->e, k) > UINT64_MAX - 5000);
 
 	/* a rate that does not divide a second: floor(k * 1e6 / rate) */
 	r->cfg.rate_hz = 300.0;
