@@ -39,8 +39,13 @@
  * no finer granularity than this. */
 #define MAX_SLEEP_MS 100
 /* Missed ticks run in order up to this long a stall; beyond, the grid
- * restarts (a suspended machine, a clock step). */
-#define MAX_CATCHUP_S 2
+ * restarts (a suspended machine, a clock step). Running them keeps the
+ * engine's state what a replay of the same input computes. */
+#define MAX_CATCHUP_S 10
+/* Outputs of a tick older than this when it runs are computed but not
+ * sent: after a stall, seconds of stale positions in one burst would
+ * only flood the bus; the rolling counters show consumers the gap. */
+#define MAX_SEND_LATE_US 100000u
 
 struct live {
 	const struct bkd_options *opts;
@@ -55,6 +60,7 @@ struct live {
 	uint64_t armed_t;           /* tick time the timer is set for, 0: none */
 	bool running;
 	uint64_t frames_sent;
+	uint64_t late_unsent;       /* outputs of ticks run too late to send */
 	struct bkd_ratelimit drop_rl;
 	struct bkd_ratelimit catchup_rl;
 	uint64_t logged_gaps;
@@ -104,6 +110,10 @@ static void op_tick(void *ctx, uint64_t k)
 	size_t i, n;
 
 	n = engine_on_tick(l->engine, k, out);
+	if (n && clock_us(CLOCK_REALTIME) > engine_tick_time(l->engine, k) + MAX_SEND_LATE_US) {
+		l->late_unsent += n;
+		return;
+	}
 	for (i = 0; i < n; i++) {
 		int rc = canbus_send(&l->bus, &out[i], now);
 
@@ -326,8 +336,11 @@ static void after_ticks(struct live *l, uint64_t ran, uint64_t now)
 	 * stall worth a (rate-limited) warning. Both are caught up in order. */
 	if (ran > 1 && (double)(ran - 1) >= l->cfg.rate_hz / 10)
 		log_ratelimited(&l->catchup_rl, now, BKD_LOG_WARNING,
-				"late by %llu ticks: ran them in order (%llu late wake-ups so far)",
-				(unsigned long long)(ran - 1), (unsigned long long)l->sched.catchups);
+				"late by %llu ticks: ran them in order, sent only the outputs of the "
+				"last %u ms (%llu late wake-ups, %llu outputs unsent so far)",
+				(unsigned long long)(ran - 1), MAX_SEND_LATE_US / 1000u,
+				(unsigned long long)l->sched.catchups,
+				(unsigned long long)l->late_unsent);
 	if (l->sched.gaps != l->logged_gaps) {
 		log_warn("no tick for more than %d s (a stall or a clock step): tick grid restarted",
 			 MAX_CATCHUP_S);
@@ -408,8 +421,10 @@ out:
 	notify_stopping(&l->notify);
 	if (l->engine_ok) {
 		status_line(l, status, sizeof(status));
-		log_info("stopped: %s; %llu output frames dropped, %llu input frames lost in the kernel",
+		log_info("stopped: %s; %llu output frames dropped, %llu not sent for being late, "
+			 "%llu input frames lost in the kernel",
 			 status, (unsigned long long)l->bus.tx_dropped,
+			 (unsigned long long)l->late_unsent,
 			 (unsigned long long)l->bus.rx_kernel_drops);
 		log_info("ticks: %llu run, %llu late wake-ups (at most %llu ticks at once), "
 			 "%llu frames held for a pending tick, %llu late frames, %llu grid restarts",
