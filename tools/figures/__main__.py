@@ -1,0 +1,192 @@
+"""make figures: regenerate docs/figures/ from the generator and bucketd.
+
+python -m figures [--out DIR] [--work DIR] [--quick] [--jobs N] [--doc FILE]
+(run with tools/ on PYTHONPATH; tools/figures.sh does that).
+"""
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+from . import experiments, runner, table
+
+
+def _trace_job(env, scenario, seed, duration):
+	return runner.make_trace(env, scenario, seed, duration)
+
+
+def _sub_job(env, src, scenario, seed, duration, rate):
+	return runner.make_subsampled(env, src, scenario, seed, duration, rate)
+
+
+def _run_job(env, trace, opts, rate, config, series):
+	return runner.run(env, trace, opts, rate, config, series)
+
+
+class Jobs:
+	"""A process pool with a dictionary of futures by key."""
+
+	def __init__(self, n):
+		self.pool = ProcessPoolExecutor(n)
+
+	def map(self, fn, jobs):
+		fut = {k: self.pool.submit(fn, *a) for k, a in jobs.items()}
+		try:
+			return {k: f.result() for k, f in fut.items()}
+		except BaseException:
+			# One failed run fails the lot: do not wait for the rest.
+			self.pool.shutdown(wait=False, cancel_futures=True)
+			raise
+
+
+def main(argv=None):
+	ap = argparse.ArgumentParser(prog="figures")
+	ap.add_argument("--out", default=os.path.join(runner.ROOT, "docs", "figures"))
+	ap.add_argument("--work", default=os.path.join(runner.ROOT, "build", "figures"))
+	ap.add_argument("--bucketd", default=runner.DEFAULT_BUCKETD)
+	ap.add_argument("--config", default=runner.DEFAULT_CONFIG)
+	ap.add_argument("--quick", action="store_true", help="the reduced plan (FIGURES_QUICK=1)")
+	ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+	ap.add_argument("--doc", help="markdown file whose table block to refresh")
+	a = ap.parse_args(argv)
+
+	t0 = time.time()
+	env = runner.Env(a.work, a.bucketd, a.config)
+	plan = experiments.Plan(a.quick)
+	os.makedirs(a.out, exist_ok=True)
+	jobs = Jobs(max(1, a.jobs))
+
+	# 1. Traces: every scenario on both seed sets (the tuning sweeps need
+	# only the toggle and normal ones).
+	tj = {}
+	for sc, _ in experiments.SCENARIOS:
+		for s in plan.eval_seeds:
+			tj[(sc, s)] = (env, sc, s, plan.dur(sc))
+	for sc in ("toggle", "normal"):
+		for s in plan.tune_seeds:
+			tj[(sc, s)] = (env, sc, s, plan.dur(sc))
+	traces = jobs.map(_trace_job, tj)
+	sj = {}
+	for sc in ("toggle", "normal"):
+		for s in plan.eval_seeds:
+			for r in plan.rates:
+				if r != 200:
+					sj[(sc, s, r)] = (env, traces[(sc, s)], sc, s, plan.dur(sc), r)
+	sub = jobs.map(_sub_job, sj)
+	for sc in ("toggle", "normal"):
+		for s in plan.eval_seeds:
+			sub[(sc, s, 200)] = traces[(sc, s)]
+	rate_cfg = {r: runner.config_for_rate(env, r) for r in plan.rates}
+	print(f"figures: {len(traces)} traces, {len(sub)} rate variants ({time.time() - t0:.0f} s)", file=sys.stderr)
+
+	# 2. Runs.
+	rj = {}
+	for sc, _ in experiments.SCENARIOS:
+		for s in plan.eval_seeds:
+			for key, _, opts in experiments.METHODS:
+				rj[("table", sc, s, key)] = (env, traces[(sc, s)], opts, 200.0, None, False)
+	for sc in ("toggle", "normal"):
+		for s in plan.eval_seeds:
+			for r in plan.rates:
+				for key, _, opts in experiments.METHODS:
+					rj[("rate", sc, s, r, key)] = (env, sub[(sc, s, r)], opts, float(r), rate_cfg[r], False)
+	for s in plan.tune_seeds:
+		for al in plan.alphas:
+			for be in plan.betas:
+				for out in ("deformed", "undistorted"):
+					opts = {"algorithm": "robust", "output": out, "alpha": al, "beta": be}
+					rj[("ab", s, al, be, out)] = (env, traces[("toggle", s)], opts, 200.0, None, False)
+		for sc in ("toggle", "normal"):
+			for st in plan.sigma_ts:
+				for out in ("deformed", "undistorted"):
+					opts = {"algorithm": "robust", "output": out, "sigma_threshold": st}
+					rj[("st", sc, s, st, out)] = (env, traces[(sc, s)], opts, 200.0, None, False)
+			rj[("st", sc, s, None, "alg1")] = (env, traces[(sc, s)], {"algorithm": "newton"}, 200.0, None, False)
+	# The series of Figs. 4 and 5: the first evaluation seed's toggle trace.
+	s0 = plan.eval_seeds[0]
+	for key, _, opts in experiments.METHODS:
+		rj[("series", key)] = (env, traces[("toggle", s0)], opts, 200.0, None, True)
+	res = jobs.map(_run_job, rj)
+	print(f"figures: {len(res)} bucketd runs ({time.time() - t0:.0f} s)", file=sys.stderr)
+
+	# 3. The table.
+	rows = []
+	for key, mname, _ in experiments.METHODS:
+		for sc, sname in experiments.SCENARIOS:
+			row = table.pool([res[("table", sc, s, key)] for s in plan.eval_seeds])
+			row.update(method=mname, scenario=sname)
+			rows.append(row)
+	table.write_csv(os.path.join(a.out, "table.csv"), rows)
+	md = table.markdown(rows)
+	with open(os.path.join(a.out, "table.md"), "w", encoding="utf-8") as f:
+		f.write(md)
+
+	# 4. The figures (imported here: matplotlib is slow to load and the
+	# workers do not need it).
+	from . import plots
+	cfg = plots.read_tracker_config(env.config)
+	files = []
+	files.append(plots.fig4(a.out, res, cfg))
+	files.append(plots.fig5(a.out, res, cfg))
+	files.append(plots.fig6(a.out, res, plan, cfg))
+	files.append(plots.fig7(a.out, res, plan, cfg))
+	files.append(plots.fig8(a.out, res, plan, cfg))
+
+	summary = {
+		"quick": plan.quick,
+		"eval_seeds": list(plan.eval_seeds), "tune_seeds": list(plan.tune_seeds),
+		"config": os.path.relpath(env.config, runner.ROOT), "tracker": cfg,
+		"table": rows,
+		"figures": [os.path.basename(f) for f in files],
+		"rates": plots.rate_summary(res, plan),
+		"alpha_beta": plots.ab_summary(res, plan),
+		"sigma_t": plots.st_summary(res, plan),
+		"series": plots.series_summary(res, cfg),
+		"commands": {"table_example": res[("table", "toggle", s0, "deformed")]["command"],
+			     "rate_example": res[("rate", "toggle", s0, plan.rates[0], "alg1")]["command"]},
+		"runs": len(res), "traces": len(traces) + len(sj),
+		"elapsed_s": time.time() - t0,
+	}
+	with open(os.path.join(a.out, "results.json"), "w", encoding="utf-8") as f:
+		json.dump(summary, f, indent=1, sort_keys=True, default=_json_default)
+		f.write("\n")
+	if a.doc:
+		refresh_doc(a.doc, md)
+	print(md)
+	print(f"figures: wrote {', '.join(summary['figures'])}, table.csv, table.md, results.json to {a.out} "
+	      f"in {summary['elapsed_s']:.0f} s", file=sys.stderr)
+	return 0
+
+
+def _json_default(o):
+	if isinstance(o, float) and not math.isfinite(o):
+		return None
+	if hasattr(o, "item"):
+		return o.item()
+	raise TypeError(type(o))
+
+
+BEGIN = "<!-- table: generated by make figures, do not edit -->"
+END = "<!-- end of table -->"
+
+
+def refresh_doc(path, md):
+	"""Put the fresh table between the markers of path, so the report
+	never shows numbers other than the ones this run measured."""
+	with open(path, "r", encoding="utf-8") as f:
+		text = f.read()
+	i, j = text.find(BEGIN), text.find(END)
+	if i < 0 or j < i:
+		print(f"figures: {path} has no table markers; not changed", file=sys.stderr)
+		return
+	text = text[:i + len(BEGIN)] + "\n" + md + text[j:]
+	with open(path, "w", encoding="utf-8") as f:
+		f.write(text)
+
+
+if __name__ == "__main__":
+	sys.exit(main())

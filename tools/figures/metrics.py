@@ -1,0 +1,132 @@
+"""Compare bucketd's decoded outputs with the generator's ground truth.
+
+Reference time of an output. bucketd stamps each output with its tick
+time; the lengths it used were sampled earlier, by up to one sensor
+period. Comparing with the truth at the tick time would add that latency
+(up to 0.1 s at 10 Hz, decimetres of tip travel) to every error and hide
+the tracker's own error, which is what the figures are about. So each
+tick is compared with the truth at the median of the three sensors'
+newest sample times fed before it (the engine feeds a frame stamped t
+before the first tick at or after t). The median, not the mean, so one
+stale sensor does not drag the reference time away.
+
+Loss of closure (the table's yes/no). The tracker has lost the closure
+when it reports a pose far from the truth without saying so, or one of
+the other assembly. A deformed reference is expected to be off by
+decimetres and flags its outputs Distorted: that is the paper's Fig. 4,
+reported and measured as such, not a loss. In numbers, a run lost the
+closure when
+  - its valid outputs NOT flagged Distorted were more than LOST_ERROR_M
+    off the truth for at least LOST_HOLD_S without a break (a spike at a
+    toggle is not a loss; a wrong pose that persists is), or
+  - any valid output's bucket angle differs from the truth by more than
+    FLIP_ANGLE_RAD (the other circle intersection of the bucket loop puts
+    the bucket on the other side of the cylinder line: tenths of a radian
+    at least, never reached while tracking, distorted or not).
+Re-seeds (bucketd found the closure or |C| gone and solved the assembly
+afresh) are counted separately: they are the daemon's recovery, which
+is what keeps Algorithm 1 from staying lost.
+"""
+
+import numpy as np
+
+LOST_ERROR_M = 0.5
+LOST_HOLD_S = 0.25
+FLIP_ANGLE_RAD = 0.5
+
+
+def read_truth(path):
+	"""The truth CSV as {column: float array} (the phase column dropped)."""
+	with open(path, "r", encoding="ascii") as f:
+		head = f.readline().strip().split(",")
+	cols = [i for i, c in enumerate(head) if c != "phase"]
+	a = np.loadtxt(path, delimiter=",", skiprows=1, usecols=cols, ndmin=2)
+	return {head[c]: a[:, j] for j, c in enumerate(cols)}
+
+
+def wrap(a):
+	return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def reference_times(tick_t, sensor_t):
+	"""Per tick, the median of the sensors' newest sample times <= tick."""
+	cols = []
+	for st in sensor_t:
+		i = np.searchsorted(st, tick_t, side="right") - 1
+		cols.append(np.where(i >= 0, st[np.clip(i, 0, None)] if len(st) else np.nan, np.nan))
+	return np.median(np.vstack(cols), axis=0)
+
+
+def longest_run(mask, dt):
+	"""Length in s of the longest run of True in mask (samples dt apart)."""
+	best = run = 0
+	for m in mask:
+		run = run + 1 if m else 0
+		best = max(best, run)
+	return best * dt
+
+
+def compare(out, truth, sensor_t, rate_hz):
+	"""Errors of one run. out: decode_outputs(); truth: read_truth();
+	sensor_t: decode.sensor_times() of the input; rate_hz: the tick rate
+	bucketd ran at (BucketTip is sent every tick)."""
+	tip, ang, st = out["BucketTip"], out["BucketAngles"], out["TrackerStatus"]
+	tt = truth["time"]
+	ref = reference_times(tip["t"], sensor_t)
+	inside = np.isfinite(ref) & (ref >= tt[0]) & (ref <= tt[-1])
+	valid = inside & (tip["Valid"] == 1)
+	r = ref[valid]
+	tx = np.interp(r, tt, truth["tip_x"])
+	ty = np.interp(r, tt, truth["tip_y"])
+	err = np.hypot(tip["TipX"][valid] - tx, tip["TipY"][valid] - ty)
+	dt = 1.0 / rate_hz
+	flagged = tip["Distorted"][valid] == 1
+
+	# The same outputs against the truth at their tick time: what a user
+	# sees, sampling latency included.
+	tk = tip["t"][valid]
+	err_tick = np.hypot(tip["TipX"][valid] - np.interp(tk, tt, truth["tip_x"]),
+			    tip["TipY"][valid] - np.interp(tk, tt, truth["tip_y"]))
+
+	# Bucket angle against the truth, for the other-assembly test; the
+	# angle frame is sent on the same ticks as the tip frame.
+	flip = False
+	if len(ang["t"]) == len(tip["t"]):
+		aval = inside & (ang["Valid"] == 1)
+		ka = np.interp(ref[aval], tt, np.unwrap(truth["bucket_angle"]))
+		flip = bool(np.any(np.abs(wrap(ang["BucketAngle"][aval] - ka)) > FLIP_ANGLE_RAD))
+
+	# Time with distorted output, from the tip frames' own flag (sent
+	# every tick, so each one counts dt).
+	distorted = float(np.sum((tip["Distorted"] == 1) & inside) * dt)
+	hold = longest_run((err > LOST_ERROR_M) & ~flagged, dt)
+	sig = np.interp(r, tt, truth["sigma"])
+	over = err > 0.05
+	res = {
+		"n": int(len(err)),
+		"n_ticks": int(np.sum(inside)),
+		"rms": float(np.sqrt(np.mean(err ** 2))) if len(err) else float("nan"),
+		"max": float(err.max()) if len(err) else float("nan"),
+		"p99": float(np.percentile(err, 99)) if len(err) else float("nan"),
+		"rms_tick": float(np.sqrt(np.mean(err_tick ** 2))) if len(err) else float("nan"),
+		"max_unflagged": float(err[~flagged].max()) if np.any(~flagged) else 0.0,
+		"distorted_s": distorted,
+		"invalid_s": float(np.sum(inside & (tip["Valid"] != 1)) * dt),
+		"over_hold_s": hold,
+		"flip": flip,
+		"lost": bool(hold >= LOST_HOLD_S or flip),
+		"duration_s": float(tt[-1] - tt[0] + (tt[1] - tt[0] if len(tt) > 1 else 0.0)),
+		"sigma_true_min": float(truth["sigma"].min()),
+		# How close to the singularity the tracker got before its error
+		# first passed 5 cm (None: it never did).
+		"sigma_true_first_5cm": float(sig[over][0]) if np.any(over) else None,
+	}
+	if len(st["t"]):
+		sv = st["Valid"] == 1
+		res["sigma_ref_min"] = float(st["Sigma"][sv].min()) if np.any(sv) else float("nan")
+		res["reseeds"] = int(np.sum(st["Reseeded"] == 1))
+		# Status goes out every tick in these runs (--status-rate = rate).
+		res["singular_s"] = float(np.sum(st["Singular"] == 1) * dt)
+	res["t"] = r
+	res["err"] = err
+	return res
