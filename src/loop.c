@@ -43,9 +43,11 @@
  * engine's state what a replay of the same input computes. */
 #define MAX_CATCHUP_S 10
 /* Outputs of a tick older than this when it runs are computed but not
- * sent: after a stall, seconds of stale positions in one burst would
- * only flood the bus; the rolling counters show consumers the gap. */
-#define MAX_SEND_LATE_US 100000u
+ * sent: after a long stall, seconds of stale positions in one burst would
+ * only flood the bus; the rolling counters show consumers the gap. Below
+ * it every output goes out, late, so the bus carries what a replay of
+ * the input writes (ordinary scheduling delays are far shorter). */
+#define MAX_SEND_LATE_US 1000000u
 
 struct live {
 	const struct bkd_options *opts;
@@ -336,8 +338,8 @@ static void after_ticks(struct live *l, uint64_t ran, uint64_t now)
 	 * stall worth a (rate-limited) warning. Both are caught up in order. */
 	if (ran > 1 && (double)(ran - 1) >= l->cfg.rate_hz / 10)
 		log_ratelimited(&l->catchup_rl, now, BKD_LOG_WARNING,
-				"late by %llu ticks: ran them in order, sent only the outputs of the "
-				"last %u ms (%llu late wake-ups, %llu outputs unsent so far)",
+				"late by %llu ticks: ran them in order, outputs older than %u ms not "
+				"sent (%llu late wake-ups, %llu outputs unsent so far)",
 				(unsigned long long)(ran - 1), MAX_SEND_LATE_US / 1000u,
 				(unsigned long long)l->sched.catchups,
 				(unsigned long long)l->late_unsent);
