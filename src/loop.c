@@ -48,6 +48,8 @@
  * it every output goes out, late, so the bus carries what a replay of
  * the input writes (ordinary scheduling delays are far shorter). */
 #define MAX_SEND_LATE_US 1000000u
+/* Upper bound of the guard time after each tick (see guard_for()). */
+#define MAX_GUARD_US 1000u
 
 struct live {
 	const struct bkd_options *opts;
@@ -59,7 +61,8 @@ struct live {
 	struct bkd_sched sched;
 	struct bkd_notify notify;
 	int ep, tfd, sfd;
-	uint64_t armed_t;           /* tick time the timer is set for, 0: none */
+	uint64_t armed_t;           /* time the timer is set for, 0: none */
+	uint64_t guard_us;          /* a tick runs this long after its grid time */
 	bool running;
 	uint64_t frames_sent;
 	uint64_t late_unsent;       /* outputs of ticks run too late to send */
@@ -165,7 +168,7 @@ static void status_line(const struct live *l, char *buf, size_t len)
  * wake the loop far more often than ticks, and each re-arm is a syscall. */
 static int arm_timer(struct live *l)
 {
-	uint64_t t = sched_next_time(&l->sched);
+	uint64_t t = sched_next_time(&l->sched) + l->guard_us;
 	struct itimerspec its = {
 		.it_value = { .tv_sec = (time_t)(t / 1000000u),
 			      .tv_nsec = (long)(t % 1000000u) * 1000 },
@@ -185,6 +188,21 @@ static int arm_timer(struct live *l)
 static uint64_t catchup_ticks(const struct bkd_engine *e)
 {
 	return engine_tick_index_at_or_after(e, engine_tick_time(e, 0) + MAX_CATCHUP_S * 1000000u);
+}
+
+/*
+ * The kernel stamps a frame when the driver hands it over and queues it
+ * to our socket a little later (softirq). A tick served the instant its
+ * time comes could miss a frame stamped just before it, which a replay of
+ * the same input would feed before that tick. Serving each tick a guard
+ * time after its grid point closes that window: 1 ms, or a quarter of the
+ * period at rates above 250 Hz.
+ */
+static uint64_t guard_for(const struct bkd_engine *e)
+{
+	uint64_t period = engine_tick_time(e, 1) - engine_tick_time(e, 0);
+
+	return period / 4 < MAX_GUARD_US ? period / 4 : MAX_GUARD_US;
 }
 
 static void apply_filters(struct live *l)
@@ -232,6 +250,7 @@ static void reload(struct live *l)
 	/* A new rate is a new grid; the held frames stay held for it. */
 	if (cfg.rate_hz != old_rate) {
 		l->sched.max_catchup = catchup_ticks(l->engine);
+		l->guard_us = guard_for(l->engine);
 		sched_start(&l->sched, engine_tick_index_at_or_after(l->engine,
 								     clock_us(CLOCK_REALTIME)));
 	}
@@ -312,6 +331,7 @@ static int setup(struct live *l, const struct bkd_config *cfg)
 		return -1;
 	}
 	sched_init(&l->sched, &live_ops, l, catchup_ticks(l->engine));
+	l->guard_us = guard_for(l->engine);
 	sched_start(&l->sched, engine_tick_index_at_or_after(l->engine, clock_us(CLOCK_REALTIME)));
 	ratelimit_init(&l->drop_rl, 60u * 1000000u);
 	ratelimit_init(&l->catchup_rl, 60u * 1000000u);
@@ -410,7 +430,7 @@ int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const ch
 		 * frames stamped after a due tick wait in the scheduler. */
 		drain(l);
 		now = mono_us();
-		ran = sched_run_through(&l->sched, clock_us(CLOCK_REALTIME));
+		ran = sched_run_through(&l->sched, clock_us(CLOCK_REALTIME) - l->guard_us);
 		after_ticks(l, ran, now);
 		notify_watchdog(&l->notify, now);
 		if (notify_status_due(&l->notify, now)) {
