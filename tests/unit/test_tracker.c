@@ -298,6 +298,17 @@ static void test_newton_dig_cycle(void **state)
 	assert_int_equal(st.lost, 0);
 	assert_true(st.max_err < 1e-3);
 	assert_true(st.t_enter < 0); /* the cycle stays clear of singularities */
+
+	/* more Newton steps per sample: no worse, and a smaller residual */
+	{
+		struct stats st3;
+
+		cfg.newton_iterations = 3;
+		run(&cfg, &tr, 0.0, 0.0, 1, &st3);
+		print_stats("Algorithm 1, 3 Newton steps per sample", &st3);
+		assert_int_equal(st3.valid, st3.steps);
+		assert_true(st3.max_err <= st.max_err + 1e-9);
+	}
 }
 
 static void test_robust_dig_cycle(void **state)
@@ -523,6 +534,52 @@ static void test_recovery(void **state)
 	assert_true(worst_after < 1e-3);
 }
 
+/* tracker_reset() in the middle of the toggle hold: the next sound sample
+ * re-seeds, tracking carries on in the closure, no loss. */
+static void test_reset_at_toggle(void **state)
+{
+	struct bkd_config cfg;
+	struct bkd_tracker t;
+	struct trace tr;
+	struct trace_rng r;
+	char err[BKD_ERR_MAX];
+	int n, valid_after = 0, reseeds = 0;
+
+	(void)state;
+	config(&cfg, BKD_ALG_ROBUST, BKD_OUTPUT_UNDISTORTED);
+	make_truth(&tr, 0.0, 1);
+	toggle_approach(&tr);
+	assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), 0);
+	trace_rng_seed(&r, 8);
+	n = (int)(tr.t_end * RATE_HZ);
+	for (int i = 0; i < n; i++) {
+		struct trace_sample s;
+		struct bkd_estimate e;
+		int sign[BKD_LOOP_COUNT];
+
+		assert_int_equal(trace_sample_at(&tr.truth, tr.k, tr.n, i / RATE_HZ, NOISE_SD,
+						 QUANT, &r, &s), 0);
+		if (i == (int)(3.2 * RATE_HZ))
+			tracker_reset(&t);
+		tracker_step(&t, s.dv, &e);
+		assert_finite_estimate(&e);
+		assert_false(e.flags & BKD_EST_LOST);
+		reseeds += !!(e.flags & BKD_EST_RESEEDED);
+		if (!(e.flags & BKD_EST_VALID))
+			continue;
+		linkage_closure(&t.ref, t.th, sign);
+		for (int l = 0; l < BKD_LOOP_COUNT; l++)
+			assert_int_equal(sign[l], t.model.sign[l]);
+		if (i > (int)(3.2 * RATE_HZ)) {
+			valid_after++;
+			assert_true(hypot(e.tip_x - s.tip[0], e.tip_y - s.tip[1]) < 0.1);
+		}
+	}
+	assert_int_equal(reseeds, 2);
+	/* samples past the toggle cannot be assembled, so a few may wait */
+	assert_true(valid_after > n - (int)(3.2 * RATE_HZ) - 50);
+}
+
 /* The tracker state after tracker_init() never touches the heap. */
 static void test_no_allocation(void **state)
 {
@@ -647,6 +704,7 @@ int main(void)
 		cmocka_unit_test(test_undistorted_toggle),
 		cmocka_unit_test(test_model_error),
 		cmocka_unit_test(test_recovery),
+		cmocka_unit_test(test_reset_at_toggle),
 		cmocka_unit_test(test_no_allocation),
 		cmocka_unit_test(test_deterministic),
 	};
