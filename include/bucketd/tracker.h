@@ -26,14 +26,23 @@
 #define BKD_EST_NO_ASSEMBLY  (1u << 6) /* the lengths cannot assemble */
 #define BKD_EST_LOST         (1u << 7) /* |C| passed residual_limit: re-seed next */
 
+/*
+ * Without BKD_EST_VALID the angles and tip repeat the last valid output (or
+ * are 0 before the first), so they stay finite and never jump; sigma,
+ * residual and deformation are 0 or what the failed step saw.
+ */
 struct bkd_estimate {
 	double boom_angle;   /* rad, direction a->i, machine frame */
 	double stick_angle;  /* rad, direction i->k */
 	double bucket_angle; /* rad, direction k->t */
 	double tip_x, tip_y; /* m, tooth tip t, origin at pin a */
-	double sigma;        /* smallest singular value of J at the reference */
+	double sigma;        /* smallest singular value of J at the reference
+			      * this step started from (after a re-seed: at the
+			      * assembled state) */
 	double residual;     /* |C| of the tracker's reference after the step, m */
-	double deformation;  /* size of the present deformation (see tracker.c) */
+	double deformation;  /* size of the present deformation: the norm of
+			      * (Sdv, Sdc) in m together with Sphi in rad; 0
+			      * when the reference is the true geometry */
 	uint32_t flags;      /* BKD_EST_* */
 };
 
