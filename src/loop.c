@@ -148,9 +148,7 @@ static void status_line(const struct live *l, char *buf, size_t len)
 	unsigned long rejects = (unsigned long)c->bad_dlc + c->out_of_range + c->too_fast +
 				c->sensor_fault + c->unknown_id;
 
-	/* engine.h has no accessor for the stale set; TrackerStatus carries
-	 * the same mask, read here from the engine's state. */
-	uint8_t stale = l->engine->stale_mask;
+	uint8_t stale = engine_stale_mask(l->engine);
 	char stale_txt[32];
 
 	snprintf(stale_txt, sizeof(stale_txt), "%s%s%s%s", stale ? "" : "none",
