@@ -183,6 +183,12 @@ static void on_cylinder(struct bkd_engine *e, int c, const struct bkd_stamped_fr
 	if (!is_stale(e, s, sf->t_us)) {
 		double dt = sf->t_us > s->t_us ? (double)(sf->t_us - s->t_us) * 1e-6 : 0.0;
 
+		/* Never judge over less than one tick period: a gateway or a
+		 * loaded sender can bunch samples, and two frames 0.1 ms apart
+		 * still carry a sample interval of motion between them. */
+		if (dt < 1.0 / e->cfg.rate_hz)
+			dt = 1.0 / e->cfg.rate_hz;
+
 		if (fabs(stroke - s->value) > e->cfg.max_speed_mps * dt + SPEED_ALLOWANCE_M) {
 			e->counters.too_fast++;
 			return;

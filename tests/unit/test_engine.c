@@ -391,11 +391,22 @@ static void test_rejection_rules(void **state)
 	assert_int_equal(c->too_fast, 2);
 	assert_int_equal(c->frames_in, 3);
 
+	/* bunched samples (a burst after a stalled sender) are judged over
+	 * one tick period, not over the 0.1 ms between their arrivals: 4 mm
+	 * is within 1 m/s over 5 ms plus the allowance */
+	feed(r, BKD_CYL_BOOM, t + 10 * MS + 100, 1.0055 + 0.0059 + 0.004, 0);
+	assert_int_equal(c->too_fast, 2);
+	assert_int_equal(c->frames_in, 4);
+	/* ... but 7 mm is not */
+	feed(r, BKD_CYL_BOOM, t + 10 * MS + 200, 1.0055 + 0.0059 + 0.004 + 0.007, 0);
+	assert_int_equal(c->too_fast, 3);
+	assert_int_equal(c->frames_in, 4);
+
 	/* a stale sensor takes the next in-range sample whatever the jump,
 	 * or one glitch during a dropout would lock it out for good */
 	feed(r, BKD_CYL_BOOM, t + 200 * MS, 2.0, 0);
-	assert_int_equal(c->too_fast, 2);
-	assert_int_equal(c->frames_in, 4);
+	assert_int_equal(c->too_fast, 3);
+	assert_int_equal(c->frames_in, 5);
 
 	/* unknown ids: standard, another source address, a remote request */
 	f = (struct bkd_frame){ .id = 0x123, .len = 8 };
@@ -424,17 +435,17 @@ static void test_rejection_rules(void **state)
 		feed_frame(r, t + 203 * MS, &f);
 		assert_int_equal(c->bad_dlc, 2);
 	}
-	assert_int_equal(c->frames_in, 4);
+	assert_int_equal(c->frames_in, 5);
 
 	/* the counts on the bus */
 	run_before(r, t + 300 * MS);
 	st = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
 	cm = last_msg(&r->cap, BKD_MSG_TRACKER_COUNTERS, NULL);
-	assert_int_equal(st.u.status.rejected, 2 + 2 + 1 + 2);
+	assert_int_equal(st.u.status.rejected, 2 + 2 + 1 + 3);
 	assert_int_equal(cm.u.counters.bad_dlc, 2);
 	assert_int_equal(cm.u.counters.sensor_fault, 2);
 	assert_int_equal(cm.u.counters.out_of_range, 1);
-	assert_int_equal(cm.u.counters.too_fast, 2);
+	assert_int_equal(cm.u.counters.too_fast, 3);
 	assert_int_equal(cm.u.counters.unknown_id, 3);
 	assert_int_equal(cm.u.counters.error_frames, 1);
 	free(r);
