@@ -1,0 +1,379 @@
+"""bucketd over a real SocketCAN bus: accuracy, faults, link loss,
+shutdown, and live output equal to replay output.
+
+Each fixture starts build/bucketd (unprivileged) on vcan0, plays one
+generated trace in real time and records the bus; several tests judge
+one run. The accuracy limits, and why they are what they are, are in
+docs/testing.md; they are stated here once, as constants.
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import livebus
+import traces
+from livebus import LiveRun
+
+sys.path.insert(0, os.path.join(livebus.REPO, "tools"))
+from bucketsim import compare, trace  # noqa: E402
+from bucketsim.geometry import Geometry, load_machine  # noqa: E402
+
+# Tip error limits (m). Normal: 0.2 mm noise plus up to one sample period
+# of motion (a tick uses samples up to 5 ms old; the tip moves up to
+# ~2 m/s). Toggle: the information limit of ALGORITHM.md section 5 (an
+# exact solve per sample reaches ~8 cm at the toggle). Pin error: the
+# exact solve on the configured (wrong) pins is the floor; allow the
+# normal margin on top.
+NORMAL_RMS, NORMAL_MAX = 0.010, 0.030
+TOGGLE_RMS, TOGGLE_MAX = 0.015, 0.080
+PIN_MARGIN_RMS, PIN_MARGIN_MAX = 0.010, 0.030
+ANGLE_MAX = {"boom_angle": 0.005, "stick_angle": 0.005, "bucket_angle": 0.015}  # rad
+SETTLE = 0.1  # s after the first frame, or after a fault ends, before judging
+
+
+def config_summary():
+	r = subprocess.run([livebus.BUCKETD, "--check-config", "-c", livebus.CONFIG],
+			   capture_output=True, text=True, check=True)
+	m = re.search(r"stale after ([\d.]+) s, invalid after ([\d.]+) s", r.stdout)
+	s = re.search(r"sigma_threshold ([\d.]+)", r.stdout)
+	assert m and s, r.stdout
+	return {"stale": float(m.group(1)), "invalid": float(m.group(2)), "sigma_t": float(s.group(1))}
+
+
+CFG = None
+
+
+def cfg():
+	global CFG
+	if CFG is None:
+		CFG = config_summary()
+	return CFG
+
+
+def live(name, actions=(), stop_at=None):
+	"""Play trace `name` through a fresh bucketd; returns the finished run
+	with its truth and metadata attached."""
+	import json
+	import time
+	path = traces.ensure(name)
+	tm = {}
+	t0 = time.monotonic()
+	run = LiveRun(path).start()
+	tm["start"] = round(time.monotonic() - t0, 2)
+	run.uid = int(open(f"/proc/{run.proc.pid}/status").read().split("Uid:")[1].split()[0])
+	acts = list(actions)
+	if stop_at is not None:
+		acts.append((stop_at, lambda: run.stop()))
+	t0 = time.monotonic()
+	run.play(acts)
+	tm["play"] = round(time.monotonic() - t0, 2)
+	if run.exit_code is None:
+		run.stop()
+	t0 = time.monotonic()
+	run.truth = trace.read_truth(trace.sidecar(path, ".truth.csv"))
+	run.meta = json.load(open(trace.sidecar(path, ".meta.json")))
+	run.o = run.outputs_at_sample_time()
+	tm["analyse"] = round(time.monotonic() - t0, 2)
+	run.timings = tm
+	run.report(name)
+	return run
+
+
+def rel(run, t):
+	return np.asarray(t) - run.meta["start"]
+
+
+def fresh(age):
+	"""Ticks at which every cylinder's newest delivered sample was fresh
+	(younger than stale_after_s): where bucketd owes a valid, accurate
+	output. A loaded machine can starve the player; such ticks are judged
+	by their flags instead (test_starved_ticks_flagged)."""
+	return np.asarray(age) < cfg()["stale"] - 0.006
+
+
+def tip_errors(run, exclude=()):
+	"""Tip errors of valid frames on fresh ticks, after SETTLE and outside
+	the windows (start, end) in seconds from the trace start."""
+	e = compare.tip_errors(run.o, run.truth)
+	r = rel(run, e["t"])
+	keep = (r >= SETTLE) & fresh(e["age"])
+	for a, b in exclude:
+		keep &= ~((r >= a) & (r < b))
+	return {k: v[keep] for k, v in e.items()}
+
+
+def judged(run, table, exclude=()):
+	"""Mask of a table's frames after SETTLE, on fresh ticks, outside the
+	windows; fails if the player was starved for most of the run."""
+	r = rel(run, table["t"])
+	base = r >= SETTLE
+	for a, b in exclude:
+		base &= ~((r >= a) & (r < b))
+	ok = base & fresh(table["age"])
+	assert ok.sum() >= 0.8 * base.sum(), \
+		f"the player could not keep real time: only {ok.sum()} of {base.sum()} ticks had fresh inputs"
+	return ok
+
+
+def assert_accuracy(e, rms_lim, max_lim, what):
+	assert len(e["err"]) > 100, f"{what}: only {len(e['err'])} valid tip frames to judge"
+	rms = float(np.sqrt(np.mean(e["err"] ** 2)))
+	mx = float(e["err"].max())
+	assert rms <= rms_lim and mx <= max_lim, \
+		f"{what}: tip error RMS {rms * 1000:.1f} mm (limit {rms_lim * 1000:.0f}), max {mx * 1000:.1f} mm (limit {max_lim * 1000:.0f})"
+
+
+def counters_continuous(run, name="BucketTip"):
+	"""Rolling counters of one output step by one tick: no frame lost."""
+	t = run.o.table(name)
+	d = np.diff(t["Counter"]) % 16
+	return int(np.sum(d != (1 if name in ("BucketTip", "BucketAngles") else 10 % 16)))
+
+
+@pytest.fixture(scope="module")
+def run_normal():
+	return live("normal")
+
+
+@pytest.fixture(scope="module")
+def run_toggle():
+	return live("toggle")
+
+
+@pytest.fixture(scope="module")
+def run_pin_error():
+	return live("pin-error")
+
+
+@pytest.fixture(scope="module")
+def run_dropout():
+	return live("dropout")
+
+
+@pytest.fixture(scope="module")
+def run_rejects():
+	return live("rejects")
+
+
+@pytest.fixture(scope="module")
+def run_foreign():
+	return live("foreign")
+
+
+# ------------------------------------------------------------------ accuracy
+def test_normal_accuracy(run_normal):
+	run = run_normal
+	assert run.exit_code == 0, run.stderr()
+	e = tip_errors(run)
+	tip = run.o.table("BucketTip")
+	ok = judged(run, tip)
+	assert np.all(tip["Valid"][ok] == 1), "invalid tip frames on a healthy bus"
+	assert np.all(tip["Distorted"][ok] == 0)
+	assert_accuracy(e, NORMAL_RMS, NORMAL_MAX, "normal cycles")
+	a = compare.angle_errors(run.o, run.truth)
+	for k, lim in ANGLE_MAX.items():
+		assert a[k][rel(run, a["t"]) >= SETTLE].max() <= lim, f"{k} error {a[k].max():.4f} rad"
+	st = run.o.table("TrackerStatus")
+	assert np.all(st["Singular"][judged(run, st)] == 0)
+	# 200 Hz in, 200 Hz out: one BucketTip per tick over the whole run.
+	assert counters_continuous(run) == 0
+	span = tip["t"][-1] - tip["t"][0]
+	assert abs(len(tip["t"]) - span * 200) <= 3
+
+
+def test_runs_unprivileged(run_normal):
+	assert run_normal.uid != 0, "bucketd ran as root in the live test"
+
+
+def test_toggle_accuracy(run_toggle):
+	run = run_toggle
+	assert run.exit_code == 0, run.stderr()
+	e = tip_errors(run)
+	tip = run.o.table("BucketTip")
+	assert np.all(tip["Valid"][judged(run, tip)] == 1)
+	assert_accuracy(e, TOGGLE_RMS, TOGGLE_MAX, "bucket toggle cycle")
+	assert run.truth["sigma"].min() < 1e-3, "the trace does not reach the toggle"
+	st = run.o.table("TrackerStatus")
+	sing = st["Singular"] == 1
+	assert sing.any(), "bucketd never reported Singular through the bucket toggle"
+	true_sigma = np.interp(st["t"], run.truth["time"], run.truth["sigma"])
+	# Singular only near the toggle, and clear again once away from it.
+	assert true_sigma[sing].max() < 2 * cfg()["sigma_t"]
+	assert np.all(st["Singular"][true_sigma > 3 * cfg()["sigma_t"]] == 0)
+	away = e["sigma_true"] > 3 * cfg()["sigma_t"]
+	assert e["err"][away].max() <= NORMAL_MAX
+
+
+def test_pin_error_accuracy(run_pin_error):
+	run = run_pin_error
+	assert run.exit_code == 0, run.stderr()
+	# The floor: exact assembly of the true (noise-free) lengths on the
+	# configured pins, which is all a tracker given those pins can know.
+	m = load_machine(livebus.CONFIG)
+	g = Geometry(m)
+	tr = run.truth
+	L = np.stack([tr[f"{c}_stroke"] for c in ("boom", "stick", "bucket")], -1) + m.retracted
+	pins, _ = g.pose(*g.solve(L))
+	floor = np.hypot(pins["t"][:, 0] - tr["tip_x"], pins["t"][:, 1] - tr["tip_y"])
+	assert np.sqrt(np.mean(floor ** 2)) > 0.005, "the pin-error model did not move the pins"
+	e = tip_errors(run)
+	assert_accuracy(e, float(np.sqrt(np.mean(floor ** 2))) + PIN_MARGIN_RMS,
+			float(floor.max()) + PIN_MARGIN_MAX, "5 mm pin-error model")
+
+
+def test_starved_ticks_flagged(run_normal, run_toggle, run_foreign):
+	"""Where delivery fell behind (a loaded guest) so that a cylinder's
+	newest sample was older than stale_after_s, bucketd flagged the
+	output Stale or invalid: degraded output is never passed off as
+	good. On an unloaded bus there may be no such tick; then this
+	checks the opposite, that no fresh tick is flagged stale."""
+	c = cfg()
+	for run in (run_normal, run_toggle, run_foreign):
+		tip = run.o.table("BucketTip")
+		r = rel(run, tip["t"]) >= SETTLE
+		old = r & (tip["age"] > c["stale"] + 0.006)
+		assert np.all((tip["Stale"][old] == 1) | (tip["Valid"][old] == 0))
+		new = r & fresh(tip["age"])
+		assert np.all(tip["Stale"][new] == 0)
+
+
+# -------------------------------------------------------------------- faults
+def test_stale_and_recovered(run_dropout):
+	run = run_dropout
+	assert run.exit_code == 0, run.stderr()
+	c = cfg()
+	drops = [f for f in run.meta["faults"] if f["kind"] == "dropout"]
+	assert len(drops) == 2
+	st = run.o.table("TrackerStatus")
+	tip = run.o.table("BucketTip")
+	rs, rt = rel(run, st["t"]), rel(run, tip["t"])
+	bit = {"boom": 1, "stick": 2, "bucket": 4}
+	windows = []
+	for f in drops:
+		a, b = f["start"] - run.meta["start"], f["end"] - run.meta["start"]
+		windows.append((a, b + SETTLE))
+		# Stale from stale_after into the gap until it ends.
+		inside = (rs >= a + c["stale"] + 0.02) & (rs < b)
+		assert inside.any()
+		assert np.all((st["StaleSensors"][inside].astype(int) & bit[f["sensor"]]) != 0), \
+			f"{f['sensor']} not reported stale during its dropout"
+		tin = (rt >= a + c["stale"] + 0.02) & (rt < b)
+		assert np.all((tip["Stale"][tin] == 1) | (tip["Valid"][tin] == 0))
+		# invalid_after_s counts from when the sensor went stale.
+		if b - a > c["stale"] + c["invalid"]:
+			dead = (rt >= a + c["stale"] + c["invalid"] + 0.02) & (rt < b)
+			assert dead.any() and np.all(tip["Valid"][dead] == 0), "no Valid=0 in a long dropout"
+			# Invalid outputs carry zeros, never a guess.
+			assert np.all(tip["TipX"][dead] == 0) and np.all(tip["TipY"][dead] == 0)
+		else:
+			short = (rt >= a) & (rt < b)
+			assert np.all(tip["Valid"][short] == 1), "a dropout shorter than invalid_after_s invalidated"
+		# Recovered by itself: fresh, valid and accurate after the gap.
+		after = (rs >= b + SETTLE) & (rs < b + 2.0) & fresh(st["age"])
+		assert after.any() and np.all(st["StaleSensors"][after] == 0) and np.all(st["Valid"][after] == 1)
+	e = tip_errors(run, exclude=windows)
+	assert_accuracy(e, NORMAL_RMS, NORMAL_MAX, "outside the dropouts")
+
+
+def test_rejected_frames_counted(run_rejects):
+	run = run_rejects
+	assert run.exit_code == 0, run.stderr()
+	meta = run.meta
+	n = {k: sum(f["frames"] for f in meta["faults"] if f["kind"] == k)
+	     for k in ("bad-dlc", "out-of-range", "sensor-fault", "glitch")}
+	assert all(v > 0 for v in n.values()), n
+	cnt = run.o.table("TrackerCounters")
+	st = run.o.table("TrackerStatus")
+	last = {k: int(v[-1]) for k, v in cnt.items() if k != "t"}
+	assert last["BadDlc"] == n["bad-dlc"] % 256
+	assert last["OutOfRange"] == n["out-of-range"] % 256
+	assert last["SensorFault"] == n["sensor-fault"] % 256
+	# A glitch is a jump faster than max_speed_mps: rejected as too fast.
+	assert n["glitch"] <= last["TooFast"] <= n["glitch"] + 3
+	total = n["bad-dlc"] + n["out-of-range"] + n["sensor-fault"] + last["TooFast"]
+	assert int(st["Rejected"][-1]) == total % 256
+	# The counts rise when the faults happen, not before.
+	first = min(f["start"] for f in meta["faults"]) - meta["start"]
+	assert np.all(st["Rejected"][rel(run, st["t"]) < first] == 0)
+	windows = [(f["start"] - meta["start"], f["end"] - meta["start"] + 0.3) for f in meta["faults"]]
+	e = tip_errors(run, exclude=windows)
+	assert_accuracy(e, NORMAL_RMS, NORMAL_MAX, "between the rejected frames")
+
+
+def test_foreign_traffic_high_load(run_foreign):
+	run = run_foreign
+	assert run.exit_code == 0, run.stderr()
+	ins, _ = run.split()
+	ours = {m.frame_id for m in compare.load_dbc().messages}
+	foreign = [m for m in ins if not (m.is_extended_id and m.arbitration_id in ours)]
+	assert len(foreign) >= 0.9 * run.meta["frames"]["foreign"], "the foreign traffic did not reach the bus"
+	tip = run.o.table("BucketTip")
+	assert np.all(tip["Valid"][judged(run, tip)] == 1)
+	assert counters_continuous(run) == 0
+	assert_accuracy(tip_errors(run), NORMAL_RMS, NORMAL_MAX, f"{len(foreign)} foreign frames")
+
+
+# ------------------------------------------------------------ link, signals
+def _ip(*args):
+	subprocess.run(["ip", "link", "set", livebus.IFACE, *args], check=True)
+
+
+def test_link_down_then_up():
+	down_at, up_at = 8.0, 10.0
+	run = live("linkdown", actions=[(down_at, lambda: _ip("down")), (up_at, lambda: _ip("up"))])
+	assert run.exit_code == 0, f"bucketd did not survive the link loss: {run.exit_code} {run.stderr()}"
+	assert livebus.iface_up()[0]
+	assert run.send_errors > 0, "the link never went down"
+	tip = run.o.table("BucketTip")
+	rt = rel(run, tip["t"])
+	assert np.any(rt < down_at) and np.any((rt > up_at + 1.0) & (tip["Valid"] == 1)), \
+		"no valid output after the link came back"
+	e = tip_errors(run, exclude=[(down_at, up_at + 1.0)])
+	assert_accuracy(e, NORMAL_RMS, NORMAL_MAX, "around a link loss")
+	late = tip_errors(run, exclude=[(0, up_at + 1.0)])
+	assert len(late["err"]) > 0.9 * 200 * (run.meta["duration"] - up_at - 1.0 - 0.5)
+
+
+def test_sigterm_during_run():
+	run = live("sigterm", stop_at=5.0)
+	assert run.exit_code == 0, f"exit {run.exit_code} on SIGTERM: {run.stderr()}"
+	# A hang guard, not a timing figure: bucketd must not need the kill.
+	assert run.stop_seconds < 5.0
+
+
+# ----------------------------------------------------------- live = replay
+def test_live_equals_replay(run_normal, tmp_path):
+	run = run_normal
+	inputs = run.write_inputs(str(tmp_path / "live-input.log"))
+	r = subprocess.run([livebus.BUCKETD, "--replay", inputs, "-c", livebus.CONFIG],
+			   capture_output=True, text=True)
+	assert r.returncode == 0, r.stderr
+	rep = []
+	for line in r.stdout.splitlines():
+		m = re.match(r"^\((\d+\.\d+)\) \S+ ([0-9A-F]+)#([0-9A-F]*)$", line)
+		assert m, f"replay wrote {line!r}"
+		rep.append((int(m.group(2), 16), bytes.fromhex(m.group(3))))
+	_, out = run.split()
+	liv = [(m.arbitration_id, bytes(m.data)) for m in out]
+	assert len(rep) > 1000
+	# Align on the replay's first frame: live started earlier, and agrees
+	# once both have seen the same first input.
+	starts = [j for j in range(len(liv)) if liv[j] == rep[0]]
+	assert starts, "the replay's first output never appears live"
+	best = None
+	for j in starts[:50]:
+		n = 0
+		while n < len(rep) and j + n < len(liv) and liv[j + n] == rep[n]:
+			n += 1
+		if best is None or n > best[1]:
+			best = (j, n)
+	j, n = best
+	assert n == len(rep), (f"live and replay differ at output {n} of {len(rep)}: "
+			       f"live {liv[j + n][0]:X}#{liv[j + n][1].hex()} replay {rep[n][0]:X}#{rep[n][1].hex()}"
+			       if j + n < len(liv) else f"live output ended after {n} of {len(rep)}")

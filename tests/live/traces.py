@@ -1,0 +1,61 @@
+"""The traces the live suite plays, generated with tools/tracegen.
+
+`python tests/live/traces.py` makes them all (tools/run-live.sh does so on
+the host before it boots the guest, where numpy is slower); the tests
+call ensure(), which regenerates a trace only when its recipe changed.
+Short traces (20-40 s) keep the suite inside its ten minutes.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
+OUT = os.path.join(HERE, "out")
+CONFIG = os.path.join(REPO, "etc", "reference-machine.ini")
+
+# name: tracegen arguments (besides --config and -o)
+TRACES = {
+	"normal": ["--scenario", "normal", "--duration", "30", "--seed", "101"],
+	"toggle": ["--scenario", "toggle", "--duration", "35", "--seed", "102"],
+	"pin-error": ["--scenario", "pin-error", "--duration", "30", "--seed", "103"],
+	"dropout": ["--scenario", "dropout", "--duration", "30", "--seed", "104"],
+	"rejects": ["--scenario", "normal", "--duration", "24", "--seed", "105",
+		    "--bad-dlc", "stick:4:0.25:6", "--bad-dlc", "boom:6:0.05:0",
+		    "--out-of-range", "bucket:8:0.3:0.05", "--out-of-range", "boom:10:0.1:0.5",
+		    "--sensor-fault", "boom:12:0.3:0x11", "--sensor-fault", "bucket:14:0.2:0xFE",
+		    "--glitch", "boom:16:0:0.05", "--glitch", "stick:18:0:0.08",
+		    "--glitch", "bucket:20:0:-0.1"],
+	"foreign": ["--scenario", "foreign", "--duration", "20", "--seed", "106"],
+	"linkdown": ["--scenario", "normal", "--duration", "24", "--seed", "107"],
+	"sigterm": ["--scenario", "normal", "--duration", "10", "--seed", "108"],
+}
+
+
+def path(name):
+	return os.path.join(OUT, name + ".log")
+
+
+def ensure(name):
+	"""The trace `name`, generated if missing or made from other arguments."""
+	args = TRACES[name]
+	out = path(name)
+	recipe = out + ".args"
+	want = json.dumps(args)
+	if os.path.exists(out) and os.path.exists(recipe) and open(recipe).read() == want:
+		return out
+	os.makedirs(OUT, exist_ok=True)
+	r = subprocess.run([os.path.join(REPO, "tools", "tracegen"), "--config", CONFIG, "-o", out, *args],
+			   capture_output=True, text=True)
+	if r.returncode != 0:
+		raise RuntimeError(f"tracegen {name}: {r.stderr.strip()}")
+	with open(recipe, "w") as f:
+		f.write(want)
+	return out
+
+
+if __name__ == "__main__":
+	for n in (sys.argv[1:] or TRACES):
+		print(ensure(n))

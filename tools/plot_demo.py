@@ -1,0 +1,200 @@
+#!/usr/bin/env python3
+"""plot_demo.py - the body of `make demo` (tools/demo.sh runs it where
+vcan0 is up): start bucketd on the bus, play a trace in real time, show
+the decoded outputs as they arrive (a line every 0.5 s), then a summary
+table and a PNG of the true and tracked tip paths.
+
+  plot_demo.py TRACE.log [--out DIR]        live, on vcan0
+  plot_demo.py TRACE.log --replay [--out DIR]  through build/bucketd --replay
+                                               (no bus; for a quick look)
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.normpath(os.path.join(HERE, ".."))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(REPO, "tests", "live"))
+
+import numpy as np  # noqa: E402
+
+from bucketsim import compare, trace  # noqa: E402
+
+
+def status_line(rel, o_tip, o_st, truth, t0):
+	tip = o_tip[-1] if o_tip else None
+	st = o_st[-1] if o_st else None
+	i = min(np.searchsorted(truth["time"], t0 + rel), len(truth["time"]) - 1)
+	parts = [f"t {rel:5.1f} s  {truth['phase'][i]:7s}"]
+	if tip:
+		parts.append(f"tip ({tip['TipX']:6.2f}, {tip['TipY']:6.2f}) m")
+		parts.append(f"true ({truth['tip_x'][i]:6.2f}, {truth['tip_y'][i]:6.2f})")
+		flags = "".join(c for c, k in (("V", "Valid"), ("D", "Distorted"), ("S", "Stale")) if tip[k])
+		parts.append(f"[{flags or '-':3s}]")
+	if st:
+		parts.append(f"sigma {st['Sigma']:.3f} (true {truth['sigma'][i]:.3f})")
+		parts.append("SINGULAR" if st["Singular"] else "        ")
+		parts.append(f"rejected {int(st['Rejected'])}")
+	return "  ".join(parts)
+
+
+def run_live(path, truth, meta):
+	import can  # noqa: F401
+	import livebus
+	run = livebus.LiveRun(path).start()
+	db_out = compare.Outputs()
+	seen = [0]
+	o_tip, o_st = [], []
+	tip_msg = db_out.db.get_message_by_name("BucketTip")
+	st_msg = db_out.db.get_message_by_name("TrackerStatus")
+
+	def show(rel):
+		msgs = run.rec.msgs
+		for m in msgs[seen[0]:]:
+			if not livebus.is_output(db_out, m):
+				continue
+			pgn = (m.arbitration_id >> 8) & 0x1FFFF
+			if pgn == (tip_msg.frame_id >> 8) & 0x1FFFF:
+				o_tip.append(tip_msg.decode(bytes(m.data), decode_choices=False))
+			elif pgn == (st_msg.frame_id >> 8) & 0x1FFFF:
+				o_st.append(st_msg.decode(bytes(m.data), decode_choices=False))
+		seen[0] = len(msgs)
+		print(status_line(rel, o_tip, o_st, truth, meta["start"]), flush=True)
+
+	acts = [(k * 0.5, (lambda r: (lambda: show(r)))(k * 0.5)) for k in range(1, int(meta["duration"] * 2) + 1)]
+	run.play(acts)
+	run.stop()
+	if run.exit_code != 0:
+		print(f"demo: bucketd exited with {run.exit_code}: {run.stderr()}", file=sys.stderr)
+	o = run.outputs_at_sample_time()
+	ins, out = run.split()
+	return o, {"frames_in": len(ins), "frames_sent": len(run.sent), "frames_out": len(out),
+		   "exit_code": run.exit_code, "stop_seconds": run.stop_seconds}
+
+
+def run_replay(path, outdir):
+	bucketd = os.path.join(REPO, "build", "bucketd")
+	outlog = os.path.join(outdir, "demo-replay-out.log")
+	with open(outlog, "w") as f:
+		subprocess.run([bucketd, "--replay", path, "-c", os.path.join(REPO, "etc", "reference-machine.ini")],
+			       stdout=f, check=True)
+	o = compare.Outputs.from_log(outlog)
+	n_in = sum(1 for _ in open(path))
+	return o, {"frames_in": n_in, "frames_sent": n_in, "frames_out": len(o.raw), "exit_code": 0}
+
+
+def table(s, extra, sigma_t):
+	rows = [
+		("tip error RMS", f"{s['tip_rms'] * 1000:.1f} mm"),
+		("tip error max", f"{s['tip_max'] * 1000:.1f} mm"),
+		("tip error p99", f"{s['tip_p99'] * 1000:.1f} mm"),
+		("sigma reported", f"{s.get('sigma_min', float('nan')):.3f} .. {s.get('sigma_max', float('nan')):.3f}"
+		 f"  (sigma_t {sigma_t:g})"),
+		("sigma true", f"{s['sigma_true_min']:.4f} .. {s['sigma_true_max']:.3f}"),
+		("time singular", f"{s.get('time_singular', 0):.2f} s"),
+		("time distorted", f"{s.get('time_distorted', 0):.2f} s"),
+		("valid tip frames", f"{s['tip_valid']} of {s['tip_frames']}"),
+		("frames in", f"{extra['frames_in']} (sent {extra['frames_sent']})"),
+		("frames out", f"{extra['frames_out']}"),
+		("rejected", f"{s.get('rejected', 0)}"),
+	]
+	w = max(len(a) for a, _ in rows)
+	lines = ["+" + "-" * (w + 2) + "+" + "-" * 40 + "+"]
+	for a, b in rows:
+		lines.append(f"| {a:<{w}} | {b:<38} |")
+	lines.append(lines[0])
+	return "\n".join(lines)
+
+
+def plot(o, truth, meta, png, sigma_t, title):
+	import matplotlib
+	matplotlib.use("Agg")
+	import matplotlib.pyplot as plt
+	e = compare.tip_errors(o, truth)
+	st = o.table("TrackerStatus")
+	t0 = meta["start"]
+	fig = plt.figure(figsize=(12, 8), dpi=110)
+	gs = fig.add_gridspec(2, 2, width_ratios=[1.25, 1], height_ratios=[1, 1])
+	ax = fig.add_subplot(gs[:, 0])
+	ax.plot(truth["tip_x"], truth["tip_y"], "-", color="0.6", lw=4, label="true tip path", zorder=1)
+	sing = np.interp(e["t"], st["t"], st["Singular"]) > 0.5 if len(st["t"]) else np.zeros(len(e["t"]), bool)
+	ax.plot(e["x"], e["y"], "-", color="tab:blue", lw=1.0, label="bucketd (tracked)", zorder=2)
+	if sing.any():
+		ax.plot(e["x"][sing], e["y"][sing], ".", color="tab:red", ms=3, label="bucketd, Singular set", zorder=3)
+	kt = np.argmin(truth["sigma"])
+	ax.plot(truth["tip_x"][kt], truth["tip_y"][kt], "k*", ms=12, label=f"bucket toggle (true sigma {truth['sigma'][kt]:.1e})")
+	from bucketsim.geometry import load_machine
+	try:
+		ground = -load_machine(meta["config"]).boom_foot_height
+		ax.axhline(ground, color="saddlebrown", lw=1.5, ls="-", label="ground")
+	except (OSError, ValueError, KeyError):
+		pass
+	ax.set_aspect("equal")
+	ax.set_xlabel("tip x, forward of boom foot pin a (m)")
+	ax.set_ylabel("tip y, above pin a (m)")
+	ax.set_title("Tooth tip path")
+	ax.grid(alpha=0.3)
+	ax.legend(loc="lower left", fontsize=8)
+	ax2 = fig.add_subplot(gs[0, 1])
+	ax2.plot(truth["time"] - t0, truth["sigma"], color="0.5", lw=2, label="true pose")
+	ax2.plot(st["t"] - t0, st["Sigma"], color="tab:blue", lw=1, label="bucketd reference")
+	ax2.axhline(sigma_t, color="tab:red", ls="--", lw=1, label=f"sigma_t = {sigma_t:g}")
+	ax2.set_ylabel("sigma (smallest singular value of J)")
+	ax2.set_title("Distance from singularity")
+	ax2.grid(alpha=0.3)
+	ax2.legend(fontsize=8)
+	ax3 = fig.add_subplot(gs[1, 1], sharex=ax2)
+	ax3.semilogy(e["t"] - t0, np.maximum(e["err"], 1e-5) * 1000, color="tab:blue", lw=0.8)
+	ax3.set_xlabel("time (s)")
+	ax3.set_ylabel("tip error (mm)")
+	ax3.set_title(f"Tip error: RMS {np.sqrt(np.mean(e['err'] ** 2)) * 1000:.1f} mm, max {e['err'].max() * 1000:.0f} mm")
+	ax3.grid(alpha=0.3, which="both")
+	fig.suptitle(title)
+	fig.tight_layout()
+	fig.savefig(png)
+	plt.close(fig)
+
+
+def main():
+	ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+	ap.add_argument("trace")
+	ap.add_argument("--out", default=os.path.join(REPO, "demo-out"))
+	ap.add_argument("--replay", action="store_true", help="through bucketd --replay instead of the bus")
+	a = ap.parse_args()
+	os.makedirs(a.out, exist_ok=True)
+	truth = trace.read_truth(trace.sidecar(a.trace, ".truth.csv"))
+	meta = json.load(open(trace.sidecar(a.trace, ".meta.json")))
+	r = subprocess.run([os.path.join(REPO, "build", "bucketd"), "--check-config", "-c",
+			    os.path.join(REPO, "etc", "reference-machine.ini")], capture_output=True, text=True)
+	import re
+	m = re.search(r"sigma_threshold ([\d.]+)", r.stdout)
+	sigma_t = float(m.group(1)) if m else float("nan")
+	t = time.monotonic()
+	if a.replay:
+		o, extra = run_replay(a.trace, a.out)
+		mode = "bucketd --replay"
+	else:
+		print(f"demo: playing {os.path.basename(a.trace)} ({meta['duration']:.0f} s, {meta['description']}) "
+		      "onto vcan0 in real time; bucketd runs as nobody", flush=True)
+		o, extra = run_live(a.trace, truth, meta)
+		mode = "live on vcan0"
+	s = compare.summary(o, truth)
+	print()
+	print(f"demo summary ({mode}, {time.monotonic() - t:.0f} s):")
+	print(table(s, extra, sigma_t))
+	png = os.path.join(a.out, "demo.png")
+	plot(o, truth, meta, png, sigma_t,
+	     f"bucketd on {os.path.basename(meta['config'])}: {meta['description']} ({mode})")
+	with open(os.path.join(a.out, "summary.json"), "w") as f:
+		json.dump({"summary": s, "extra": extra, "mode": mode}, f, indent=1)
+	print(f"demo: tip paths plotted in {png}")
+	return 0 if extra.get("exit_code") == 0 else 1
+
+
+if __name__ == "__main__":
+	sys.exit(main())

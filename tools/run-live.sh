@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# run-live.sh [PYTEST-ARGS]... - the live suite (make test-live): bucketd on
+# a real SocketCAN bus, via tools/guest.sh (host vcan, or a virtme-ng
+# guest where the host kernel has none). The traces are generated here
+# first, on the host, where numpy is fast. Exit status: pytest's, or the
+# guest runner's reason for failing (never a skip).
+set -u
+cd "$(dirname "$0")/.."
+PY=.venv/bin/python
+[ -x build/bucketd ] || { echo "run-live: build/bucketd missing (make cmds)" >&2; exit 1; }
+echo "run-live: generating traces"
+$PY tests/live/traces.py >/dev/null || { echo "run-live: trace generation failed" >&2; exit 1; }
+t0=$(date +%s)
+tools/guest.sh "$PY" -m pytest -p no:cacheprovider -q -rA tests/live "$@"
+rc=$?
+echo "run-live: live suite exit status $rc after $(( $(date +%s) - t0 )) s"
+exit $rc
