@@ -252,3 +252,12 @@ cross:
 
 test-cross: cross cmds units
 	tools/test-cross.sh $(ARCH) $(CROSS_BUILD) $(BUILD)
+
+# make test-deploy-guest: the unit's sandbox (its uid, no capabilities, no
+# new privileges, its own user namespace) and its system call filter on a
+# real vcan0 (a QEMU guest here, 2-6 min; BUILD must be inside the tree,
+# which is what the guest shares). Not in make test: test-deploy covers
+# the rest on the host in seconds.
+.PHONY: test-deploy-guest
+test-deploy-guest: cmds
+	tools/guest.sh tools/test-deploy-guest.sh $(BUILD)
