@@ -117,7 +117,11 @@ run|smoke)
 	secs=$FUZZ_SECONDS; [ "$cmd" = smoke ] && secs=$FUZZ_SMOKE_SECONDS
 	passed=0; failed=0
 	for t in $(targets); do
-		if replay_inputs "$t" && fuzz_for "$t" "$secs"; then
+		# Fuzz even when an old input still fails: new findings count too.
+		ok=1
+		replay_inputs "$t" || ok=0
+		fuzz_for "$t" "$secs" || ok=0
+		if [ $ok = 1 ]; then
 			passed=$((passed + 1))
 		else
 			failed=$((failed + 1)); echo "fuzz: $t FAILED" >&2
