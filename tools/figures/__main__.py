@@ -76,11 +76,15 @@ def main(argv=None):
 			for r in plan.rates:
 				if r != 200:
 					sj[(sc, s, r)] = (env, traces[(sc, s)], sc, s, plan.dur(sc), r)
+	# The sigma_t sweep is repeated at ST_RATE on the tuning toggles.
+	for s in plan.tune_seeds:
+		sj[("toggle", s, experiments.ST_RATE)] = (env, traces[("toggle", s)], "toggle", s,
+							plan.dur("toggle"), experiments.ST_RATE)
 	sub = jobs.map(_sub_job, sj)
 	for sc in ("toggle", "normal"):
 		for s in plan.eval_seeds:
 			sub[(sc, s, 200)] = traces[(sc, s)]
-	rate_cfg = {r: runner.config_for_rate(env, r) for r in plan.rates}
+	rate_cfg = {r: runner.config_for_rate(env, r) for r in set(plan.rates) | {experiments.ST_RATE}}
 	print(f"figures: {len(traces)} traces, {len(sub)} rate variants ({time.time() - t0:.0f} s)", file=sys.stderr)
 
 	# 2. Runs.
@@ -106,6 +110,13 @@ def main(argv=None):
 					opts = {"algorithm": "robust", "output": out, "sigma_threshold": st}
 					rj[("st", sc, s, st, out)] = (env, traces[(sc, s)], opts, 200.0, None, False)
 			rj[("st", sc, s, None, "alg1")] = (env, traces[(sc, s)], {"algorithm": "newton"}, 200.0, None, False)
+		r = experiments.ST_RATE
+		for st in plan.sigma_ts:
+			for out in ("deformed", "undistorted"):
+				opts = {"algorithm": "robust", "output": out, "sigma_threshold": st}
+				rj[("st-rate", s, st, out)] = (env, sub[("toggle", s, r)], opts, float(r), rate_cfg[r], False)
+		rj[("st-rate", s, None, "alg1")] = (env, sub[("toggle", s, r)], {"algorithm": "newton"}, float(r),
+						    rate_cfg[r], False)
 	# The series of Figs. 4 and 5: the first evaluation seed's toggle trace.
 	s0 = plan.eval_seeds[0]
 	for key, _, opts in experiments.METHODS:

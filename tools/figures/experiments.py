@@ -34,6 +34,9 @@ RATES = (10, 20, 25, 40, 50, 100, 200)
 ALPHAS = tuple(float(x) for x in np.logspace(-5, 1, 7))
 BETAS = tuple(float(x) for x in np.logspace(-1, 5, 7))
 SIGMA_TS = (0.025, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3)
+# The sigma_t sweep again at a low rate: a threshold that holds at 200 Hz
+# must still hold where each step covers five times the motion.
+ST_RATE = 40
 
 
 class Plan:

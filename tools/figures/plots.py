@@ -147,7 +147,7 @@ def rate_summary(res, plan):
 def fig6(out, res, plan, cfg):
 	"""RMS tip error and inf sigma against the update rate."""
 	s = rate_summary(res, plan)
-	fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5))
+	fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 6.2))
 	# Lines drawn widest first, so ones that coincide (all three methods
 	# on normal cycles, where nothing is deformed) stay visible.
 	width = {"alg1": 4.0, "deformed": 2.2, "undistorted": 1.0}
@@ -157,7 +157,7 @@ def fig6(out, res, plan, cfg):
 			rates = [r["rate_hz"] for r in rows]
 			kw = dict(ls=ls, marker=mk, ms=3 + width[key], lw=width[key], color=COLOURS[key], alpha=0.8)
 			ax.loglog(rates, [r["rms_m"] for r in rows], label=f"{LABELS[key]}, {sc}", **kw)
-			ax2.semilogx(rates, [r["sigma_inf"] for r in rows], label=f"{LABELS[key]}, {sc}", **kw)
+			ax2.loglog(rates, [r["sigma_inf"] for r in rows], **kw)
 			# Each run's own RMS, to show the spread over seeds.
 			for r in plan.rates:
 				ys = [res[("rate", sc, sd, r, key)]["rms"] for sd in plan.eval_seeds]
@@ -169,22 +169,24 @@ def fig6(out, res, plan, cfg):
 	ninf = min(r["sigma_true_inf"] for r in s["normal/alg1"])
 	ax2.axhline(cfg["sigma_threshold"], color="grey", ls="--", lw=1, label=f"sigma_t = {cfg['sigma_threshold']:g}")
 	ax2.axhline(ninf, color="black", ls=":", lw=1, label=f"true inf sigma, normal ({ninf:.2f})")
-	ax2.axhline(tinf, color="black", ls="-.", lw=1, label=f"true inf sigma, toggle ({tinf:.3f})")
+	ax2.axhline(max(tinf, 6e-4), color="black", ls="-.", lw=1,
+		    label=f"true inf sigma, toggle ({tinf:.1e}" + (", drawn at the axis)" if tinf < 6e-4 else ")"))
 	ax.axvline(40, color="grey", lw=0.8, ls=":")
 	ax.set_xlabel("update rate (Hz): sensors sub-sampled, bucketd --rate the same")
-	ax.set_ylabel("RMS tip error (m) against the truth at the sample time")
-	ax.set_title("RMS tip error against update rate")
+	ax.set_ylabel("RMS tip error (m)")
+	ax.set_title("RMS tip error: colours against the truth at the sample time,\n"
+		     "grey against the truth at the tick time (sampling latency included)", fontsize=10)
 	ax.grid(alpha=0.3, which="both")
-	ax.legend(fontsize=7)
 	ax2.set_xlabel("update rate (Hz)")
 	ax2.set_ylabel("inf sigma of the tracker's reference (TrackerStatus)")
 	ax2.set_title("Smallest sigma the tracker's reference reached")
-	ax2.set_ylim(bottom=0)
+	ax2.set_ylim(5e-4, 1.0)
 	ax2.grid(alpha=0.3, which="both")
-	ax2.legend(fontsize=7)
+	ax2.legend(fontsize=7, loc="center right")
+	fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=3, fontsize=8)
 	fig.suptitle(f"Fig. 6: update rate, seeds {', '.join(map(str, plan.eval_seeds))}; "
 		     f"sigma_t = {cfg['sigma_threshold']:g}", fontsize=10)
-	fig.tight_layout()
+	fig.tight_layout(rect=(0, 0.14, 1, 1))
 	return _save(fig, out, "fig6-rate.png")
 
 
@@ -219,8 +221,8 @@ def fig7(out, res, plan, cfg):
 				lost = s[o][i][j]["lost_runs"]
 				ax.text(j, i, f"{z[i, j]:.1f}" + ("*" if lost else ""), ha="center", va="center",
 					fontsize=7, color="white" if z[i, j] < np.sqrt(lo * hi) else "black")
-		ax.set_xticks(range(len(plan.betas)), [f"{b:g}" for b in plan.betas])
-		ax.set_yticks(range(len(plan.alphas)), [f"{a:g}" for a in plan.alphas])
+		ax.set_xticks(range(len(plan.betas)), [f"{b:.0e}" for b in plan.betas])
+		ax.set_yticks(range(len(plan.alphas)), [f"{a:.0e}" for a in plan.alphas])
 		ax.set_xlabel("beta (weight on design angles)")
 		ax.set_ylabel("alpha (weight on design lengths)")
 		ax.set_title(f"{LABELS[o]} output: {wname} tip error (mm)", fontsize=10)
@@ -241,51 +243,60 @@ def fig7(out, res, plan, cfg):
 
 def st_summary(res, plan):
 	out = {}
-	for sc in ("toggle", "normal"):
+	for sc in ("toggle", "normal", "toggle@40"):
 		for o in ("deformed", "undistorted"):
 			rows = []
 			for st in plan.sigma_ts:
-				p = _pooled([res[("st", sc, s, st, o)] for s in plan.tune_seeds])
+				k = (lambda s: ("st-rate", s, st, o)) if sc == "toggle@40" else (lambda s: ("st", sc, s, st, o))
+				p = _pooled([res[k(s)] for s in plan.tune_seeds])
 				rows.append({"sigma_t": st, "rms_m": p["rms_m"], "max_m": p["max_m"],
 					     "distorted_s": p["distorted_s"], "singular_s": p["singular_s"],
-					     "lost_runs": p["lost_runs"]})
+					     "lost_runs": p["lost_runs"], "extra_reseeds": p["extra_reseeds"]})
 			out[f"{sc}/{o}"] = rows
-		p = _pooled([res[("st", sc, s, None, "alg1")] for s in plan.tune_seeds])
-		out[f"{sc}/alg1"] = {"rms_m": p["rms_m"], "max_m": p["max_m"], "lost_runs": p["lost_runs"]}
+		k = (lambda s: ("st-rate", s, None, "alg1")) if sc == "toggle@40" else (lambda s: ("st", sc, s, None, "alg1"))
+		p = _pooled([res[k(s)] for s in plan.tune_seeds])
+		out[f"{sc}/alg1"] = {"rms_m": p["rms_m"], "max_m": p["max_m"], "lost_runs": p["lost_runs"],
+				     "extra_reseeds": p["extra_reseeds"]}
 	return out
 
 
 def fig8(out, res, plan, cfg):
 	"""The sigma_t trade-off: tip error against time spent deformed."""
+	from .experiments import ST_RATE
 	s = st_summary(res, plan)
-	fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5))
-	for o in ("deformed", "undistorted"):
-		rows = s[f"toggle/{o}"]
-		x = [r["sigma_t"] for r in rows]
-		ax.semilogy(x, [r["rms_m"] for r in rows], "-o", ms=4, color=COLOURS[o], label=f"{LABELS[o]}, RMS")
-		ax.semilogy(x, [r["max_m"] for r in rows], ":^", ms=4, color=COLOURS[o], label=f"{LABELS[o]}, max")
-	a1 = s["toggle/alg1"]
-	ax.axhline(a1["rms_m"], color=COLOURS["alg1"], lw=1, label="Algorithm 1, RMS")
-	ax.axhline(a1["max_m"], color=COLOURS["alg1"], lw=1, ls=":", label="Algorithm 1, max")
-	ax.axvline(cfg["sigma_threshold"], color="grey", ls="--", lw=1, label="configured sigma_t")
-	ax.set_xlabel("sigma_t")
-	ax.set_ylabel("tip error (m), bucket toggle")
-	ax.set_title("Tip error on the bucket toggle")
-	ax.grid(alpha=0.3, which="both")
-	ax.legend(fontsize=7)
+	fig, axes = plt.subplots(1, 3, figsize=(17, 6))
+	for ax, sc, rate in ((axes[0], "toggle", 200), (axes[1], "toggle@40", ST_RATE)):
+		for o in ("deformed", "undistorted"):
+			rows = s[f"{sc}/{o}"]
+			x = [r["sigma_t"] for r in rows]
+			ax.semilogy(x, [r["rms_m"] for r in rows], "-o", ms=4, color=COLOURS[o], label=f"{LABELS[o]}, RMS")
+			ax.semilogy(x, [r["max_m"] for r in rows], ":^", ms=4, color=COLOURS[o], label=f"{LABELS[o]}, max")
+			lost = [r["sigma_t"] for r in rows if r["lost_runs"]]
+			if lost:
+				ax.plot(lost, [0.5] * len(lost), "kx", ms=8, label="loss of closure in a run")
+		a1 = s[f"{sc}/alg1"]
+		ax.axhline(a1["rms_m"], color=COLOURS["alg1"], lw=1, label="Algorithm 1, RMS")
+		ax.axhline(a1["max_m"], color=COLOURS["alg1"], lw=1, ls=":", label="Algorithm 1, max")
+		ax.axvline(cfg["sigma_threshold"], color="grey", ls="--", lw=1, label="configured sigma_t")
+		ax.set_xlabel("sigma_t")
+		ax.set_ylabel("tip error (m), bucket toggle")
+		ax.set_title(f"Tip error on the bucket toggle at {rate} Hz")
+		ax.grid(alpha=0.3, which="both")
+	ax2 = axes[2]
 	for sc, ls in (("toggle", "-"), ("normal", "--")):
 		rows = s[f"{sc}/deformed"]
 		ax2.plot([r["sigma_t"] for r in rows], [r["singular_s"] for r in rows], ls=ls, marker="o", ms=4,
-			 color="tab:purple", label=f"reference deformed, {sc}")
+			 color="tab:purple", label=f"reference deformed, {sc}, 200 Hz")
 	ax2.axvline(cfg["sigma_threshold"], color="grey", ls="--", lw=1)
 	ax2.set_xlabel("sigma_t")
 	ax2.set_ylabel("time with the reference deformed (s per run)")
-	ax2.set_title("Cost: time deformed (distorted unless undistorted)")
+	ax2.set_title("Cost: time deformed")
 	ax2.grid(alpha=0.3)
 	ax2.legend(fontsize=8)
+	fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=8)
 	fig.suptitle(f"Fig. 8: sigma_t sweep, tuning seeds {', '.join(map(str, plan.tune_seeds))}, "
-		     f"alpha = {cfg['alpha']:g}, beta = {cfg['beta']:g}, 200 Hz", fontsize=10)
-	fig.tight_layout()
+		     f"alpha = {cfg['alpha']:g}, beta = {cfg['beta']:g}", fontsize=10)
+	fig.tight_layout(rect=(0, 0.1, 1, 1))
 	return _save(fig, out, "fig8-sigma-threshold.png")
 
 
