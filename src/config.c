@@ -109,6 +109,8 @@ static const struct key keys[] = {
 	{ SEC_TRACKER, "algorithm", K_ALG, OFF(algorithm), false, ANY, NULL },
 	{ SEC_TRACKER, "output", K_OUTPUT, OFF(output), false, ANY, NULL },
 	{ SEC_TRACKER, "residual_limit", K_REAL, OFF(residual_limit), false, POS, "m" },
+	{ SEC_TRACKER, "smoothing_window", K_REAL, OFF(smoothing_window), false,
+	  { 0.0, 1.0, false }, "s" },
 
 	{ SEC_SENSORS, "stale_after", K_REAL, OFF(stale_after_s), false, { 0.0, 3600.0, true }, "s" },
 	{ SEC_SENSORS, "invalid_after", K_REAL, OFF(invalid_after_s), false, { 0.0, 3600.0, true }, "s" },

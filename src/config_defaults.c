@@ -44,6 +44,7 @@ void config_defaults(struct bkd_config *cfg)
 	cfg->algorithm = BKD_ALG_ROBUST;
 	cfg->output = BKD_OUTPUT_UNDISTORTED;
 	cfg->residual_limit = 0.05;
+	cfg->smoothing_window = 0.08;
 
 	cfg->stale_after_s = 0.05;
 	cfg->invalid_after_s = 0.25;

@@ -61,6 +61,7 @@ struct bkd_config {
 	enum bkd_algorithm algorithm;       /* key "algorithm": newton | robust */
 	enum bkd_output_mode output;        /* key "output": deformed | undistorted */
 	double residual_limit;     /* |C| above which tracking is lost and re-seeded, m */
+	double smoothing_window;   /* s, span of the undistorted stage's smoother; 0 = none */
 
 	/* [sensors] (optional section; defaults in config_defaults()) */
 	double stale_after_s;      /* newest sample older than this: sensor stale */

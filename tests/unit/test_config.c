@@ -314,6 +314,10 @@ static void test_optional_key_errors(void **state)
 		{ "output = pretty", "[tracker] output: expected 'deformed' or 'undistorted'" },
 		{ "residual_limit = 0", "[tracker] residual_limit: out of range" },
 		{ "residual_limit = nan", "[tracker] residual_limit: not finite" },
+		{ "smoothing_window = -0.01", "[tracker] smoothing_window: out of range" },
+		{ "smoothing_window = 1.001", "[tracker] smoothing_window: out of range" },
+		{ "smoothing_window = nan", "[tracker] smoothing_window: not finite" },
+		{ "smoothing_window = 80ms", "[tracker] smoothing_window: trailing garbage" },
 		{ "[sensors]\nstale_after = 0", "[sensors] stale_after: out of range" },
 		{ "[sensors]\nmax_speed = -1", "[sensors] max_speed: out of range" },
 		{ "[sensors]\nstale_after = 0.5\ninvalid_after = 0.1", "[sensors] invalid_after: must be >= stale_after" },
@@ -385,6 +389,33 @@ static void test_validate_struct(void **state)
 	cfg.name[0] = '\0';
 	assert_int_equal(config_validate(&cfg, err, sizeof(err)), -1);
 	assert_non_null(strstr(err, "[machine] name"));
+}
+
+/* [tracker] smoothing_window: optional, 0.08 s by default, 0 .. 1 s with
+ * both ends allowed (0 = no smoothing), in config_validate() too. */
+static void test_smoothing_window(void **state)
+{
+	static char text[TEXT_MAX];
+	const double ok[] = { 0.0, 0.025, 0.08, 1.0 / 3.0, 1.0 };
+	struct bkd_config cfg;
+	char err[BKD_ERR_MAX], extra[64];
+
+	(void)state;
+	config_defaults(&cfg);
+	assert_true(cfg.smoothing_window == 0.08);
+	for (size_t i = 0; i < sizeof(ok) / sizeof(ok[0]); i++) {
+		snprintf(extra, sizeof(extra), "smoothing_window = %.17g", ok[i]);
+		insert_after(text, sizeof(text), "newton_iterations = 1", extra);
+		assert_int_equal(config_parse(text, &cfg, err, sizeof(err)), 0);
+		assert_true(cfg.smoothing_window == ok[i]);
+	}
+	config_defaults(&cfg);
+	cfg.smoothing_window = 1.5;
+	assert_int_equal(config_validate(&cfg, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "[tracker] smoothing_window: out of range"));
+	cfg.smoothing_window = NAN;
+	assert_int_equal(config_validate(&cfg, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "[tracker] smoothing_window: not finite"));
 }
 
 /*
@@ -485,6 +516,7 @@ int main(void)
 		cmocka_unit_test(test_optional_key_errors),
 		cmocka_unit_test(test_cannot_assemble),
 		cmocka_unit_test(test_validate_struct),
+		cmocka_unit_test(test_smoothing_window),
 		cmocka_unit_test(test_optional_round_trip),
 		cmocka_unit_test(test_layout),
 	};
