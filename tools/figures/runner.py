@@ -47,13 +47,6 @@ def tracegen(args):
 		raise RuntimeError(f"tracegen {' '.join(map(str, args))}: exit {rc}\n{err.getvalue().strip()}")
 
 
-def _check(cmd, **kw):
-	r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
-	if r.returncode != 0:
-		raise RuntimeError(f"{' '.join(cmd)}: exit {r.returncode}\n{r.stderr.strip()}")
-	return r
-
-
 def trace_path(env, scenario, seed, duration=None, rate=None):
 	d = f"-d{duration:g}" if duration else ""
 	base = f"{scenario}-s{seed}{d}"
