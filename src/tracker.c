@@ -24,34 +24,11 @@
 
 #define N BKD_NTH /* J is N x N */
 
-/*
- * Span of the undistorted stage's smoother. Short against the bucket's
- * motion (a dig cycle takes ~10 s, a curl ~1 s) so a straight line fits
- * the angles over it; long enough to average a dozen or more samples at
- * the usual 100-200 Hz. Converted to samples with rate_hz.
- */
-#define SMOOTH_SPAN_S 0.08
-
-/* The SVD of J at the reference: sigma and, if vectors, u and v. */
+/* sigma of J at the reference and, if vectors, u and v (smallest_sv.h) */
 static int svd(struct bkd_tracker *t, const double j[N * N], bool vectors,
 	       double *sigma, double u[N], double v[N])
 {
-	lapack_int info;
-
-	memcpy(t->a, j, sizeof(t->a));
-	info = LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, vectors ? 'A' : 'N',
-				   vectors ? 'A' : 'N', N, N, t->a, N, t->s,
-				   t->u, N, t->vt, N, t->work, t->lwork);
-	if (info != 0 || !isfinite(t->s[N - 1]))
-		return -1;
-	*sigma = t->s[N - 1];
-	if (vectors) {
-		for (int i = 0; i < N; i++) {
-			u[i] = t->u[i + N * (N - 1)];  /* last column of U */
-			v[i] = t->vt[(N - 1) + N * i]; /* last row of V^T */
-		}
-	}
-	return 0;
+	return smallest_sv(&t->sv, j, vectors, sigma, u, v);
 }
 
 /* LU of J into t->lu, t->ipiv. */
@@ -74,9 +51,6 @@ static int lu_solve(struct bkd_tracker *t, char trans, double b[N])
 
 int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err, size_t errlen)
 {
-	double q[2];
-	lapack_int info;
-
 	memset(t, 0, sizeof(*t));
 	if (cfg->algorithm != BKD_ALG_NEWTON && cfg->algorithm != BKD_ALG_ROBUST) {
 		snprintf(err, errlen, "[tracker] algorithm: unknown");
@@ -95,6 +69,15 @@ int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
 		snprintf(err, errlen, "[tracker] residual_limit: must be finite and > 0");
 		return -1;
 	}
+	/* the history holds 1 s at the highest rate_hz; more is refused,
+	 * never cut short in silence */
+	if (!(cfg->smoothing_window >= 0.0 && cfg->smoothing_window <= 1.0) ||
+	    !(cfg->rate_hz > 0.0 && cfg->rate_hz <= 1000.0) ||
+	    lround(cfg->smoothing_window * cfg->rate_hz) > BKD_TRACKER_HIST) {
+		snprintf(err, errlen, "[tracker] smoothing_window: must be 0..1 s, and rate_hz "
+			 "above 0 and at most 1000 Hz");
+		return -1;
+	}
 	if (linkage_from_config(cfg, &t->model, err, errlen))
 		return -1;
 	t->algorithm = cfg->algorithm;
@@ -106,31 +89,18 @@ int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
 	t->residual_limit = cfg->residual_limit;
 	t->ref = t->model.nominal;
 
-	/* Workspace query, once: the largest of the two SVD variants used. */
-	t->lwork = 0;
-	for (int k = 0; k < 2; k++) {
-		char job = k ? 'A' : 'N';
-
-		info = LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, job, job, N, N, t->a, N,
-					   t->s, t->u, N, t->vt, N, q, -1);
-		if (info != 0) {
-			snprintf(err, errlen, "tracker: LAPACK dgesvd workspace query failed (%d)",
-				 (int)info);
-			return -1;
-		}
-		if ((int)q[0] > t->lwork)
-			t->lwork = (int)q[0];
-	}
-	t->hist_window = (int)lround(SMOOTH_SPAN_S * cfg->rate_hz);
-	if (t->hist_window > BKD_TRACKER_HIST)
-		t->hist_window = BKD_TRACKER_HIST;
-	if (t->hist_window < 1 || !isfinite(cfg->rate_hz))
-		t->hist_window = 1;
-	if (t->lwork > BKD_TRACKER_LWORK) {
-		snprintf(err, errlen, "tracker: LAPACK wants %d doubles of workspace, have %d",
-			 t->lwork, BKD_TRACKER_LWORK);
+	if (smallest_sv_init(&t->sv, err, errlen))
 		return -1;
-	}
+	/*
+	 * The smoother's span (smoothing_window) in samples. It should be
+	 * short against the bucket's motion (a dig cycle takes ~10 s, a curl
+	 * ~1 s) so a straight line fits the angles over it, and long enough
+	 * to average a dozen or more samples; fewer than 3 samples is no
+	 * smoothing (hist_smooth()).
+	 */
+	t->hist_window = (int)lround(cfg->smoothing_window * cfg->rate_hz);
+	if (t->hist_window < 1)
+		t->hist_window = 1;
 	return 0;
 }
 
@@ -581,9 +551,20 @@ void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], str
 			return;
 		}
 	}
-	for (int i = 0; i < N; i++)
-		t->th[i] = linkage_wrap(t->th[i]);
-	out->residual = linkage_residual(&t->ref, t->th);
+	{
+		bool wrapped = false;
+
+		for (int i = 0; i < N; i++) {
+			double w = linkage_wrap(t->th[i]);
+
+			wrapped |= w != t->th[i];
+			t->th[i] = w;
+		}
+		/* |C| anew only if an angle moved by a turn (or on a re-seed,
+		 * where none was taken): otherwise it is the one just checked */
+		if (wrapped || (out->flags & BKD_EST_RESEEDED))
+			out->residual = linkage_residual(&t->ref, t->th);
+	}
 	out->sigma = sigma;
 	out->deformation = deformation_size(t);
 	if (t->singular)

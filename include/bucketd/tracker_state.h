@@ -11,13 +11,11 @@
 #include <stdbool.h>
 
 #include "bucketd/linkage.h"
+#include "bucketd/smallest_sv.h"
 
-/* Upper bound on the LAPACK workspace (doubles); tracker_init() queries the
- * optimum and refuses if it is larger. */
-#define BKD_TRACKER_LWORK 1024
-
-/* Most samples of history the undistorted stage keeps. */
-#define BKD_TRACKER_HIST 32
+/* Most samples of history the undistorted stage keeps: the longest
+ * [tracker] smoothing_window (1 s) at the highest rate_hz (1000 Hz). */
+#define BKD_TRACKER_HIST 1000
 
 struct bkd_tracker {
 	/* settings, copied from the config */
@@ -59,14 +57,9 @@ struct bkd_tracker {
 	int hist_head;             /* next slot */
 	double hist_q[BKD_TRACKER_HIST][3];
 
-	/* LAPACK workspaces, sized in tracker_init() */
-	int lwork;
-	double work[BKD_TRACKER_LWORK];
-	int iwork[8 * BKD_NTH];
-	double a[BKD_NC * BKD_NTH];    /* copy of J that dgesvd destroys */
-	double u[BKD_NC * BKD_NTH];
-	double vt[BKD_NTH * BKD_NTH];
-	double s[BKD_NTH];
+	/* LAPACK workspaces, sized in tracker_init(): sigma, u, v of J, and
+	 * the LU of J shared by the solves of one step */
+	struct bkd_smallest_sv sv;
 	double lu[BKD_NC * BKD_NTH];
 	int ipiv[BKD_NTH];
 };

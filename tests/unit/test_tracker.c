@@ -689,8 +689,84 @@ static void test_init_refuses(void **state)
 	assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), -1);
 	assert_non_null(strstr(err, "coincide"));
 
+	/* the smoother's span: 0..1 s, never cut short in silence */
+	{
+		const double bad[] = { -0.01, 1.01, NAN, INFINITY };
+
+		for (size_t i = 0; i < sizeof(bad) / sizeof(bad[0]); i++) {
+			config(&cfg, BKD_ALG_ROBUST, BKD_OUTPUT_UNDISTORTED);
+			cfg.smoothing_window = bad[i];
+			assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), -1);
+			assert_non_null(strstr(err, "smoothing_window"));
+		}
+	}
+	config(&cfg, BKD_ALG_ROBUST, BKD_OUTPUT_UNDISTORTED);
+	cfg.smoothing_window = 1.0;
+	cfg.rate_hz = 1000.0;
+	assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), 0);
+
 	config(&cfg, BKD_ALG_ROBUST, BKD_OUTPUT_UNDISTORTED);
 	assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), 0);
+}
+
+/*
+ * [tracker] smoothing_window reaches the undistorted stage: with 0 (no
+ * smoothing) every undistorted output on the toggle approach is the exact
+ * per-sample pose of the true geometry wherever the sample assembles;
+ * with the default 0.08 s the outputs there differ from it (the smoother
+ * averages the noise), and with 0.5 s more than with 0.08 s.
+ */
+static void test_smoothing_window(void **state)
+{
+	const double window[] = { 0.0, 0.08, 0.5 };
+	static struct bkd_tracker t;
+	struct bkd_config cfg;
+	struct trace tr;
+	char err[BKD_ERR_MAX];
+	double dev[3] = { 0.0, 0.0, 0.0 };
+	int compared[3] = { 0, 0, 0 };
+
+	(void)state;
+	make_truth(&tr, 0.0, 1);
+	toggle_approach(&tr);
+	for (int w = 0; w < 3; w++) {
+		struct trace_rng r;
+		int n = (int)(tr.t_end * RATE_HZ);
+
+		config(&cfg, BKD_ALG_ROBUST, BKD_OUTPUT_UNDISTORTED);
+		cfg.smoothing_window = window[w];
+		assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), 0);
+		trace_rng_seed(&r, 5);
+		for (int i = 0; i < n; i++) {
+			struct trace_sample s;
+			struct bkd_estimate e;
+			struct bkd_pose ps;
+			double th[BKD_NTH];
+
+			assert_int_equal(trace_sample_at(&tr.truth, tr.k, tr.n, i / RATE_HZ,
+							 NOISE_SD, QUANT, &r, &s), 0);
+			tracker_step(&t, s.dv, &e);
+			if (!(e.flags & BKD_EST_VALID) || !(e.deformation > 0.0) ||
+			    (e.flags & BKD_EST_UNRESOLVED))
+				continue;
+			if (assembly_solve(&t.model, s.dv, th))
+				continue;
+			{
+				struct bkd_params p = t.model.nominal;
+
+				memcpy(p.dv, s.dv, sizeof(p.dv));
+				linkage_pose(&t.model, &p, th, &ps);
+			}
+			dev[w] = fmax(dev[w], fabs(linkage_wrap(e.bucket_angle - ps.bucket_angle)));
+			compared[w]++;
+		}
+		print_message("smoothing_window %.2f s: %d undistorted steps, max |bucket angle - "
+			      "per-sample pose| %.2e rad\n", window[w], compared[w], dev[w]);
+		assert_true(compared[w] > 20);
+	}
+	assert_true(dev[0] < 1e-9);
+	assert_true(dev[1] > 1e-4);
+	assert_true(dev[2] > dev[1]);
 }
 
 int main(void)
@@ -707,6 +783,7 @@ int main(void)
 		cmocka_unit_test(test_reset_at_toggle),
 		cmocka_unit_test(test_no_allocation),
 		cmocka_unit_test(test_deterministic),
+		cmocka_unit_test(test_smoothing_window),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
