@@ -38,8 +38,10 @@ if [ "${1:-}" = --inner ]; then
 		# How fast the tracker runs here: under QEMU's TCG every floating-
 		# point instruction is emulated, so this is the figure that says
 		# whether live mode can keep up in this guest at all.
-		"$B/bucketd" -c "$CFG" --rate "$r" --output-rate "$r" --replay "$OUT/in_$r.log" --stats \
-			> /dev/null 2> "$OUT/guest_replay_$r.txt" || true
+		# Ten seconds of the input are enough for a speed.
+		head -n $(( r * 3 * 10 )) "$OUT/in_$r.log" > "$tmp/in10.log"
+		timeout 120 "$B/bucketd" -c "$CFG" --rate "$r" --output-rate "$r" --replay "$tmp/in10.log" \
+			--stats > /dev/null 2> "$OUT/guest_replay_$r.txt" || true
 		# Record into the guest's own file system: a 9p share is slow.
 		candump -L "$IFACE" > "$tmp/rec_$r.log" &
 		rec=$!
@@ -49,7 +51,10 @@ if [ "${1:-}" = --inner ]; then
 			2> "$OUT/bucketd_$r.err" &
 		bpid=$!
 		sleep 1
-		"$B/tools/canpace" "$IFACE" "$OUT/in_$r.log" 2> "$OUT/pace_$r.err"
+		# A starved guest sends late; stop after the log's length and a margin
+		# and judge what was recorded.
+		timeout $(( SECONDS_PER_RATE + 30 )) "$B/tools/canpace" "$IFACE" "$OUT/in_$r.log" \
+			2> "$OUT/pace_$r.err" || echo "canpace: stopped after $(( SECONDS_PER_RATE + 30 )) s, behind its log" >> "$OUT/pace_$r.err"
 		sleep 0.5
 		grep -E '^(VmHWM|VmRSS|RssAnon|RssFile):' "/proc/$bpid/status" | tr -s ' \t' ' ' \
 			> "$OUT/rss_$r.txt" || true
@@ -76,12 +81,14 @@ for r in $RATES; do
 		--rate "$r" --truth-rate 10 --seed 1 -o "$OUT/in_$r.log" > /dev/null
 done
 # Everything the guest needs is under the repository (shared read-write).
-BUCKETD_GUEST_TIMEOUT=${BUCKETD_GUEST_TIMEOUT:-$(( 600 + 2 * SECONDS_PER_RATE * $(echo "$RATES" | wc -w) ))} \
-	tools/guest.sh tools/bench-live.sh --inner "$B" "$SECONDS_PER_RATE" "$RATES" "$CFG"
+BUCKETD_GUEST_TIMEOUT=${BUCKETD_GUEST_TIMEOUT:-$(( 300 + (SECONDS_PER_RATE + 200) * $(echo "$RATES" | wc -w) ))} \
+	tools/guest.sh tools/bench-live.sh --inner "$B" "$SECONDS_PER_RATE" "$RATES" "$CFG" ||
+	echo "bench-live: the guest run failed; analysing what it recorded" >&2
 
 {
 	echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) CPUs, host kernel $(uname -r)"
 	for r in $RATES; do
+		[ -s "$OUT/rec_$r.log" ] || { echo "live [$r Hz]: no recording"; continue; }
 		# The tick of every live output: replay the recorded input (kernel
 		# stamps) and match frames, as live and replay agree frame for frame.
 		"$B/bucketd" -c "$CFG" --rate "$r" --output-rate "$r" --replay "$OUT/rec_$r.log" \
@@ -90,7 +97,9 @@ BUCKETD_GUEST_TIMEOUT=${BUCKETD_GUEST_TIMEOUT:-$(( 600 + 2 * SECONDS_PER_RATE * 
 			--replay-out "$OUT/replay_$r.log" --echo-in "$ECHO_IN" --echo-out "$ECHO_OUT"
 		echo "  bucketd --replay speed inside the guest: $(sed -n 's/^ *speed *//p' "$OUT/guest_replay_$r.txt")"
 		echo "  sender: $(cat "$OUT/pace_$r.err")"
-		[ -s "$OUT/rss_$r.txt" ] && echo "  bucketd live RSS at $r Hz: $(tr '\n' ' ' < "$OUT/rss_$r.txt")"
+		if [ -s "$OUT/rss_$r.txt" ]; then
+			echo "  bucketd live RSS at $r Hz: $(tr '\n' ' ' < "$OUT/rss_$r.txt")"
+		fi
 		grep -hE 'late by|dropped|lost' "$OUT/bucketd_$r.err" | tail -n 3 | sed 's/^/  bucketd: /' || true
 	done
 } | tee "$OUT/summary.txt"
