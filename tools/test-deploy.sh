@@ -2,6 +2,7 @@
 # test-deploy.sh [BUILD] - the deployment, tested on this machine (make test-deploy):
 #   1. make install into a temporary DESTDIR, checked file by file (path,
 #      mode, content) and for nothing extra; PREFIX=/usr/local too;
+#      and systemctl --root enable/disable of an instance on such a tree;
 #   2. a second install keeps a changed bucketd.conf; uninstall leaves
 #      nothing but that changed file (and nothing at all when unchanged);
 #   3. systemd-analyze verify on the installed unit (installed under a
@@ -29,7 +30,7 @@ ok() { passed=$((passed + 1)); echo "ok    $*"; }
 bad() { failed=$((failed + 1)); echo "FAIL  $*"; }
 check() { local what=$1; shift; if "$@"; then ok "$what"; else bad "$what"; fi; }
 
-T=$(mktemp -d /tmp/bucketd-deploy.XXXXXX)
+T=$(mktemp -d /tmp/bucketd-deploy.XXXXXX) && [ -d "$T" ] || { echo "test-deploy: mktemp failed" >&2; exit 1; }
 trap 'rm -rf "$T"' EXIT
 
 pid1=$(ps -p 1 -o comm= 2>/dev/null || echo "?")
@@ -83,6 +84,27 @@ check "PREFIX=/usr/local: unit in usr/local/lib/systemd/system, ExecStart=/usr/l
 	grep -qx 'ExecStart=/usr/local/bin/bucketd -i %i -c /etc/bucketd/bucketd.conf' \
 	"$L/usr/local/lib/systemd/system/$UNIT"
 check "PREFIX=/usr/local: bucketd.conf still in /etc" test -f "$L/etc/bucketd/bucketd.conf"
+
+# systemctl --root works without a running systemd: enabling an instance
+# must hook it to boot and to its interface's device, and disabling undo it.
+E=$T/enable
+mk install PREFIX=/usr DESTDIR="$E"
+if systemctl --root="$E" enable bucketd@can0.service >"$T/enable.log" 2>&1; then
+	(cd "$E/etc/systemd/system" && find . -type l -printf '%P -> %l\n' | sort) >"$T/links"
+	printf '%s\n' \
+		"multi-user.target.wants/bucketd@can0.service -> /usr/lib/systemd/system/$UNIT" \
+		"sys-subsystem-net-devices-can0.device.wants/bucketd@can0.service -> /usr/lib/systemd/system/$UNIT" \
+		>"$T/want-links"
+	if diff -u "$T/want-links" "$T/links" >"$T/diff"; then
+		ok "systemctl --root enable bucketd@can0: wanted by multi-user.target and by the can0 device"
+	else
+		bad "systemctl enable links:"; cat "$T/diff"
+	fi
+	systemctl --root="$E" disable bucketd@can0.service >>"$T/enable.log" 2>&1
+	if [ -z "$(find "$E/etc/systemd" -type l)" ]; then ok "systemctl --root disable removes them"; else bad "links left after disable"; fi
+else
+	bad "systemctl --root enable bucketd@can0"; cat "$T/enable.log"
+fi
 
 # ---------------------------------------------------------------- 2. reinstall, uninstall
 echo "; site calibration, 2026-12-13" >>"$D/etc/bucketd/bucketd.conf"
