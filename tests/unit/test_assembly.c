@@ -123,9 +123,15 @@ static void test_refused(void **state)
 	/* 1 mm short of the bucket toggle at a pose where it is in stroke */
 	assert_int_equal(trace_pose_at_strokes(&m, f, q), 0);
 	assert_int_equal(trace_bucket_toggle(&m, q[0], q[1], &tog), 0);
-	/* the toggle itself is no pose of the closure ... */
-	assert_int_equal(assembly_inverse(&m, q[0], q[1], tog, dv, NULL), -1);
-	/* ... but 1e-4 rad on the closure's side is (try both sides) */
+	/* At the toggle itself the closure's sign is a cross product of
+	 * rounding noise (refused on x86-64, accepted on arm64): either
+	 * answer is right there, but 1e-4 rad on the closure's side is a
+	 * pose (try both sides) */
+	{
+		int rt = assembly_inverse(&m, q[0], q[1], tog, dv, NULL);
+
+		assert_true(rt == 0 || rt == -1);
+	}
 	if (assembly_inverse(&m, q[0], q[1], tog - 1e-4, dv, th_t))
 		assert_int_equal(assembly_inverse(&m, q[0], q[1], tog + 1e-4, dv, th_t), 0);
 	assert_int_equal(assembly_solve(&m, dv, th), 0);
