@@ -75,12 +75,17 @@ static int read_trace(const char *path, struct trace *tr)
 	return tr->n ? 0 : -1;
 }
 
-static uint64_t now_ns(void)
+static uint64_t clock_ns(clockid_t id)
 {
 	struct timespec ts;
 
-	clock_gettime(CLOCK_MONOTONIC, &ts);
+	clock_gettime(id, &ts);
 	return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
+}
+
+static uint64_t now_ns(void)
+{
+	return clock_ns(CLOCK_MONOTONIC);
 }
 
 static int cmp_u64(const void *a, const void *b)
@@ -113,7 +118,7 @@ int main(int argc, char **argv)
 	struct bkd_estimate est;
 	struct trace tr;
 	char err[BKD_ERR_MAX];
-	uint64_t *ns, *sorted, t_all;
+	uint64_t *ns, *sorted, t_all, t_cpu;
 	uint32_t *flags;
 	double *tip, *sigma;
 	size_t i, total, singular = 0;
@@ -153,14 +158,18 @@ int main(int argc, char **argv)
 	if (!trk || !ns || !sorted || !flags || !tip || !sigma)
 		return 1;
 
+	/* Thread CPU time as well: on a shared machine it leaves out the time
+	 * spent waiting for the core, which the wall clock cannot. */
 	t_all = 0;
+	t_cpu = 0;
 	for (r = 0; r < repeat; r++) {
-		uint64_t t0;
+		uint64_t t0, c0;
 
 		if (tracker_init(trk, &cfg, err, sizeof(err))) {
 			fprintf(stderr, "bench_replay_steps: %s\n", err);
 			return 1;
 		}
+		c0 = clock_ns(CLOCK_THREAD_CPUTIME_ID);
 		t0 = now_ns();
 		for (i = 0; i < tr.n; i++) {
 			uint64_t a = now_ns();
@@ -176,16 +185,18 @@ int main(int argc, char **argv)
 			}
 		}
 		t_all += now_ns() - t0;
+		t_cpu += clock_ns(CLOCK_THREAD_CPUTIME_ID) - c0;
 	}
 
 	memcpy(sorted, ns, total * sizeof(*ns));
 	qsort(sorted, total, sizeof(*sorted), cmp_u64);
-	printf("c-step %s/%s: %zu steps x %d: median %.3f us, p99 %.3f us, mean %.3f us "
-	       "(incl. clock reads); singular steps %zu of %zu\n",
+	printf("c-step %s/%s: %zu steps x %d: median %.3f us, p99 %.3f us, mean %.3f us, "
+	       "cpu %.3f us (incl. clock reads); singular steps %zu of %zu\n",
 	       cfg.algorithm == BKD_ALG_NEWTON ? "newton" : "robust",
 	       cfg.output == BKD_OUTPUT_DEFORMED ? "deformed" : "undistorted",
 	       tr.n, repeat, pct(sorted, total, 50) / 1e3, pct(sorted, total, 99) / 1e3,
-	       (double)t_all / (double)total / 1e3, singular, tr.n);
+	       (double)t_all / (double)total / 1e3, (double)t_cpu / (double)total / 1e3,
+	       singular, tr.n);
 
 	if (out_path) {
 		out = fopen(out_path, "w");

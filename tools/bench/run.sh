@@ -75,10 +75,19 @@ pin "$PY" tools/bench/alternatives.py "$DATA/toggle.trace" --config "$CFG" \
 
 echo
 echo "== 3. replay throughput: $DATA/hour.log (one hour, 200 Hz)"
-/usr/bin/time -f "%M %e" -o "$DATA/replay.time" \
+/usr/bin/time -f "%M %e %U %S" -o "$DATA/replay.time" \
 	taskset -c "$CPU" "$B/bucketd" -c "$CFG" --replay "$DATA/hour.log" --stats \
 	> "$DATA/hour.out" 2> "$DATA/hour.stats"
 sed -n 's/^  \(frames in\|ticks\|frames out\|wall time\|speed\) */  bucketd --replay: \1: /p' "$DATA/hour.stats"
+# CPU time is what the process used, wall time includes waiting for a CPU
+# on a shared machine: the CPU-time figure is the steadier one.
+read -r rss_kb wall user sys < "$DATA/replay.time"
+span=$(sed -n 's/^ *log span *\([0-9.]*\) s.*/\1/p' "$DATA/hour.stats")
+frames=$(sed -n 's/^ *lines *\([0-9]*\).*/\1/p' "$DATA/hour.stats")
+awk -v s="$span" -v f="$frames" -v u="$user" -v y="$sys" -v w="$wall" 'BEGIN {
+	c = u + y
+	printf "  by CPU time (user %.2f s + sys %.2f s): %.0f lines/s, %.0fx real time; by wall time %.0fx\n", u, y, f / c, s / c, s / w
+}'
 pin "$B/bench/bench_replay" -c "$CFG" "$DATA/hour.log"
 if command -v valgrind >/dev/null && command -v callgrind_annotate >/dev/null; then
 	echo "callgrind, bucketd --replay of the first minute (instructions, repeatable):"
@@ -91,7 +100,6 @@ fi
 
 echo
 echo "== 4. memory and bus load"
-read -r rss_kb wall < "$DATA/replay.time"
 echo "peak RSS, bucketd --replay of the hour: $rss_kb KiB ($(awk -v k="$rss_kb" 'BEGIN{printf "%.2f", k/1024}') MiB, /usr/bin/time)"
 # What the peak is made of: hold a replay open on a FIFO after a minute of
 # input and read its /proc status (shared library pages are most of it).
