@@ -229,12 +229,15 @@ static int polish(const struct bkd_linkage *m, const struct bkd_params *p,
 {
 	double c[BKD_NC], j[BKD_NC * BKD_NTH];
 	int sign[BKD_LOOP_COUNT];
+	struct bkd_trig tr;
 
 	for (int it = 0; it < POLISH_ITERS; it++) {
-		if (linkage_residual(p, th) < 1e-13)
+		/* |C|, C and J of one state from one trigonometry */
+		linkage_trig(p, th, &tr);
+		if (linkage_residual_trig(&tr) < 1e-13)
 			break;
-		linkage_constraints(p, th, c);
-		linkage_jacobian(p, th, j);
+		linkage_constraints_trig(&tr, c);
+		linkage_jacobian_trig(&tr, j);
 		if (linkage_solve(j, c))
 			return -1;
 		for (int i = 0; i < BKD_NTH; i++)
@@ -242,9 +245,10 @@ static int polish(const struct bkd_linkage *m, const struct bkd_params *p,
 	}
 	for (int i = 0; i < BKD_NTH; i++)
 		th[i] = linkage_wrap(th[i]);
-	if (!(linkage_residual(p, th) < BKD_ASSEMBLY_TOL))
+	linkage_trig(p, th, &tr);
+	if (!(linkage_residual_trig(&tr) < BKD_ASSEMBLY_TOL))
 		return -1;
-	linkage_closure(p, th, sign);
+	linkage_closure_trig(&tr, sign);
 	for (int l = 0; l < BKD_LOOP_COUNT; l++)
 		if (sign[l] != m->sign[l])
 			return -1;

@@ -118,47 +118,92 @@ void linkage_vectors(const struct bkd_params *p, const double th[BKD_NTH],
 	ang[11] = atan2(y, x);
 }
 
-void linkage_constraints(const struct bkd_params *p, const double th[BKD_NTH],
-			 double c[BKD_NC])
+/*
+ * The length, cosine and sine of every vector but 12, once: C, J, dC/ddv
+ * and dsigma at one state all take them from here, and give the same bits
+ * as evaluating cos and sin term by term (the same angle each time).
+ */
+void linkage_trig(const struct bkd_params *p, const double th[BKD_NTH], struct bkd_trig *tr)
+{
+	for (int k = 0; k < BKD_NVEC; k++) {
+		double a;
+
+		if (k == 11) {
+			tr->d[k] = tr->c[k] = tr->s[k] = 0.0; /* eliminated (eq. 2) */
+			continue;
+		}
+		a = vec_ang(p, th, k);
+		tr->d[k] = vec_len(p, k);
+		tr->c[k] = cos(a);
+		tr->s[k] = sin(a);
+	}
+}
+
+void linkage_constraints_trig(const struct bkd_trig *tr, double c[BKD_NC])
 {
 	memset(c, 0, sizeof(double) * BKD_NC);
 	for (size_t n = 0; n < NTERMS; n++) {
 		const struct term *t = &terms[n];
-		double d = vec_len(p, t->vec), a = vec_ang(p, th, t->vec);
+		double d = tr->d[t->vec];
 
-		c[2 * t->loop] += t->sign * d * cos(a);
-		c[2 * t->loop + 1] += t->sign * d * sin(a);
+		c[2 * t->loop] += t->sign * d * tr->c[t->vec];
+		c[2 * t->loop + 1] += t->sign * d * tr->s[t->vec];
 	}
+}
+
+void linkage_constraints(const struct bkd_params *p, const double th[BKD_NTH],
+			 double c[BKD_NC])
+{
+	struct bkd_trig tr;
+
+	linkage_trig(p, th, &tr);
+	linkage_constraints_trig(&tr, c);
+}
+
+double linkage_residual_trig(const struct bkd_trig *tr)
+{
+	double c[BKD_NC], s = 0.0;
+
+	linkage_constraints_trig(tr, c);
+	for (int i = 0; i < BKD_NC; i++)
+		s += c[i] * c[i];
+	return sqrt(s);
 }
 
 double linkage_residual(const struct bkd_params *p, const double th[BKD_NTH])
 {
-	double c[BKD_NC], s = 0.0;
+	struct bkd_trig tr;
 
-	linkage_constraints(p, th, c);
-	for (int i = 0; i < BKD_NC; i++)
-		s += c[i] * c[i];
-	return sqrt(s);
+	linkage_trig(p, th, &tr);
+	return linkage_residual_trig(&tr);
 }
 
 /*
  * J (eq. 6): column n collects, for each vector rotating with theta_v[n],
  * d_k (-sin theta_k, cos theta_k) with the vector's sign in its loop.
  */
-void linkage_jacobian(const struct bkd_params *p, const double th[BKD_NTH],
-		      double j[BKD_NC * BKD_NTH])
+void linkage_jacobian_trig(const struct bkd_trig *tr, double j[BKD_NC * BKD_NTH])
 {
 	memset(j, 0, sizeof(double) * BKD_NC * BKD_NTH);
 	for (size_t n = 0; n < NTERMS; n++) {
 		const struct term *t = &terms[n];
 		int col = vec[t->vec].body;
-		double d = vec_len(p, t->vec), a = vec_ang(p, th, t->vec);
+		double d = tr->d[t->vec];
 
 		if (col < 0)
 			continue;
-		j[2 * t->loop + BKD_NC * col] += -t->sign * d * sin(a);
-		j[2 * t->loop + 1 + BKD_NC * col] += t->sign * d * cos(a);
+		j[2 * t->loop + BKD_NC * col] += -t->sign * d * tr->s[t->vec];
+		j[2 * t->loop + 1 + BKD_NC * col] += t->sign * d * tr->c[t->vec];
 	}
+}
+
+void linkage_jacobian(const struct bkd_params *p, const double th[BKD_NTH],
+		      double j[BKD_NC * BKD_NTH])
+{
+	struct bkd_trig tr;
+
+	linkage_trig(p, th, &tr);
+	linkage_jacobian_trig(&tr, j);
 }
 
 /* dC/dd_k = sign (cos theta_k, sin theta_k) for the measured lengths (eq. 7). */
@@ -174,6 +219,19 @@ void linkage_dc_ddv(const struct bkd_params *p, const double th[BKD_NTH],
 			continue;
 		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * cos(a);
 		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * sin(a);
+	}
+}
+
+void linkage_dc_ddv_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NDV])
+{
+	memset(out, 0, sizeof(double) * BKD_NC * BKD_NDV);
+	for (size_t n = 0; n < NTERMS; n++) {
+		const struct term *t = &terms[n];
+
+		if (vec[t->vec].src != LEN_DV)
+			continue;
+		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * tr->c[t->vec];
+		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * tr->s[t->vec];
 	}
 }
 
@@ -226,6 +284,17 @@ void linkage_dsigma(const struct bkd_params *p, const double th[BKD_NTH],
 		    double ds_dth[BKD_NTH], double ds_ddv[BKD_NDV],
 		    double ds_ddc[BKD_NDC], double ds_dphi[BKD_NPHI])
 {
+	struct bkd_trig tr;
+
+	linkage_trig(p, th, &tr);
+	linkage_dsigma_trig(&tr, u, v, ds_dth, ds_ddv, ds_ddc, ds_dphi);
+}
+
+void linkage_dsigma_trig(const struct bkd_trig *tr, const double u[BKD_NC],
+			 const double v[BKD_NTH], double ds_dth[BKD_NTH],
+			 double ds_ddv[BKD_NDV], double ds_ddc[BKD_NDC],
+			 double ds_dphi[BKD_NPHI])
+{
 	memset(ds_dth, 0, sizeof(double) * BKD_NTH);
 	memset(ds_ddv, 0, sizeof(double) * BKD_NDV);
 	memset(ds_ddc, 0, sizeof(double) * BKD_NDC);
@@ -233,14 +302,14 @@ void linkage_dsigma(const struct bkd_params *p, const double th[BKD_NTH],
 	for (size_t n = 0; n < NTERMS; n++) {
 		const struct term *t = &terms[n];
 		const struct vec_def *vd = &vec[t->vec];
-		double d = vec_len(p, t->vec), a = vec_ang(p, th, t->vec);
+		double d = tr->d[t->vec], ca = tr->c[t->vec], sa = tr->s[t->vec];
 		double ur = u[2 * t->loop], ui = u[2 * t->loop + 1];
 		double rot, len;
 
 		if (vd->body < 0)
 			continue;
-		rot = t->sign * d * (-ur * cos(a) - ui * sin(a)) * v[vd->body];
-		len = t->sign * (-ur * sin(a) + ui * cos(a)) * v[vd->body];
+		rot = t->sign * d * (-ur * ca - ui * sa) * v[vd->body];
+		len = t->sign * (-ur * sa + ui * ca) * v[vd->body];
 		ds_dth[vd->body] += rot;
 		if (vd->phi >= 0)
 			ds_dphi[vd->phi] += rot;
@@ -332,29 +401,36 @@ static double cross3(double px, double py, double qx, double qy, double xx, doub
 void linkage_closure(const struct bkd_params *p, const double th[BKD_NTH],
 		     int sign[BKD_LOOP_COUNT])
 {
-	double d[BKD_NVEC], a[BKD_NVEC];
+	struct bkd_trig tr;
+
+	linkage_trig(p, th, &tr);
+	linkage_closure_trig(&tr, sign);
+}
+
+void linkage_closure_trig(const struct bkd_trig *tr, int sign[BKD_LOOP_COUNT])
+{
+	const double *d = tr->d, *c = tr->c, *s = tr->s;
 	double gx, gy, fx, fy, bx, by, ix, iy, jx, jy, dx, dy;
 	double kx, ky, lx, ly, hx, hy;
 
-	linkage_vectors(p, th, d, a);
-	gx = d[0] * cos(a[0]);
-	gy = d[0] * sin(a[0]);
-	fx = gx + d[1] * cos(a[1]);
-	fy = gy + d[1] * sin(a[1]);
-	bx = -d[3] * cos(a[3]);
-	by = -d[3] * sin(a[3]);
-	ix = d[7] * cos(a[7]);
-	iy = d[7] * sin(a[7]);
-	jx = ix + d[8] * cos(a[8]);
-	jy = iy + d[8] * sin(a[8]);
-	dx = -d[10] * cos(a[10]);
-	dy = -d[10] * sin(a[10]);
-	kx = ix + d[12] * cos(a[12]);
-	ky = iy + d[12] * sin(a[12]);
-	lx = kx + d[13] * cos(a[13]);
-	ly = ky + d[13] * sin(a[13]);
-	hx = gx + d[15] * cos(a[15]);
-	hy = gy + d[15] * sin(a[15]);
+	gx = d[0] * c[0];
+	gy = d[0] * s[0];
+	fx = gx + d[1] * c[1];
+	fy = gy + d[1] * s[1];
+	bx = -d[3] * c[3];
+	by = -d[3] * s[3];
+	ix = d[7] * c[7];
+	iy = d[7] * s[7];
+	jx = ix + d[8] * c[8];
+	jy = iy + d[8] * s[8];
+	dx = -d[10] * c[10];
+	dy = -d[10] * s[10];
+	kx = ix + d[12] * c[12];
+	ky = iy + d[12] * s[12];
+	lx = kx + d[13] * c[13];
+	ly = ky + d[13] * s[13];
+	hx = gx + d[15] * c[15];
+	hy = gy + d[15] * s[15];
 	sign[BKD_LOOP_BOOM] = sign_of(cross3(gx, gy, bx, by, fx, fy));
 	sign[BKD_LOOP_STICK] = sign_of(cross3(ix, iy, dx, dy, jx, jy));
 	sign[BKD_LOOP_BUCKET] = sign_of(cross3(kx, ky, hx, hy, lx, ly));

@@ -140,13 +140,15 @@ static int seed(struct bkd_tracker *t, const double dv[BKD_NDV])
  * Algorithm 2): theta -= J^-1 (C + dC/ddv ddv), then dv_ref += ddv, then
  * newton_iterations - 1 further steps theta -= J^-1 C.
  */
-static int newton(struct bkd_tracker *t, const double j[N * N], bool have_lu,
-		  const double ddv[BKD_NDV])
+static int newton(struct bkd_tracker *t, const struct bkd_trig *tr, const double j[N * N],
+		  bool have_lu, const double ddv[BKD_NDV])
 {
 	double c[BKD_NC], g[BKD_NC * BKD_NDV], jj[N * N];
+	struct bkd_trig tri;
 
-	linkage_constraints(&t->ref, t->th, c);
-	linkage_dc_ddv(&t->ref, t->th, g);
+	/* tr and j: the state (ref, th) as the step finds it */
+	linkage_constraints_trig(tr, c);
+	linkage_dc_ddv_trig(tr, g);
 	for (int r = 0; r < BKD_NC; r++)
 		for (int k = 0; k < BKD_NDV; k++)
 			c[r] += g[r + BKD_NC * k] * ddv[k];
@@ -158,8 +160,9 @@ static int newton(struct bkd_tracker *t, const double j[N * N], bool have_lu,
 	for (int k = 0; k < BKD_NDV; k++)
 		t->ref.dv[k] += ddv[k];
 	for (int it = 1; it < t->newton_iterations; it++) {
-		linkage_constraints(&t->ref, t->th, c);
-		linkage_jacobian(&t->ref, t->th, jj);
+		linkage_trig(&t->ref, t->th, &tri);
+		linkage_constraints_trig(&tri, c);
+		linkage_jacobian_trig(&tri, jj);
 		if (lu(t, jj) || lu_solve(t, 'N', c))
 			return -1;
 		for (int i = 0; i < N; i++)
@@ -171,14 +174,16 @@ static int newton(struct bkd_tracker *t, const double j[N * N], bool have_lu,
 static int step_newton(struct bkd_tracker *t, const double dv[BKD_NDV], double *sigma)
 {
 	double j[N * N], ddv[BKD_NDV];
+	struct bkd_trig tr;
 
-	linkage_jacobian(&t->ref, t->th, j);
+	linkage_trig(&t->ref, t->th, &tr);
+	linkage_jacobian_trig(&tr, j);
 	/* sigma only for the output: Algorithm 1 does not use it */
 	if (svd(t, j, false, sigma, NULL, NULL))
 		return -1;
 	for (int k = 0; k < BKD_NDV; k++)
 		ddv[k] = dv[k] - t->ref.dv[k];
-	return newton(t, j, false, ddv);
+	return newton(t, &tr, j, false, ddv);
 }
 
 static double dot(const double *a, const double *b, int n)
@@ -200,16 +205,19 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 	double del_dv[BKD_NDV], del_dc[BKD_NDC], del_phi[BKD_NPHI], del_th[BKD_NC];
 	double sigma_e;
 	bool deformed = false;
+	struct bkd_trig tr;
 
 	/* Algorithm 2, step 1: the change relative to the deformed reference */
 	for (int k = 0; k < BKD_NDV; k++)
 		ddv[k] = dv[k] + t->sum_dv[k] - t->ref.dv[k];
 
-	/* step 2: SVD at the reference and the predicted sigma */
-	linkage_jacobian(&t->ref, t->th, j);
+	/* step 2: SVD at the reference and the predicted sigma; the
+	 * trigonometry of this state once, for J, dsigma and the Newton step */
+	linkage_trig(&t->ref, t->th, &tr);
+	linkage_jacobian_trig(&tr, j);
 	if (svd(t, j, true, sigma, u, v))
 		return -1;
-	linkage_dsigma(&t->ref, t->th, u, v, ds_th, ds_dv, ds_dc, ds_phi);
+	linkage_dsigma_trig(&tr, u, v, ds_th, ds_dv, ds_dc, ds_phi);
 	memcpy(w, ds_th, sizeof(w));
 	if (lu(t, j) || lu_solve(t, 'T', w))
 		return -1;
@@ -300,13 +308,14 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 			memcpy(t->ref.dc, t->model.nominal.dc, sizeof(t->ref.dc));
 			memcpy(t->ref.phi, t->model.nominal.phi, sizeof(t->ref.phi));
 		}
-		linkage_jacobian(&t->ref, t->th, j);
+		linkage_trig(&t->ref, t->th, &tr);
+		linkage_jacobian_trig(&tr, j);
 		deformed = true;
 	}
 
 	/* step 4: the Newton step on the (possibly deformed) reference; the
 	 * LU of step 2 still holds unless Algorithm 3 moved the reference */
-	if (newton(t, j, !deformed, ddv))
+	if (newton(t, &tr, j, !deformed, ddv))
 		return -1;
 	if (!t->singular)
 		memcpy(t->ref.dv, dv, sizeof(t->ref.dv));
@@ -320,12 +329,11 @@ static double deformation_size(const struct bkd_tracker *t)
 		    dot(t->sum_phi, t->sum_phi, BKD_NPHI));
 }
 
-static bool closure_kept(const struct bkd_tracker *t, const struct bkd_params *p,
-			 const double th[N])
+static bool closure_kept(const struct bkd_tracker *t, const struct bkd_trig *tr)
 {
 	int sign[BKD_LOOP_COUNT];
 
-	linkage_closure(p, th, sign);
+	linkage_closure_trig(tr, sign);
 	for (int l = 0; l < BKD_LOOP_COUNT; l++)
 		if (sign[l] != t->model.sign[l])
 			return false;
@@ -535,13 +543,17 @@ void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], str
 		if (svd(t, j, false, &sigma, NULL, NULL))
 			sigma = 0.0;
 	} else {
+		struct bkd_trig tr;
+
 		if (t->algorithm == BKD_ALG_NEWTON)
 			rc = step_newton(t, length, &sigma);
 		else
 			rc = step_robust(t, length, &sigma);
-		out->residual = linkage_residual(&t->ref, t->th);
+		/* |C| and the closure of the new state, one trigonometry */
+		linkage_trig(&t->ref, t->th, &tr);
+		out->residual = linkage_residual_trig(&tr);
 		if (rc || !all_finite(t->th, N) || !(out->residual <= t->residual_limit) ||
-		    !closure_kept(t, &t->ref, t->th)) {
+		    !closure_kept(t, &tr)) {
 			/* lost: never report it; assemble afresh next step */
 			out->flags |= BKD_EST_LOST;
 			out->residual = isfinite(out->residual) ? out->residual : 0.0;

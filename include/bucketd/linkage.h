@@ -153,6 +153,27 @@ void linkage_pose_from_angles(const struct bkd_linkage *m, const double q[3],
 void linkage_closure(const struct bkd_params *p, const double th[BKD_NTH],
 		     int sign[BKD_LOOP_COUNT]);
 
+/*
+ * Length, cosine and sine of each vector at one state (vector 12, the
+ * eliminated one, is zero here). The _trig variants below compute the
+ * same numbers, bit for bit, as the functions above from (p, th), with
+ * the trigonometry done once: for several of them at one state.
+ */
+struct bkd_trig {
+	double d[BKD_NVEC], c[BKD_NVEC], s[BKD_NVEC];
+};
+
+void linkage_trig(const struct bkd_params *p, const double th[BKD_NTH], struct bkd_trig *tr);
+void linkage_constraints_trig(const struct bkd_trig *tr, double c[BKD_NC]);
+double linkage_residual_trig(const struct bkd_trig *tr);
+void linkage_jacobian_trig(const struct bkd_trig *tr, double j[BKD_NC * BKD_NTH]);
+void linkage_dc_ddv_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NDV]);
+void linkage_dsigma_trig(const struct bkd_trig *tr, const double u[BKD_NC],
+			 const double v[BKD_NTH], double ds_dth[BKD_NTH],
+			 double ds_ddv[BKD_NDV], double ds_ddc[BKD_NDC],
+			 double ds_dphi[BKD_NPHI]);
+void linkage_closure_trig(const struct bkd_trig *tr, int sign[BKD_LOOP_COUNT]);
+
 /* Solve J x = b in place (LU with partial pivoting, LAPACKE _work calls on
  * the stack: no allocation). Returns 0, or -1 if J is singular. */
 int linkage_solve(const double j[BKD_NC * BKD_NTH], double b[BKD_NC]);
