@@ -5,6 +5,9 @@
 #      median / p99 per step for Algorithm 1, Algorithms 2+3 away from and
 #      at a singularity, the undistorted output stage, exact assembly; heap
 #      calls per step
+#   1b. instructions per tracker step under callgrind (bench_tracker --ir,
+#      tools/bench/tracker_ir.py), if valgrind is installed: these repeat
+#      exactly on a shared machine, so compare them across commits
 #   2-4. tools/bench/run.sh, if present (alternatives, replay, RSS, bus)
 #
 # BENCH_CPU picks the core (default 0). The machines are shared: compare
@@ -17,6 +20,17 @@ CPU=${BENCH_CPU:-0}
 [ -x "$B/bench/bench_tracker" ] || { echo "bench: $B/bench/bench_tracker is missing (make benches)" >&2; exit 1; }
 echo "== tracker step (core $CPU, $(nproc) cores, $(uname -m))"
 taskset -c "$CPU" "$B/bench/bench_tracker" "${BENCH_STEPS:-200000}"
+
+if command -v valgrind >/dev/null && command -v callgrind_annotate >/dev/null; then
+	echo "== tracker step, instructions (callgrind, ${BENCH_IR_STEPS:-2000} steps per case)"
+	out=$(mktemp "${TMPDIR:-/tmp}/bench-ir.XXXXXX")
+	taskset -c "$CPU" valgrind --tool=callgrind --callgrind-out-file="$out" \
+		"$B/bench/bench_tracker" --ir "${BENCH_IR_STEPS:-2000}" >/dev/null 2>&1
+	python3 tools/bench/tracker_ir.py "$out"
+	rm -f "$out"
+else
+	echo "== tracker step, instructions: valgrind is not installed, skipped"
+fi
 
 if [ -x tools/bench/run.sh ]; then
 	echo "== tools/bench/run.sh"

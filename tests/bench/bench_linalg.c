@@ -9,16 +9,24 @@
  *
  * The tracker needs, per step, sigma and the singular vectors u, v of the
  * smallest singular value, and solves with J and J^T. Timed here:
- *   dgesvd  A/A       what tracker.c calls now (all vectors)
+ *   dgesvd  A/A       what tracker.c called before smallest_sv() (all vectors)
  *   dgesvd  N/N       singular values only (Algorithm 1's sigma report)
  *   dgesdd  A         divide and conquer
  *   dgesvj  G/U/V     one-sided Jacobi (accurate small singular values)
- *   dsyevr  J^T J     smallest eigenpair of J^T J, u = J v / sigma
+ *   dgesvd  N/A + u   V only, u = J v / |J v| (the tracker's route)
+ *   dgesvd  N/O + u   V only, written over the copy of J, then u as above
+ *   dsyevr  J^T J     smallest eigenpair of J^T J, u = J v / |J v|: what
+ *                     smallest_sv() does (it takes sigma as |J v|; here
+ *                     sqrt(lambda), to show what the squaring costs)
+ *   dsyevr all, dsyev, dsyevd   the other symmetric eigensolvers on J^T J
  *   dgetrf + dgetrs   LU of J and one solve
  *   lu8               a plain C 8x8 LU with partial pivoting and one
  *                     solve, to show LAPACK's per-call overhead at n = 8
  * Each line prints ns per call (median of 15 batches) and, for the SVD
- * routes, the relative error of sigma and the angle of v against dgesvd.
+ * routes, the relative error of sigma and the angles of v (and of u where
+ * the route gives one) against dgesvd A/A. Run under callgrind with
+ * --toggle-collect='r_*' for instruction counts per call that repeat
+ * exactly on a shared machine (each r_* function is one call of a route).
  * A bench, not a test: it prints figures and never judges them.
  */
 #include <lapacke.h>
@@ -53,10 +61,30 @@ static int cmp_d(const void *a, const void *b)
 struct job {
 	const double *j;  /* J, column-major */
 	double a[N * N], u[N * N], vt[N * N], s[N], work[2048], b[N];
-	lapack_int iwork[8 * N], ipiv[N], isuppz[2 * N];
+	lapack_int iwork[10 * N], ipiv[N], isuppz[2 * N];
 	lapack_int lwork;
-	double sigma, v[N]; /* the result of the route */
+	double sigma, v[N], uv[N]; /* the result of the route */
+	int has_u;
 };
+
+/* u = J v / |J v|: the left singular vector from the right one. */
+static void left_from_right(struct job *w)
+{
+	double n2 = 0.0;
+
+	for (int r = 0; r < N; r++) {
+		double acc = 0.0;
+
+		for (int c = 0; c < N; c++)
+			acc += w->j[r + N * c] * w->v[c];
+		w->uv[r] = acc;
+		n2 += acc * acc;
+	}
+	n2 = sqrt(n2);
+	for (int r = 0; r < N; r++)
+		w->uv[r] /= n2;
+	w->has_u = 1;
+}
 
 static void r_gesvd_a(struct job *w)
 {
@@ -64,8 +92,34 @@ static void r_gesvd_a(struct job *w)
 	LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, 'A', 'A', N, N, w->a, N, w->s, w->u, N, w->vt, N,
 			    w->work, w->lwork);
 	w->sigma = w->s[N - 1];
+	for (int i = 0; i < N; i++) {
+		w->v[i] = w->vt[(N - 1) + N * i];
+		w->uv[i] = w->u[i + N * (N - 1)];
+	}
+	w->has_u = 1;
+}
+
+static void r_gesvd_na(struct job *w)
+{
+	memcpy(w->a, w->j, sizeof(w->a));
+	LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, 'N', 'A', N, N, w->a, N, w->s, w->u, N, w->vt, N,
+			    w->work, w->lwork);
+	w->sigma = w->s[N - 1];
 	for (int i = 0; i < N; i++)
 		w->v[i] = w->vt[(N - 1) + N * i];
+	left_from_right(w);
+}
+
+static void r_gesvd_no(struct job *w)
+{
+	/* jobvt 'O': V^T comes back in a */
+	memcpy(w->a, w->j, sizeof(w->a));
+	LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, 'N', 'O', N, N, w->a, N, w->s, w->u, N, w->vt, N,
+			    w->work, w->lwork);
+	w->sigma = w->s[N - 1];
+	for (int i = 0; i < N; i++)
+		w->v[i] = w->a[(N - 1) + N * i];
+	left_from_right(w);
 }
 
 static void r_gesvd_n(struct job *w)
@@ -115,6 +169,56 @@ static void r_syevr(struct job *w)
 			    w->s, z, N, w->isuppz, w->work, w->lwork, w->iwork, 10 * N);
 	w->sigma = sqrt(fmax(w->s[0], 0.0));
 	memcpy(w->v, z, sizeof(z));
+	left_from_right(w);
+}
+
+/* J^T J, full, column-major. */
+static void gram(const double *j, double jtj[N * N])
+{
+	for (int c = 0; c < N; c++)
+		for (int r = 0; r < N; r++) {
+			double acc = 0.0;
+
+			for (int k = 0; k < N; k++)
+				acc += j[k + N * r] * j[k + N * c];
+			jtj[r + N * c] = acc;
+		}
+}
+
+static void r_syevr_all(struct job *w)
+{
+	lapack_int m;
+	double jtj[N * N], z[N * N];
+
+	gram(w->j, jtj);
+	LAPACKE_dsyevr_work(LAPACK_COL_MAJOR, 'V', 'A', 'U', N, jtj, N, 0.0, 0.0, 0, 0, 0.0, &m,
+			    w->s, z, N, w->isuppz, w->work, w->lwork, w->iwork, 10 * N);
+	memcpy(w->v, z, sizeof(w->v));
+	left_from_right(w);
+	w->sigma = sqrt(fmax(w->s[0], 0.0));
+}
+
+static void r_syev(struct job *w)
+{
+	double jtj[N * N];
+
+	gram(w->j, jtj);
+	LAPACKE_dsyev_work(LAPACK_COL_MAJOR, 'V', 'U', N, jtj, N, w->s, w->work, w->lwork);
+	memcpy(w->v, jtj, sizeof(w->v));
+	left_from_right(w);
+	w->sigma = sqrt(fmax(w->s[0], 0.0));
+}
+
+static void r_syevd(struct job *w)
+{
+	double jtj[N * N];
+
+	gram(w->j, jtj);
+	LAPACKE_dsyevd_work(LAPACK_COL_MAJOR, 'V', 'U', N, jtj, N, w->s, w->work, w->lwork,
+			    w->iwork, 10 * N);
+	memcpy(w->v, jtj, sizeof(w->v));
+	left_from_right(w);
+	w->sigma = sqrt(fmax(w->s[0], 0.0));
 }
 
 static void r_getrf(struct job *w)
@@ -172,6 +276,22 @@ static void r_lu8(struct job *w)
 	(void)p;
 }
 
+/* The angle between unit vectors, sign-blind: 2 asin(|a -+ b| / 2), which
+ * resolves what acos(|a.b|) cannot (below about 2e-8 rad). */
+static double angle(const double a[N], const double b[N])
+{
+	double dot = 0.0, d2 = 0.0;
+
+	for (int i = 0; i < N; i++)
+		dot += a[i] * b[i];
+	for (int i = 0; i < N; i++) {
+		double d = a[i] - (dot < 0.0 ? -b[i] : b[i]);
+
+		d2 += d * d;
+	}
+	return 2.0 * asin(fmin(1.0, sqrt(d2) / 2.0));
+}
+
 static double time_route(void (*fn)(struct job *), struct job *w, long calls)
 {
 	double t[BATCHES];
@@ -194,15 +314,21 @@ static void run(const char *label, const double j[N * N], long calls)
 		void (*fn)(struct job *);
 		int svd;
 	} routes[] = {
-		{ "dgesvd A/A (tracker now)", r_gesvd_a, 2 },
+		{ "dgesvd A/A (tracker before)", r_gesvd_a, 2 },
+		{ "dgesvd N/A + u = Jv/|Jv|", r_gesvd_na, 2 },
+		{ "dgesvd N/O + u = Jv/|Jv|", r_gesvd_no, 2 },
 		{ "dgesvd N/N (values only)", r_gesvd_n, 1 },
 		{ "dgesdd A", r_gesdd, 2 },
 		{ "dgesvj G/U/V (Jacobi)", r_gesvj, 2 },
-		{ "dsyevr on J^T J, 1 pair", r_syevr, 2 },
+		{ "dsyevr J^T J 1 pair (now)", r_syevr, 2 },
+		{ "dsyevr on J^T J, all", r_syevr_all, 2 },
+		{ "dsyev on J^T J", r_syev, 2 },
+		{ "dsyevd on J^T J", r_syevd, 2 },
 		{ "dgetrf + dgetrs", r_getrf, 0 },
 		{ "plain C LU 8x8 + solve", r_lu8, 0 },
 	};
 	static struct job ref, w;
+	static double u_ref[N];
 	double sig_ref;
 
 	memset(&ref, 0, sizeof(ref));
@@ -210,6 +336,7 @@ static void run(const char *label, const double j[N * N], long calls)
 	ref.lwork = 2048;
 	r_gesvd_a(&ref);
 	sig_ref = ref.sigma;
+	memcpy(u_ref, ref.uv, sizeof(u_ref));
 	printf("%s: sigma %.6g\n", label, sig_ref);
 	for (size_t r = 0; r < sizeof(routes) / sizeof(routes[0]); r++) {
 		double ns;
@@ -222,11 +349,9 @@ static void run(const char *label, const double j[N * N], long calls)
 		if (routes[r].svd) {
 			printf("   sigma rel. err %.1e", fabs(w.sigma - sig_ref) / sig_ref);
 			if (routes[r].svd == 2) {
-				double dot = 0.0;
-
-				for (int i = 0; i < N; i++)
-					dot += w.v[i] * ref.v[i];
-				printf(", angle(v) %.1e rad", acos(fmin(1.0, fabs(dot))));
+				printf(", angle(v) %.1e rad", angle(w.v, ref.v));
+				if (w.has_u)
+					printf(", angle(u) %.1e rad", angle(w.uv, u_ref));
 			}
 		}
 		printf("\n");

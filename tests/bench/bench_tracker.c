@@ -12,11 +12,26 @@
  *                   steps where Algorithm 3 deforms the reference
  *   undistorted     the same steps with the undistorted output stage
  *   reseed          exact assembly (tracker_reset() before every step)
- *   dgesvd 8x8      LAPACKE_dgesvd_work alone ('A','A'), the floor under
- *                   Algorithms 2+3 with reference LAPACK
+ *   dgesvd 8x8      LAPACKE_dgesvd_work alone ('A','A'), what the tracker
+ *                   called for sigma, u, v before smallest_sv()
+ *   smallest_sv 8x8 smallest_sv() alone (dsyevr on J^T J, u = J v / sigma),
+ *                   the floor under Algorithms 2+3 with reference LAPACK
  * Each step is timed with CLOCK_MONOTONIC; median, 99th percentile and
  * maximum are printed in microseconds. Pin it to one core (tools/bench.sh
  * does). A bench, not a test: it prints figures and never judges them.
+ *
+ *   bench_tracker --ir [STEPS]  (default 4000 per case)
+ *
+ * The same cases, untimed, for `valgrind --tool=callgrind`: each step is
+ * made through a wrapper named after its case (ir_alg1, ir_alg23 on the
+ * dig cycle; ir_alg23_singular and ir_alg23_other, ir_undistorted and
+ * ir_undistorted_other on the toggle approach; ir_reseed), so the wrapper's
+ * inclusive instruction count over the step count printed here is the
+ * instructions per step. Instruction counts repeat exactly on a shared
+ * machine where times do not. The tracker is deterministic, so a first
+ * untimed pass over the toggle trace finds which steps Algorithm 3 deforms
+ * and a second pass from the same start routes exactly those through the
+ * singular wrapper (tools/bench.sh runs this).
  */
 #include <math.h>
 #include <stdint.h>
@@ -28,6 +43,7 @@
 #include <lapacke.h>
 
 #include "bucketd/assembly.h"
+#include "bucketd/smallest_sv.h"
 #include "bucketd/tracker.h"
 #include "support_trace.h"
 
@@ -189,9 +205,75 @@ static void bench(const char *name, const struct bkd_config *cfg, const struct s
 	(void)wall_sum;
 }
 
+/* One wrapper per case, never inlined, so callgrind counts them apart. */
+#define IR_WRAPPER(name)                                                      \
+	__attribute__((noinline)) static void name(struct bkd_tracker *t,     \
+						   const double dv[3],         \
+						   struct bkd_estimate *e)     \
+	{                                                                     \
+		tracker_step(t, dv, e);                                       \
+	}
+IR_WRAPPER(ir_alg1)
+IR_WRAPPER(ir_alg23)
+IR_WRAPPER(ir_alg23_singular)
+IR_WRAPPER(ir_alg23_other)
+IR_WRAPPER(ir_undistorted)
+IR_WRAPPER(ir_undistorted_other)
+IR_WRAPPER(ir_reseed)
+
+typedef void (*ir_fn)(struct bkd_tracker *, const double[3], struct bkd_estimate *);
+
+/*
+ * want steps of the samples (round and round): through `fn`, or, with
+ * `sing`, through `sing` for the steps a first identical pass flagged
+ * SINGULAR and through `fn` for the others.
+ */
+static void ir_case(const char *name, const struct bkd_config *cfg, const struct samples *s,
+		    size_t want, int reset, ir_fn fn, ir_fn sing)
+{
+	static struct bkd_tracker t;
+	char err[BKD_ERR_MAX];
+	unsigned char *flagged = calloc(want, 1);
+	size_t n_sing = 0;
+
+	if (!flagged || tracker_init(&t, cfg, err, sizeof(err))) {
+		fprintf(stderr, "bench_tracker: %s\n", flagged ? err : "out of memory");
+		exit(1);
+	}
+	if (sing) {
+		for (size_t i = 0; i < want; i++) {
+			struct bkd_estimate e;
+
+			tracker_step(&t, s->dv[i % s->n], &e);
+			flagged[i] = !!(e.flags & BKD_EST_SINGULAR);
+		}
+		if (tracker_init(&t, cfg, err, sizeof(err)))
+			exit(1);
+	}
+	for (size_t i = 0; i < want; i++) {
+		struct bkd_estimate e;
+
+		if (reset)
+			tracker_reset(&t);
+		if (flagged[i]) {
+			sing(&t, s->dv[i % s->n], &e);
+			n_sing++;
+		} else {
+			fn(&t, s->dv[i % s->n], &e);
+		}
+	}
+	if (sing)
+		printf("%-18s %8zu steps (singular wrapper), %zu (other wrapper)\n", name,
+		       n_sing, want - n_sing);
+	else
+		printf("%-18s %8zu steps\n", name, want);
+	free(flagged);
+}
+
 int main(int argc, char **argv)
 {
-	size_t want = argc > 1 ? (size_t)strtoul(argv[1], NULL, 10) : 200000;
+	int ir = argc > 1 && !strcmp(argv[1], "--ir");
+	size_t want = argc > 1 + ir ? (size_t)strtoul(argv[1 + ir], NULL, 10) : ir ? 4000 : 200000;
 	struct bkd_config cfg;
 	struct bkd_linkage m;
 	struct trace_key dig[16], tog[5];
@@ -203,7 +285,7 @@ int main(int argc, char **argv)
 	int64_t *ns;
 	int side = 0;
 
-	if (want < 100000)
+	if (want < 100000 && !ir)
 		want = 100000;
 	config_defaults(&cfg);
 	cfg.rate_hz = RATE_HZ;
@@ -232,6 +314,24 @@ int main(int argc, char **argv)
 	if (gen(&m, dig, nd, dig[nd - 1].t, 1, &sd) || gen(&m, tog, 5, 8.0, 2, &st)) {
 		fprintf(stderr, "bench_tracker: trace generation failed\n");
 		return 1;
+	}
+	if (ir) {
+		printf("tracker step under callgrind: inclusive Ir of each ir_* wrapper / steps\n");
+		cfg.algorithm = BKD_ALG_NEWTON;
+		cfg.output = BKD_OUTPUT_DEFORMED;
+		ir_case("ir_alg1", &cfg, &sd, want, 0, ir_alg1, NULL);
+		cfg.algorithm = BKD_ALG_ROBUST;
+		ir_case("ir_alg23", &cfg, &sd, want, 0, ir_alg23, NULL);
+		ir_case("ir_alg23_singular", &cfg, &st, want, 0, ir_alg23_other,
+			ir_alg23_singular);
+		cfg.output = BKD_OUTPUT_UNDISTORTED;
+		ir_case("ir_undistorted", &cfg, &st, want, 0, ir_undistorted_other,
+			ir_undistorted);
+		cfg.output = BKD_OUTPUT_DEFORMED;
+		ir_case("ir_reseed", &cfg, &sd, want, 1, ir_reseed, NULL);
+		free(sd.dv);
+		free(st.dv);
+		return 0;
 	}
 	ns = malloc(want * sizeof(*ns));
 	if (!ns)
@@ -264,6 +364,27 @@ int main(int argc, char **argv)
 		qsort(ns, want, sizeof(*ns), cmp_i64);
 		printf("%-18s %8zu calls  median %6.2f us  p99 %6.2f us\n", "dgesvd 8x8", want,
 		       ns[want / 2] / 1e3, ns[(size_t)(want * 0.99)] / 1e3);
+	}
+	{
+		/* what the tracker calls instead: the smallest eigenpair of
+		 * J^T J, u = J v / sigma (smallest_sv.h) */
+		static struct bkd_smallest_sv sv;
+		double j[64], sigma, u[8], v[8];
+
+		if (smallest_sv_init(&sv, err, sizeof(err))) {
+			fprintf(stderr, "bench_tracker: %s\n", err);
+			return 1;
+		}
+		linkage_jacobian(&m.nominal, m.theta_pin, j);
+		for (size_t i = 0; i < want; i++) {
+			int64_t t0 = now_ns();
+
+			smallest_sv(&sv, j, true, &sigma, u, v);
+			ns[i] = now_ns() - t0;
+		}
+		qsort(ns, want, sizeof(*ns), cmp_i64);
+		printf("%-18s %8zu calls  median %6.2f us  p99 %6.2f us\n", "smallest_sv 8x8",
+		       want, ns[want / 2] / 1e3, ns[(size_t)(want * 0.99)] / 1e3);
 	}
 	free(ns);
 	free(sd.dv);
