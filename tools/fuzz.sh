@@ -74,11 +74,27 @@ build()
 	echo "fuzz: built $(targets | wc -l) targets in $OUT"
 }
 
+# Findings reported but not fixed yet: "TARGET/NAME<TAB>text of the broken
+# property" lines in tests/fuzz/regressions/OPEN. Such an input must still
+# break exactly that property (a strict expected failure: once it passes,
+# smoke fails until it is moved out of OPEN), and the fuzzer finding that
+# same property again is not a new finding. Anything else still fails.
+OPEN_LIST=tests/fuzz/regressions/OPEN
+open_inputs()
+{
+	[ -f "$OPEN_LIST" ] && grep -v '^#' "$OPEN_LIST" | awk -F'\t' -v t="$1/" 'index($1, t) == 1 { print $1 }'
+}
+open_signatures()
+{
+	[ -f "$OPEN_LIST" ] && grep -v '^#' "$OPEN_LIST" | awk -F'\t' -v t="$1/" 'index($1, t) == 1 { print $2 }'
+}
+
 # Run every checked-in input of one target once: the seeds must stay
 # harmless and every old crash must stay fixed.
 replay_inputs()
 {
-	local t=$1 dirs=() d n
+	local t=$1 dirs=() d n f sig rc=0 open
+	open=$(open_inputs "$t")
 	for d in "tests/fuzz/corpus/$t" "tests/fuzz/regressions/$t"; do
 		[ -d "$d" ] && [ -n "$(ls -A "$d")" ] && dirs+=("$d")
 	done
@@ -88,8 +104,26 @@ replay_inputs()
 	fi
 	n=$(find "${dirs[@]}" -type f | wc -l)
 	echo "fuzz: $t: replaying $n checked-in inputs"
-	find "${dirs[@]}" -type f -print0 | xargs -0 "$OUT/fuzz_$t" "${RUN_FLAGS[@]}" -runs=1 \
-		>"$OUT/log/$t.replay" 2>&1 || { tail -40 "$OUT/log/$t.replay" >&2; return 1; }
+	find "${dirs[@]}" -type f | sort | while read -r f; do
+		case " $(echo $open) " in *" ${f#tests/fuzz/regressions/} "*) continue ;; esac
+		printf '%s\0' "$f"
+	done | xargs -0 -r "$OUT/fuzz_$t" "${RUN_FLAGS[@]}" -runs=1 \
+		>"$OUT/log/$t.replay" 2>&1 || { tail -40 "$OUT/log/$t.replay" >&2; rc=1; }
+	for f in $open; do
+		sig=$(grep -v '^#' "$OPEN_LIST" | awk -F'\t' -v k="$f" '$1 == k { print $2 }')
+		if "$OUT/fuzz_$t" "${RUN_FLAGS[@]}" -runs=1 "tests/fuzz/regressions/$f" \
+			>"$OUT/log/$t.open" 2>&1; then
+			echo "fuzz: $f passes now: fixed? move it out of $OPEN_LIST" >&2
+			rc=1
+		elif grep -qF "property broken: $sig" "$OUT/log/$t.open"; then
+			echo "fuzz: $f: OPEN finding, still breaks: $sig"
+		else
+			echo "fuzz: $f fails differently from its OPEN entry:" >&2
+			grep -E 'property broken|ERROR|SUMMARY' "$OUT/log/$t.open" | head -5 >&2
+			rc=1
+		fi
+	done
+	return $rc
 }
 
 fuzz_for()
@@ -100,6 +134,15 @@ fuzz_for()
 	if ! "$OUT/fuzz_$t" "${RUN_FLAGS[@]}" -max_total_time="$secs" \
 		-artifact_prefix="$OUT/crash/$t/" "$OUT/corpus/$t" "tests/fuzz/corpus/$t" \
 		>"$OUT/log/$t.fuzz" 2>&1; then
+		local sig
+		while IFS= read -r sig; do
+			[ -n "$sig" ] || continue
+			if grep -q 'property broken' "$OUT/log/$t.fuzz" &&
+				grep 'property broken' "$OUT/log/$t.fuzz" | grep -qF "property broken: $sig"; then
+				echo "fuzz: $t: found the OPEN finding again ($sig); not a new one"
+				return 0
+			fi
+		done < <(open_signatures "$t")
 		tail -60 "$OUT/log/$t.fuzz" >&2
 		echo "fuzz: $t: FINDING, input(s) in $OUT/crash/$t/" >&2
 		return 1

@@ -32,7 +32,7 @@
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 #define T0_US 1700000000000000ull
-#define MAX_TICKS 20000 /* per input: keeps one run well under a second */
+#define MAX_TICKS 4000 /* per input (20 s of ticks, past invalid_after_s): keeps runs short */
 
 static struct bkd_engine engine;
 

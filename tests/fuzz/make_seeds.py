@@ -94,6 +94,24 @@ def engine_seeds():
     write("engine", "faults", b"".join(rec))
 
 
+def frames_seeds():
+    # Decode (byte 0 even): each of bucketd's messages by index, source
+    # address 0xB0, extended, DLC 8, and a DLC-3 and an RTR variant.
+    for m in range(9):
+        raw = struct.pack("<I", m | 0xB0 << 8)
+        write("frames", f"decode-{m}", b"\x00" + raw + b"\x01" + bytes([0x80]) + bytes(range(1, 9)))
+    write("frames", "decode-dlc3", b"\x00" + struct.pack("<I", 1) + b"\x01\x30" + b"\x10\x27\x00")
+    write("frames", "decode-rtr", b"\x00" + struct.pack("<I", 2) + b"\x01\x84")
+    write("frames", "decode-foreign", b"\x00" + struct.pack("<I", 0x123) + b"\x00\x80" + bytes(8))
+    # Encode (byte 0 odd): in range, NaN, infinities, huge, tiny.
+    for name, vals in (("encode-normal", (1.25, -0.5, 3.0)),
+                       ("encode-nan", (math.nan, math.inf, -math.inf)),
+                       ("encode-huge", (1e300, -1e300, 5e-324)),
+                       ("encode-edge", (42949.67295, -838.8608, 6.5535))):
+        write("frames", name, b"\x01" + struct.pack("<ddd", *vals) + b"\x07")
+
+
 if __name__ == "__main__":
     tracker_seeds()
     engine_seeds()
+    frames_seeds()
