@@ -104,6 +104,7 @@ PATH=$REPO/.venv/bin:$PATH timeout --kill-after=10 "${BUCKETD_GUEST_TIMEOUT:-180
 vrc=$?
 if [ ! -s "$status" ]; then
 	[ $vrc -eq 124 ] && die "the guest timed out after ${BUCKETD_GUEST_TIMEOUT:-1800} s without reporting a status"
+	[ $vrc -gt 128 ] && die "the guest was killed (vng exited $vrc, signal $((vrc - 128))) before CMD reported its status"
 	die "the guest did not report CMD's exit status (vng exited $vrc after $(( $(date +%s) - t0 )) s): it failed to boot or to run $run/inner.sh"
 fi
 rc=$(cat "$status")

@@ -282,6 +282,8 @@ class LiveRun:
 		k = k_est + ((ctr - k_est + 8) % 16) - 8
 		ticks = np.floor(k * 1e6 / rate_hz) / 1e6
 		self.latency_ticks = (k_arr - k)
+		self.out_ticks = ticks
+		self.out_ids = np.array([m.arbitration_id for m in out], np.int64)
 		# Age at each tick of the oldest of the three cylinders' newest
 		# delivered samples: above stale_after_s bucketd must flag the
 		# output, and the tests judge such ticks by that, not by accuracy.
