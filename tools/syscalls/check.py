@@ -25,6 +25,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -117,23 +118,67 @@ def strace_run(argv, seconds=None, stdout=subprocess.DEVNULL):
         raise RuntimeError("strace missing (tools/deps.sh installs it)")
     with tempfile.TemporaryDirectory() as tmp:
         log = os.path.join(tmp, "strace.log")
-        p = subprocess.Popen(["strace", "-f", "-qq", "-o", log] + argv, cwd=ROOT,
-                             stdout=stdout, stderr=subprocess.PIPE, start_new_session=True)
-        if seconds is not None:
-            time.sleep(seconds)
-            # to bucketd and strace alike, as a service manager's stop would
-            os.killpg(p.pid, signal.SIGTERM)
-        _, err = p.communicate(timeout=120)
+        with traffic():
+            p = subprocess.Popen(["strace", "-f", "-qq", "-o", log] + argv, cwd=ROOT,
+                                 stdout=stdout, stderr=subprocess.PIPE, start_new_session=True)
+            if seconds is not None:
+                # until the loop runs (however loaded the machine), then a while
+                for _ in range(600):
+                    if os.path.exists(log):
+                        with open(log, errors="replace") as f:
+                            if "epoll_wait(" in f.read():
+                                break
+                    time.sleep(0.1)
+                time.sleep(seconds)
+                # to bucketd and strace alike, as a service manager's stop would
+                os.killpg(p.pid, signal.SIGTERM)
+            _, err = p.communicate(timeout=120)
         return p.returncode, parse_strace(log), err.decode(errors="replace")
 
 
 def live_run(argv, seconds=2.0):
     """Start argv (live mode), SIGTERM it after seconds; (status, stderr)."""
-    p = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    time.sleep(seconds)
-    p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=30)
-    return p.returncode, err.decode(errors="replace")
+    with traffic():
+        p = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        lines = []
+        reader = threading.Thread(target=lambda: lines.extend(p.stderr), daemon=True)
+        reader.start()
+        # "live on" is logged once SIGTERM goes to the signalfd: from then
+        # on a stop is a clean one, however loaded the machine is
+        for _ in range(600):
+            if any(b"live on" in l for l in lines) or p.poll() is not None:
+                break
+            time.sleep(0.1)
+        time.sleep(seconds)
+        p.send_signal(signal.SIGTERM)
+        p.wait(timeout=60)
+        reader.join(timeout=10)
+    return p.returncode, b"".join(lines).decode(errors="replace")
+
+
+class traffic:
+    """Where vcan0 exists (a laptop, or the guest of tools/guest.sh), the
+    three sensors at 200 Hz with cangen, so that the live runs receive,
+    track and send: the socket calls are then traced too. Elsewhere a
+    no-op (the host has no AF_CAN)."""
+
+    def __enter__(self):
+        self.procs = []
+        if not shutil.which("cangen") or subprocess.run(
+                ["ip", "link", "show", "vcan0"], capture_output=True).returncode != 0:
+            return self
+        # strokes of 0.65536 m, healthy (DBC: Stroke 1e-5 m, 32 bits LE)
+        for fid in ("18FF1081", "18FF1182", "18FF1283"):
+            self.procs.append(subprocess.Popen(
+                ["cangen", "vcan0", "-g", "5", "-I", fid, "-L", "8", "-D", "0000010000000000"],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        return self
+
+    def __exit__(self, *exc):
+        for p in self.procs:
+            p.terminate()
+            p.wait(timeout=10)
+        return False
 
 
 def nobody():
