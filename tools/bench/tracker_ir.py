@@ -44,6 +44,9 @@ def main(argv=None):
         if name in got:
             ir, calls = got[name]
             print(f"  {name:<22} {calls:>6} steps  {ir / calls:>9,.0f} instructions/step")
+        else:
+            # the toggle trace turns singular after about 2 s (400 steps)
+            print(f"  {name:<22} no steps (more steps per case reach it: BENCH_IR_STEPS)")
     return 0
 
 
