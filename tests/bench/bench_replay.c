@@ -12,7 +12,8 @@
  *            tracker, frame encoding)
  *   +format  the same, with every output frame formatted as a candump line
  *            into a buffer (what replay writes, minus the write(2))
- * The differences between the passes are the shares of each stage. The log
+ * The differences between the passes are the shares of each stage; times
+ * are the thread's CPU time. The log
  * is read into memory first so the figures do not depend on the page cache;
  * `build/bucketd --replay` end to end (tools/bench/run.sh) adds the I/O.
  * -f runs only the full pass, for callgrind's per-function counts.
@@ -76,11 +77,14 @@ static const struct bkd_sched_ops ops = {
 	.tick = op_tick,
 };
 
+/* CPU time of this thread, not the wall clock: on a shared machine the
+ * wall clock also counts the time spent waiting for the core, which made
+ * the differences between passes meaningless (even negative). */
 static double now_s(void)
 {
 	struct timespec ts;
 
-	clock_gettime(CLOCK_MONOTONIC, &ts);
+	clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
 	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
@@ -208,6 +212,7 @@ int main(int argc, char **argv)
 	printf("replay in memory: %llu frames in, %llu ticks (%.0f s of trace), %llu frames out\n",
 	       (unsigned long long)frames_in, (unsigned long long)r.ticks, trace_s,
 	       (unsigned long long)r.frames_out);
+	printf("  (CPU time)\n");
 	printf("  parse only        %7.3f s  %10.0f frames/s\n", t[0], (double)frames_in / t[0]);
 	printf("  parse+engine      %7.3f s  %10.0f frames/s  %8.0fx real time\n", t[1],
 	       (double)frames_in / t[1], trace_s / t[1]);

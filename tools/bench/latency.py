@@ -28,6 +28,7 @@ For the echo, latency = arrival of the reply - stamp of the input frame it
 copied (same data, the newest before it).
 """
 import argparse
+import bisect
 import sys
 
 import cantools
@@ -117,10 +118,13 @@ def main(argv=None):
         k = np.empty(len(sel), dtype=np.int64)
         ok_m = np.zeros(len(sel), dtype=bool)
         for n, i in enumerate(sel):
-            cands = [c for c in twins.get(data[i], ()) if c <= tout[n]]
-            if cands:
+            # the latest replayed twin at or before the arrival (lists are
+            # in file order, which is time order)
+            cands = twins.get(data[i], ())
+            j = bisect.bisect_right(cands, int(tout[n])) - 1
+            if j >= 0:
                 # tick time back to its index: the first k with tick_time(k) >= it
-                k[n] = -(-max(cands) * rate_i // 1000000)
+                k[n] = -(-cands[j] * rate_i // 1000000)
                 ok_m[n] = True
         unmatched = int((~ok_m & (tout >= lo) & (tout <= hi)).sum())
         tout, k = tout[ok_m], k[ok_m]
