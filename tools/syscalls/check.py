@@ -212,6 +212,7 @@ def main():
            f"{len({c[1] for c in calls})} distinct)",
            check_calls(calls, {CONFIG, TRACE}) + ([f"exit {rc}: {err}"] if rc else []))
     rc, calls, err = strace_run([bucketd, "-i", "vcan0", "-c", CONFIG], seconds=2.0)
+    print("     live calls: " + " ".join(sorted({c[1] for c in calls})))
     report(f"live start and SIGTERM under strace ({len(calls)} calls)",
            check_calls(calls, {CONFIG}) + ([f"exit {rc}: {err}"] if rc else []))
 
