@@ -58,8 +58,10 @@ else
 	cached hour.log "tools/bench/l*.py tools/bench/candump_trace.py" \
 		"$PY" tools/bench/candump_trace.py "$DATA/hour.log" --config "$CFG" --seconds 3600
 fi
-# A minute of the hour for callgrind (about 40 s under valgrind).
+# A minute of the hour for callgrind (about 40 s under valgrind), ten
+# minutes for the in-memory stage split (three passes).
 head -n 80000 "$DATA/hour.log" > "$DATA/minute.log"
+head -n 760000 "$DATA/hour.log" > "$DATA/ten.log"
 
 echo
 echo "== 1b. the tracker's 8x8 linear algebra per call, and LAPACK's alternatives"
@@ -88,7 +90,8 @@ awk -v s="$span" -v f="$frames" -v u="$user" -v y="$sys" -v w="$wall" 'BEGIN {
 	c = u + y
 	printf "  by CPU time (user %.2f s + sys %.2f s): %.0f lines/s, %.0fx real time; by wall time %.0fx\n", u, y, f / c, s / c, s / w
 }'
-pin "$B/bench/bench_replay" -c "$CFG" "$DATA/hour.log"
+echo "in memory, the first ten minutes:"
+pin "$B/bench/bench_replay" -c "$CFG" "$DATA/ten.log"
 if command -v valgrind >/dev/null && command -v callgrind_annotate >/dev/null; then
 	echo "callgrind, bucketd --replay of the first minute (instructions, repeatable):"
 	valgrind --tool=callgrind --callgrind-out-file="$DATA/callgrind.replay" \
