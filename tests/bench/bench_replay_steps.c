@@ -127,12 +127,23 @@ int main(int argc, char **argv)
 
 	while ((opt = getopt(argc, argv, "c:a:o:r:w:")) != -1) {
 		switch (opt) {
-		case 'c': cfg_path = optarg; break;
-		case 'a': alg = optarg; break;
-		case 'o': mode = optarg; break;
-		case 'r': repeat = atoi(optarg); break;
-		case 'w': out_path = optarg; break;
-		default: usage();
+		case 'c':
+			cfg_path = optarg;
+			break;
+		case 'a':
+			alg = optarg;
+			break;
+		case 'o':
+			mode = optarg;
+			break;
+		case 'r':
+			repeat = atoi(optarg);
+			break;
+		case 'w':
+			out_path = optarg;
+			break;
+		default:
+			usage();
 		}
 	}
 	if (optind + 1 != argc || repeat < 1)
@@ -141,6 +152,10 @@ int main(int argc, char **argv)
 		fprintf(stderr, "bench_replay_steps: %s\n", err);
 		return 1;
 	}
+	if (alg && strcmp(alg, "newton") && strcmp(alg, "robust"))
+		usage();
+	if (mode && strcmp(mode, "deformed") && strcmp(mode, "undistorted"))
+		usage();
 	if (alg)
 		cfg.algorithm = strcmp(alg, "newton") ? BKD_ALG_ROBUST : BKD_ALG_NEWTON;
 	if (mode)
