@@ -21,7 +21,7 @@ REPO = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 FIGURES_SH = os.path.join(REPO, "tools", "figures.sh")
 BUCKETD = os.path.join(REPO, "build", "bucketd")
 PNGS = ("fig4-tip-paths.png", "fig5-sigma.png", "fig6-rate.png", "fig7-alpha-beta.png",
-	"fig8-sigma-threshold.png")
+	"fig8-sigma-threshold.png", "fig9-smoothing-window.png")
 METHODS = ("Algorithm 1", "Algorithms 2+3, deformed output", "Algorithms 2+3, undistorted output")
 SCENARIOS = ("normal", "bucket toggle", "stick toggle", "5 mm pin error", "dropouts")
 

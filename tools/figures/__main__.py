@@ -117,6 +117,14 @@ def main(argv=None):
 				rj[("st-rate", s, st, out)] = (env, sub[("toggle", s, r)], opts, float(r), rate_cfg[r], False)
 		rj[("st-rate", s, None, "alg1")] = (env, sub[("toggle", s, r)], {"algorithm": "newton"}, float(r),
 						    rate_cfg[r], False)
+		# The undistorted stage's smoother span, at 200 Hz and ST_RATE.
+		for w in plan.windows:
+			for r in (200, experiments.ST_RATE):
+				cfg_w = runner.derived_config(env, f"window{w:g}-rate{r:g}", {"tracker": {"smoothing_window": f"{w:g}"}},
+							      base=rate_cfg[r] if r != 200 else None)
+				tr = traces[("toggle", s)] if r == 200 else sub[("toggle", s, r)]
+				rj[("sw", s, w, r)] = (env, tr, {"algorithm": "robust", "output": "undistorted"}, float(r),
+						       cfg_w, False)
 	# The series of Figs. 4 and 5: the first evaluation seed's toggle trace.
 	s0 = plan.eval_seeds[0]
 	for key, _, opts in experiments.METHODS:
@@ -146,6 +154,7 @@ def main(argv=None):
 	files.append(plots.fig6(a.out, res, plan, cfg))
 	files.append(plots.fig7(a.out, res, plan, cfg))
 	files.append(plots.fig8(a.out, res, plan, cfg))
+	files.append(plots.fig9(a.out, res, plan, cfg))
 
 	summary = {
 		"quick": plan.quick,
@@ -156,6 +165,7 @@ def main(argv=None):
 		"rates": plots.rate_summary(res, plan),
 		"alpha_beta": plots.ab_summary(res, plan),
 		"sigma_t": plots.st_summary(res, plan),
+		"smoothing_window": plots.sw_summary(res, plan),
 		"series": plots.series_summary(res, cfg),
 		"commands": {"table_example": res[("table", "toggle", s0, "deformed")]["command"],
 			     "rate_example": res[("rate", "toggle", s0, plan.rates[0], "alg1")]["command"]},

@@ -37,6 +37,8 @@ SIGMA_TS = (0.025, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3)
 # The sigma_t sweep again at a low rate: a threshold that holds at 200 Hz
 # must still hold where each step covers five times the motion.
 ST_RATE = 40
+# [tracker] smoothing_window of the undistorted output stage, s (0: none).
+WINDOWS = (0.0, 0.02, 0.04, 0.08, 0.16, 0.32)
 
 
 class Plan:
@@ -52,6 +54,7 @@ class Plan:
 			self.alphas = (1e-4, 1e-1)
 			self.betas = (1e0, 1e3)
 			self.sigma_ts = (0.05, 0.15)
+			self.windows = (0.0, 0.08)
 			# The bucket toggle of the toggle preset comes at about 14 s.
 			self.duration = {"toggle": 20, "normal": 15, "stick-toggle": 20, "pin-error": 15, "dropout": 15}
 		else:
@@ -61,6 +64,7 @@ class Plan:
 			self.alphas = ALPHAS
 			self.betas = BETAS
 			self.sigma_ts = SIGMA_TS
+			self.windows = WINDOWS
 			self.duration = {}
 
 	def dur(self, scenario):

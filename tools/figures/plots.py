@@ -7,6 +7,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402,F401
 from matplotlib.colors import LogNorm  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -298,6 +299,45 @@ def fig8(out, res, plan, cfg):
 		     f"alpha = {cfg['alpha']:g}, beta = {cfg['beta']:g}", fontsize=10)
 	fig.tight_layout(rect=(0, 0.1, 1, 1))
 	return _save(fig, out, "fig8-sigma-threshold.png")
+
+
+def sw_summary(res, plan):
+	from .experiments import ST_RATE
+	out = {}
+	for r in (200, ST_RATE):
+		rows = []
+		for w in plan.windows:
+			p = _pooled([res[("sw", s, w, r)] for s in plan.tune_seeds])
+			rows.append({"window_s": w, "samples": int(round(w * r)), "rms_m": p["rms_m"], "max_m": p["max_m"],
+				     "p99_m": p["p99_m"], "distorted_s": p["distorted_s"], "lost_runs": p["lost_runs"]})
+		out[f"{r}"] = rows
+	return out
+
+
+def fig9(out, res, plan, cfg):
+	"""The undistorted stage's smoother span against the tip error."""
+	from .experiments import ST_RATE
+	s = sw_summary(res, plan)
+	fig, ax = plt.subplots(1, 1, figsize=(9, 5.5))
+	for r, ls in ((200, "-"), (ST_RATE, "--")):
+		rows = s[f"{r}"]
+		x = [max(q["window_s"], 0.01) for q in rows]
+		ax.semilogy(x, [q["rms_m"] for q in rows], ls=ls, marker="o", color="tab:blue", label=f"RMS, {r} Hz")
+		ax.semilogy(x, [q["p99_m"] for q in rows], ls=ls, marker="s", color="tab:green",
+			    label=f"99th percentile, {r} Hz")
+		ax.semilogy(x, [q["max_m"] for q in rows], ls=ls, marker="^", color="tab:purple", label=f"max, {r} Hz")
+	ax.set_xscale("log")
+	ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+	ax.set_xticks([max(w, 0.01) for w in plan.windows],
+		      ["0 (none)" if w == 0 else f"{w:g}" for w in plan.windows])
+	ax.set_xlabel("[tracker] smoothing_window (s); 0 drawn at 0.01")
+	ax.set_ylabel("tip error (m), Algorithms 2+3, undistorted output")
+	ax.grid(alpha=0.3, which="both")
+	ax.legend(fontsize=8)
+	ax.set_title(f"Fig. 9: undistorted stage's smoother on the bucket toggle, tuning seeds "
+		     f"{', '.join(map(str, plan.tune_seeds))}, sigma_t = {cfg['sigma_threshold']:g}", fontsize=10)
+	fig.tight_layout()
+	return _save(fig, out, "fig9-smoothing-window.png")
 
 
 def series_summary(res, cfg):

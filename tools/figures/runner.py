@@ -83,17 +83,37 @@ def config_for_rate(env, rate):
 	never less than the configuration's defaults."""
 	stale = max(0.05, 2.5 / rate)
 	invalid = max(0.25, 5.0 / rate)
-	path = os.path.join(env.work, "configs", f"rate{rate:g}.ini")
-	with open(env.config, "r", encoding="utf-8") as f:
-		text = f.read()
-	keys = f"stale_after = {stale:g}\ninvalid_after = {invalid:g}\n"
-	if "[sensors]" in text:
-		text = text.replace("[sensors]", "[sensors]\n" + keys, 1)
-	else:
-		text = text.rstrip("\n") + "\n\n[sensors]\n" + keys
+	return derived_config(env, f"rate{rate:g}",
+			      {"sensors": {"stale_after": f"{stale:g}", "invalid_after": f"{invalid:g}"}})
+
+
+def derived_config(env, name, sections, base=None):
+	"""The configuration (or base) with the given keys set:
+	sections = {"tracker": {"smoothing_window": "0.04"}, ...}. A key the
+	file already has is replaced on its line, a missing one is added at
+	the top of its section, a missing section at the end; the result is
+	validated by bucketd like any configuration."""
+	with open(base or env.config, "r", encoding="utf-8") as f:
+		lines = f.read().splitlines()
+	for sec, keys in sections.items():
+		head = [n for n, l in enumerate(lines) if l.strip().lower() == f"[{sec}]"]
+		if not head:
+			lines += ["", f"[{sec}]"] + [f"{k} = {v}" for k, v in keys.items()]
+			continue
+		start = head[0] + 1
+		end = next((n for n in range(start, len(lines)) if lines[n].lstrip().startswith("[")), len(lines))
+		missing = []
+		for k, v in keys.items():
+			at = [n for n in range(start, end) if lines[n].split("=")[0].strip() == k]
+			if at:
+				lines[at[0]] = f"{k} = {v}"
+			else:
+				missing.append(f"{k} = {v}")
+		lines[start:start] = missing
+	path = os.path.join(env.work, "configs", name + ".ini")
 	tmp = path + f".{os.getpid()}"
 	with open(tmp, "w", encoding="utf-8") as f:
-		f.write(text)
+		f.write("\n".join(lines) + "\n")
 	os.replace(tmp, path)
 	return path
 
