@@ -52,6 +52,8 @@ LIB       := $(BUILD)/libbucketd.a
         demo bench bench-live figures fuzz soak install uninstall cross \
         test-cross codec clean help
 .DEFAULT_GOAL := all
+# Keep the objects that pattern chains build (make would delete them).
+.SECONDARY:
 
 all: lib cmds
 lib: $(LIB)
