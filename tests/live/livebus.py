@@ -50,8 +50,8 @@ def iface_up():
 class Recorder(threading.Thread):
 	"""Every frame on the bus with its kernel receive time, recorded by
 	candump -L (C, its own process, so a busy Python player cannot make it
-	drop frames). candump ends when the link goes down under it; the
-	thread restarts it until stopped, appending to the same log."""
+	drop frames). Should candump end anyway, the thread restarts it until
+	stopped, appending to the same log."""
 
 	LINE = None
 
@@ -70,7 +70,10 @@ class Recorder(threading.Thread):
 	def run(self):
 		with open(self.path, "ab") as out:
 			while self.running:
-				self.proc = subprocess.Popen(["candump", "-L", IFACE], stdout=out,
+				# -D: keep going when the link goes down; -r: a receive
+				# buffer for seconds of traffic, so a starved guest delays
+				# the recording instead of losing it.
+				self.proc = subprocess.Popen(["candump", "-L", "-D", "-r", str(16 << 20), IFACE], stdout=out,
 							     stderr=subprocess.DEVNULL)
 				self.ready.set()
 				self.proc.wait()
@@ -180,6 +183,8 @@ class LiveRun:
 				while ai < len(acts) and acts[ai][0] <= rel:
 					acts[ai][1]()
 					ai += 1
+				if self.exit_code is not None:
+					break  # an action stopped bucketd: nothing more to play to
 				target = wall0 + rel
 				now = time.perf_counter()
 				if target - now > 0.0005:
