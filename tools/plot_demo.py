@@ -139,7 +139,7 @@ def plot(o, truth, meta, png, sigma_t, title):
 	ax.set_ylabel("tip y, above pin a (m)")
 	ax.set_title("Tooth tip path")
 	ax.grid(alpha=0.3)
-	ax.legend(loc="lower left", fontsize=8)
+	ax.legend(loc="center left", fontsize=8, framealpha=0.9)
 	ax2 = fig.add_subplot(gs[0, 1])
 	ax2.plot(truth["time"] - t0, truth["sigma"], color="0.5", lw=2, label="true pose")
 	ax2.plot(st["t"] - t0, st["Sigma"], color="tab:blue", lw=1, label="bucketd reference")
