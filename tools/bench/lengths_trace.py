@@ -66,6 +66,8 @@ def from_log(log, cfg_cyl, rate_hz, dbc_path, truth_path=None):
 
     import cantools
 
+    from latency import parse
+
     db = cantools.database.load_file(dbc_path)
     ids = {db.get_message_by_name(m).frame_id: j for j, m in
            enumerate(("BoomCylinder", "StickCylinder", "BucketCylinder"))}
@@ -74,28 +76,23 @@ def from_log(log, cfg_cyl, rate_hz, dbc_path, truth_path=None):
     newest = [None, None, None]
     t_out, rows = [], []
     k = None
-    with open(log) as f:
-        for line in f:
-            parts = line.split()
-            if len(parts) < 3 or "#" not in parts[2]:
-                continue
-            ident, _, payload = parts[2].partition("#")
-            j = ids.get(int(ident, 16))
-            if j is None:
-                continue
-            t = int(round(float(parts[0].strip("()")) * 1e6))
-            if k is None:
-                k = -(-t * rate_i // 1000000)
-            # ticks strictly before this frame run first (the replay rule)
-            while (k * 1000000) // rate_i < t:
-                if all(v is not None for v in newest):
-                    t_out.append((k * 1000000) // rate_i)
-                    rows.append(list(newest))
-                k += 1
-            msg = db.get_message_by_frame_id(int(ident, 16))
-            sig = msg.decode(bytes.fromhex(payload), decode_choices=False)
-            if sig["SensorStatus"] == 0:
-                newest[j] = retracted[j] + sig["Stroke"]
+    stamps, idents, payloads = parse(log)
+    for t, ident, payload in zip(stamps.tolist(), idents.tolist(), payloads):
+        j = ids.get(ident)
+        if j is None:
+            continue
+        if k is None:
+            k = -(-t * rate_i // 1000000)
+        # ticks strictly before this frame run first (the replay rule)
+        while (k * 1000000) // rate_i < t:
+            if all(v is not None for v in newest):
+                t_out.append((k * 1000000) // rate_i)
+                rows.append(list(newest))
+            k += 1
+        sig = db.get_message_by_frame_id(ident).decode(bytes.fromhex(payload),
+                                                       decode_choices=False)
+        if sig["SensorStatus"] == 0:
+            newest[j] = retracted[j] + sig["Stroke"]
     tips = np.full((len(rows), 2), np.nan)
     if truth_path:
         truth = {}
