@@ -48,7 +48,7 @@ cached() { # NAME DEPS COMMAND...
 if [ -x tools/tracegen ]; then
 	sim="tools/tracegen tools/bucketsim/*.py"
 	cached toggle.log "$sim" tools/tracegen --config "$CFG" --scenario toggle --seed 1 -o "$DATA/toggle.log"
-	cached toggle.trace "$sim tools/bench/lengths_trace.py $DATA/toggle.log" \
+	cached toggle.trace "$sim tools/bench/lengths_trace.py tools/bench/latency.py $DATA/toggle.log" \
 		"$PY" tools/bench/lengths_trace.py "$DATA/toggle.trace" --config "$CFG" --from-log "$DATA/toggle.log"
 	cached hour.log "$sim" tools/tracegen --config "$CFG" --scenario hour --seed 1 -o "$DATA/hour.log"
 else
