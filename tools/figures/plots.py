@@ -206,6 +206,12 @@ def ab_summary(res, plan):
 	return out
 
 
+def _decade(x):
+	"""1e-3 for 0.001: short tick labels for a grid of powers of ten."""
+	e = np.log10(x)
+	return f"1e{int(round(e))}" if abs(e - round(e)) < 1e-9 else f"{x:g}"
+
+
 def fig7(out, res, plan, cfg):
 	"""Heat maps of the RMS tip error over alpha x beta."""
 	s = ab_summary(res, plan)
@@ -222,8 +228,8 @@ def fig7(out, res, plan, cfg):
 				lost = s[o][i][j]["lost_runs"]
 				ax.text(j, i, f"{z[i, j]:.1f}" + ("*" if lost else ""), ha="center", va="center",
 					fontsize=7, color="white" if z[i, j] < np.sqrt(lo * hi) else "black")
-		ax.set_xticks(range(len(plan.betas)), [f"{b:.0e}" for b in plan.betas])
-		ax.set_yticks(range(len(plan.alphas)), [f"{a:.0e}" for a in plan.alphas])
+		ax.set_xticks(range(len(plan.betas)), [_decade(b) for b in plan.betas])
+		ax.set_yticks(range(len(plan.alphas)), [_decade(a) for a in plan.alphas])
 		ax.set_xlabel("beta (weight on design angles)")
 		ax.set_ylabel("alpha (weight on design lengths)")
 		ax.set_title(f"{LABELS[o]} output: {wname} tip error (mm)", fontsize=10)
