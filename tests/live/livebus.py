@@ -82,6 +82,18 @@ class Recorder(threading.Thread):
 					time.sleep(0.05)
 
 	def stop(self):
+		# On a starved guest candump lags behind the bus, holding seconds
+		# of frames in its socket buffer; stopping it at once would cut
+		# the recording short. Let it drain: wait until the log stops
+		# growing (bounded, so a wedged recorder cannot hang the suite).
+		last = -1
+		deadline = time.monotonic() + 60
+		while time.monotonic() < deadline:
+			size = os.path.getsize(self.path)
+			if size == last:
+				break
+			last = size
+			time.sleep(1.0)
 		self.running = False
 		if self.proc and self.proc.poll() is None:
 			self.proc.send_signal(signal.SIGTERM)
