@@ -480,6 +480,11 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 		if (assembly_inverse(&t->model, q[0], q[1], q[2], ldv, NULL) == 0)
 			for (int k = 0; k < BKD_NDV; k++)
 				mismatch = fmax(mismatch, fabs(ldv[k] - dv[k]));
+		else
+			/* exactly at the toggle the inverse may refuse the
+			 * clamped pose by rounding: then the gap its loops
+			 * leave with the measured lengths is the distance */
+			mismatch = linkage_residual(&p, thc);
 		if (!(mismatch <= t->residual_limit))
 			return -1;
 		memcpy(t->und_th, thc, sizeof(thc));
