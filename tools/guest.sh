@@ -100,8 +100,11 @@ echo "guest.sh: $host_reason; booting $kernel under QEMU (virtme-ng${kvm:+, no K
 t0=$(date +%s)
 PATH=$REPO/.venv/bin:$PATH timeout --kill-after=10 "${BUCKETD_GUEST_TIMEOUT:-1800}" \
 	"$VNG" -r "$kernel" $kvm --force-9p --memory "${BUCKETD_GUEST_MEM:-1G}" \
-	--cpus "${BUCKETD_GUEST_CPUS:-2}" --rwdir "$REPO" --exec "$run/inner.sh" </dev/null
-vrc=$?
+	--cpus "${BUCKETD_GUEST_CPUS:-2}" --rwdir "$REPO" --exec "$run/inner.sh" </dev/null \
+	2> >(cat >&2) | cat
+# QEMU reopens the guest's console as /proc/self/fd/1 and 2 with O_TRUNC:
+# through pipes, a caller's `make test > log` keeps what came before.
+vrc=${PIPESTATUS[0]}
 if [ ! -s "$status" ]; then
 	[ $vrc -eq 124 ] && die "the guest timed out after ${BUCKETD_GUEST_TIMEOUT:-1800} s without reporting a status"
 	[ $vrc -gt 128 ] && die "the guest was killed (vng exited $vrc, signal $((vrc - 128))) before CMD reported its status"
