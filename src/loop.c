@@ -48,8 +48,6 @@
  * it every output goes out, late, so the bus carries what a replay of
  * the input writes (ordinary scheduling delays are far shorter). */
 #define MAX_SEND_LATE_US 1000000u
-/* Upper bound of the guard time after each tick (see guard_for()). */
-#define MAX_GUARD_US 1000u
 
 struct live {
 	const struct bkd_options *opts;
@@ -63,6 +61,7 @@ struct live {
 	int ep, tfd, sfd;
 	uint64_t armed_t;           /* time the timer is set for, 0: none */
 	uint64_t guard_us;          /* a tick runs this long after its grid time */
+	uint64_t newest_t;          /* newest receive timestamp seen, 0: none */
 	bool running;
 	uint64_t frames_sent;
 	uint64_t late_unsent;       /* outputs of ticks run too late to send */
@@ -190,17 +189,26 @@ static uint64_t catchup_ticks(const struct bkd_engine *e)
 
 /*
  * The kernel stamps a frame when the driver hands it over and queues it
- * to our socket a little later (softirq). A tick served the instant its
- * time comes could miss a frame stamped just before it, which a replay of
- * the same input would feed before that tick. Serving each tick a guard
- * time after its grid point closes that window: 1 ms, or a quarter of the
- * period at rates above 250 Hz.
+ * to our socket a little later (softirq; on a loaded or emulated machine,
+ * milliseconds later). A tick served the instant its time comes could
+ * miss a frame stamped just before it, which a replay of the same input
+ * would feed before that tick. So a tick T runs as soon as the socket
+ * proves that every frame stamped <= T is in: a frame stamped after T has
+ * arrived (a socket delivers in order). Only when the bus stays silent
+ * does the clock decide, a guard time after T: one period.
  */
 static uint64_t guard_for(const struct bkd_engine *e)
 {
-	uint64_t period = engine_tick_time(e, 1) - engine_tick_time(e, 0);
+	return engine_tick_time(e, 1) - engine_tick_time(e, 0);
+}
 
-	return period / 4 < MAX_GUARD_US ? period / 4 : MAX_GUARD_US;
+/* Ticks with a time up to this may run now (see guard_for()). */
+static uint64_t runnable_through(const struct live *l)
+{
+	uint64_t by_clock = clock_us(CLOCK_REALTIME) - l->guard_us;
+	uint64_t by_bus = l->newest_t ? l->newest_t - 1 : 0;
+
+	return by_bus > by_clock ? by_bus : by_clock;
 }
 
 static void apply_filters(struct live *l)
@@ -220,6 +228,8 @@ static void drain(struct live *l)
 	for (i = 0; i < DRAIN_MAX; i++) {
 		if (canbus_recv(&l->bus, &sf, now) != 1)
 			return;
+		if (sf.t_us > l->newest_t)
+			l->newest_t = sf.t_us;
 		sched_offer(&l->sched, &sf);
 	}
 }
@@ -428,7 +438,7 @@ int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const ch
 		 * frames stamped after a due tick wait in the scheduler. */
 		drain(l);
 		now = mono_us();
-		ran = sched_run_through(&l->sched, clock_us(CLOCK_REALTIME) - l->guard_us);
+		ran = sched_run_through(&l->sched, runnable_through(l));
 		after_ticks(l, ran, now);
 		notify_watchdog(&l->notify, now);
 		if (notify_status_due(&l->notify, now)) {
