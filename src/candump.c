@@ -12,24 +12,13 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "bucketd/errmsg.h"
 #include "bucketd/candump.h"
 
 #define SFF_MASK 0x000007FFu
 #define EFF_MASK 0x1FFFFFFFu
 #define SEC_DIGITS_MAX 12 /* keeps seconds * 1e6 far inside 64 bits */
 #define FRAC_DIGITS_MAX 9
-
-static int fail(char *err, size_t errlen, const char *fmt, ...)
-{
-	va_list ap;
-
-	if (err && errlen) {
-		va_start(ap, fmt);
-		vsnprintf(err, errlen, fmt, ap);
-		va_end(ap);
-	}
-	return -1;
-}
 
 static int hexval(char c)
 {
@@ -64,11 +53,11 @@ int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t er
 		int v = hexval(*p);
 
 		if (at_end(*p))
-			return fail(err, errlen, "frame: no '#' after the identifier");
+			return bkd_fail(err, errlen, "frame: no '#' after the identifier");
 		if (v < 0)
-			return fail(err, errlen, "frame: '%c' in the identifier is not a hex digit", *p);
+			return bkd_fail(err, errlen, "frame: '%c' in the identifier is not a hex digit", *p);
 		if (++digits > 8)
-			return fail(err, errlen, "frame: identifier longer than 8 hex digits");
+			return bkd_fail(err, errlen, "frame: identifier longer than 8 hex digits");
 		id = id << 4 | (uint32_t)v;
 		p++;
 	}
@@ -76,11 +65,11 @@ int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t er
 
 	if (digits == 3) {
 		if (id > SFF_MASK)
-			return fail(err, errlen, "frame: standard identifier %03X is above 7FF", id);
+			return bkd_fail(err, errlen, "frame: standard identifier %03X is above 7FF", id);
 		f->id = id;
 	} else if (digits == 8) {
 		if (id & ~(EFF_MASK | BKD_CANDUMP_ERR_FLAG))
-			return fail(err, errlen, "frame: identifier %08X has flag bits other than the error flag", id);
+			return bkd_fail(err, errlen, "frame: identifier %08X has flag bits other than the error flag", id);
 		if (id & BKD_CANDUMP_ERR_FLAG) {
 			f->error = true;
 			f->id = id & EFF_MASK;
@@ -89,21 +78,21 @@ int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t er
 			f->id = id;
 		}
 	} else {
-		return fail(err, errlen, "frame: identifier has %d hex digits, expected 3 or 8", digits);
+		return bkd_fail(err, errlen, "frame: identifier has %d hex digits, expected 3 or 8", digits);
 	}
 
 	if (*p == '#')
-		return fail(err, errlen, "frame: CAN FD (##) is not supported");
+		return bkd_fail(err, errlen, "frame: CAN FD (##) is not supported");
 
 	if (*p == 'R' || *p == 'r') {
 		if (f->error)
-			return fail(err, errlen, "frame: an error frame cannot be a remote request");
+			return bkd_fail(err, errlen, "frame: an error frame cannot be a remote request");
 		f->rtr = true;
 		p++;
 		if (*p >= '0' && *p <= '8')
 			f->len = (uint8_t)(*p++ - '0');
 		if (!at_end(*p))
-			return fail(err, errlen, "frame: unexpected '%c' after the remote request", *p);
+			return bkd_fail(err, errlen, "frame: unexpected '%c' after the remote request", *p);
 		return (int)(p - s);
 	}
 
@@ -115,15 +104,15 @@ int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t er
 			continue;
 		}
 		if (*p == '_')
-			return fail(err, errlen, "frame: a raw DLC (_) is not supported");
+			return bkd_fail(err, errlen, "frame: a raw DLC (_) is not supported");
 		hi = hexval(p[0]);
 		if (hi < 0)
-			return fail(err, errlen, "frame: '%c' in the data is not a hex digit", *p);
+			return bkd_fail(err, errlen, "frame: '%c' in the data is not a hex digit", *p);
 		lo = hexval(p[1]);
 		if (lo < 0)
-			return fail(err, errlen, "frame: odd number of hex digits in the data");
+			return bkd_fail(err, errlen, "frame: odd number of hex digits in the data");
 		if (f->len == 8)
-			return fail(err, errlen, "frame: more than 8 data bytes");
+			return bkd_fail(err, errlen, "frame: more than 8 data bytes");
 		f->data[f->len++] = (uint8_t)(hi << 4 | lo);
 		p += 2;
 	}
@@ -138,30 +127,30 @@ static int parse_stamp(const char **pp, uint64_t *t_us, char *err, size_t errlen
 	int n;
 
 	if (*p != '(')
-		return fail(err, errlen, "timestamp: expected '(' at the start of the line");
+		return bkd_fail(err, errlen, "timestamp: expected '(' at the start of the line");
 	p++;
 	for (n = 0; *p >= '0' && *p <= '9'; n++, p++) {
 		if (n == SEC_DIGITS_MAX)
-			return fail(err, errlen, "timestamp: more than %d digits of seconds", SEC_DIGITS_MAX);
+			return bkd_fail(err, errlen, "timestamp: more than %d digits of seconds", SEC_DIGITS_MAX);
 		sec = sec * 10 + (uint64_t)(*p - '0');
 	}
 	if (n == 0)
-		return fail(err, errlen, "timestamp: no seconds after '('");
+		return bkd_fail(err, errlen, "timestamp: no seconds after '('");
 	if (*p != '.')
-		return fail(err, errlen, "timestamp: expected '.' after the seconds");
+		return bkd_fail(err, errlen, "timestamp: expected '.' after the seconds");
 	p++;
 	for (n = 0; *p >= '0' && *p <= '9'; n++, p++) {
 		if (n == FRAC_DIGITS_MAX)
-			return fail(err, errlen, "timestamp: more than %d decimals", FRAC_DIGITS_MAX);
+			return bkd_fail(err, errlen, "timestamp: more than %d decimals", FRAC_DIGITS_MAX);
 		if (n < 6) /* beyond the microsecond: cut */
 			usec = usec * 10 + (uint64_t)(*p - '0');
 	}
 	if (n == 0)
-		return fail(err, errlen, "timestamp: no decimals after '.'");
+		return bkd_fail(err, errlen, "timestamp: no decimals after '.'");
 	for (; n < 6; n++)
 		usec *= 10;
 	if (*p != ')')
-		return fail(err, errlen, "timestamp: expected ')' after the decimals");
+		return bkd_fail(err, errlen, "timestamp: expected ')' after the decimals");
 	*t_us = sec * 1000000u + usec;
 	*pp = p + 1;
 	return 0;
@@ -186,21 +175,21 @@ enum bkd_candump_kind candump_parse_line(const char *line, struct bkd_candump_li
 		return BKD_CANDUMP_BAD;
 
 	if (*p != ' ' && *p != '\t')
-		return fail(err, errlen, "expected a space after the timestamp"), BKD_CANDUMP_BAD;
+		return bkd_fail(err, errlen, "expected a space after the timestamp"), BKD_CANDUMP_BAD;
 	while (*p == ' ' || *p == '\t')
 		p++;
 	while (!at_end(*p)) {
 		if ((unsigned char)*p < 0x21 || (unsigned char)*p > 0x7e)
-			return fail(err, errlen, "interface: unprintable character"), BKD_CANDUMP_BAD;
+			return bkd_fail(err, errlen, "interface: unprintable character"), BKD_CANDUMP_BAD;
 		if (n == BKD_IFNAME_MAX - 1)
-			return fail(err, errlen, "interface: name longer than %d characters",
+			return bkd_fail(err, errlen, "interface: name longer than %d characters",
 				    BKD_IFNAME_MAX - 1), BKD_CANDUMP_BAD;
 		out->ifname[n++] = *p++;
 	}
 	if (n == 0)
-		return fail(err, errlen, "interface: missing"), BKD_CANDUMP_BAD;
+		return bkd_fail(err, errlen, "interface: missing"), BKD_CANDUMP_BAD;
 	if (*p != ' ' && *p != '\t')
-		return fail(err, errlen, "frame: missing after the interface"), BKD_CANDUMP_BAD;
+		return bkd_fail(err, errlen, "frame: missing after the interface"), BKD_CANDUMP_BAD;
 	while (*p == ' ' || *p == '\t')
 		p++;
 
@@ -214,7 +203,7 @@ enum bkd_candump_kind candump_parse_line(const char *line, struct bkd_candump_li
 	if ((*p == 'R' || *p == 'T') && at_end(p[1]) && used > 0 && is_space(p[-1]))
 		p += 1 + strspn(p + 1, " \t\r\n");
 	if (*p != '\0')
-		return fail(err, errlen, "unexpected text after the frame"), BKD_CANDUMP_BAD;
+		return bkd_fail(err, errlen, "unexpected text after the frame"), BKD_CANDUMP_BAD;
 	return BKD_CANDUMP_FRAME;
 }
 

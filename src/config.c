@@ -22,6 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bucketd/errmsg.h"
 #include "bucketd/assembly.h"
 #include "bucketd/config.h"
 #include "bucketd/linkage.h"
@@ -132,20 +133,6 @@ struct parse_state {
 	int key_line[NKEYS];      /* line a key was set on, 0 if not yet */
 };
 
-static void fail(char *err, size_t errlen, const char *fmt, ...)
-	__attribute__((format(printf, 3, 4)));
-
-static void fail(char *err, size_t errlen, const char *fmt, ...)
-{
-	va_list ap;
-
-	if (!err || errlen == 0)
-		return;
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
-}
-
 static bool is_space(char c)
 {
 	return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
@@ -245,7 +232,7 @@ static int check_key(const struct key *k, const struct bkd_config *cfg, int line
 		size_t n = strnlen(name, BKD_NAME_MAX);
 
 		if (n == 0 || n >= BKD_NAME_MAX) {
-			fail(err, errlen, "%s[%s] %s: must be 1 to %d characters",
+			bkd_fail(err, errlen, "%s[%s] %s: must be 1 to %d characters",
 			     where(line, at, sizeof(at)), section_name[k->sec], k->name,
 			     BKD_NAME_MAX - 1);
 			return -1;
@@ -254,7 +241,7 @@ static int check_key(const struct key *k, const struct bkd_config *cfg, int line
 			unsigned char c = (unsigned char)name[i];
 
 			if (c < 0x20 || c == 0x7f) {
-				fail(err, errlen, "%s[%s] %s: control character in the name",
+				bkd_fail(err, errlen, "%s[%s] %s: control character in the name",
 				     where(line, at, sizeof(at)), section_name[k->sec], k->name);
 				return -1;
 			}
@@ -268,7 +255,7 @@ static int check_key(const struct key *k, const struct bkd_config *cfg, int line
 		bool ok = k->kind == K_ALG ? (v == BKD_ALG_NEWTON || v == BKD_ALG_ROBUST)
 					   : (v == BKD_OUTPUT_DEFORMED || v == BKD_OUTPUT_UNDISTORTED);
 		if (!ok) {
-			fail(err, errlen, "%s[%s] %s: invalid value %d",
+			bkd_fail(err, errlen, "%s[%s] %s: invalid value %d",
 			     where(line, at, sizeof(at)), section_name[k->sec], k->name, v);
 			return -1;
 		}
@@ -278,12 +265,12 @@ static int check_key(const struct key *k, const struct bkd_config *cfg, int line
 		double v = key_value(k, cfg, c);
 
 		if (!isfinite(v)) {
-			fail(err, errlen, "%s[%s] %s: not finite",
+			bkd_fail(err, errlen, "%s[%s] %s: not finite",
 			     where(line, at, sizeof(at)), section_name[k->sec], k->name);
 			return -1;
 		}
 		if (!in_range(&k->r, v)) {
-			fail(err, errlen, "%s[%s] %s: %sout of range: must be %s%s%s, got %g",
+			bkd_fail(err, errlen, "%s[%s] %s: %sout of range: must be %s%s%s, got %g",
 			     where(line, at, sizeof(at)), section_name[k->sec], k->name,
 			     k->kind == K_PIN ? (c == 0 ? "x " : "y ") : "",
 			     range_text(&k->r, rt, sizeof(rt)),
@@ -399,11 +386,11 @@ static int parse_section(struct parse_state *ps, char *s, char *err, size_t errl
 	char *name;
 
 	if (!close) {
-		fail(err, errlen, "line %d: section header without ']'", ps->line);
+		bkd_fail(err, errlen, "line %d: section header without ']'", ps->line);
 		return -1;
 	}
 	if (*trim(close + 1) != '\0') {
-		fail(err, errlen, "line %d: trailing garbage after the section header", ps->line);
+		bkd_fail(err, errlen, "line %d: trailing garbage after the section header", ps->line);
 		return -1;
 	}
 	*close = '\0';
@@ -411,7 +398,7 @@ static int parse_section(struct parse_state *ps, char *s, char *err, size_t errl
 	for (int i = 0; i < SEC_COUNT; i++) {
 		if (strcmp(name, section_name[i]) == 0) {
 			if (ps->sec_seen[i]) {
-				fail(err, errlen, "line %d: [%s]: duplicate section", ps->line, name);
+				bkd_fail(err, errlen, "line %d: [%s]: duplicate section", ps->line, name);
 				return -1;
 			}
 			ps->sec_seen[i] = true;
@@ -419,7 +406,7 @@ static int parse_section(struct parse_state *ps, char *s, char *err, size_t errl
 			return 0;
 		}
 	}
-	fail(err, errlen, "line %d: [%.64s]: unknown section", ps->line, name);
+	bkd_fail(err, errlen, "line %d: [%.64s]: unknown section", ps->line, name);
 	return -1;
 }
 
@@ -432,44 +419,44 @@ static int parse_pair(struct parse_state *ps, char *s, struct bkd_config *cfg,
 	size_t ki;
 
 	if (!eq) {
-		fail(err, errlen, "line %d: expected 'key = value', got '%.64s'", ps->line, s);
+		bkd_fail(err, errlen, "line %d: expected 'key = value', got '%.64s'", ps->line, s);
 		return -1;
 	}
 	*eq = '\0';
 	name = trim(s);
 	value = trim(eq + 1);
 	if (*name == '\0') {
-		fail(err, errlen, "line %d: a value without a key", ps->line);
+		bkd_fail(err, errlen, "line %d: a value without a key", ps->line);
 		return -1;
 	}
 	if (ps->sec < 0) {
-		fail(err, errlen, "line %d: %.64s: key before the first section", ps->line, name);
+		bkd_fail(err, errlen, "line %d: %.64s: key before the first section", ps->line, name);
 		return -1;
 	}
 	k = find_key(ps->sec, name, &ki);
 	if (!k) {
 		home = home_of(name);
 		if (home)
-			fail(err, errlen, "line %d: [%s] %.64s: unknown key (it belongs in [%s])",
+			bkd_fail(err, errlen, "line %d: [%s] %.64s: unknown key (it belongs in [%s])",
 			     ps->line, section_name[ps->sec], name, home);
 		else
-			fail(err, errlen, "line %d: [%s] %.64s: unknown key",
+			bkd_fail(err, errlen, "line %d: [%s] %.64s: unknown key",
 			     ps->line, section_name[ps->sec], name);
 		return -1;
 	}
 	if (ps->key_line[ki]) {
-		fail(err, errlen, "line %d: [%s] %s: duplicate key (first set on line %d)",
+		bkd_fail(err, errlen, "line %d: [%s] %s: duplicate key (first set on line %d)",
 		     ps->line, section_name[k->sec], k->name, ps->key_line[ki]);
 		return -1;
 	}
 	if (*value == '\0') {
-		fail(err, errlen, "line %d: [%s] %s: empty value",
+		bkd_fail(err, errlen, "line %d: [%s] %s: empty value",
 		     ps->line, section_name[k->sec], k->name);
 		return -1;
 	}
 	why = set_key(k, value, cfg);
 	if (why) {
-		fail(err, errlen, "line %d: [%s] %s: %s, got '%.64s'",
+		bkd_fail(err, errlen, "line %d: [%s] %s: %s, got '%.64s'",
 		     ps->line, section_name[k->sec], k->name, why, value);
 		return -1;
 	}
@@ -485,7 +472,7 @@ int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t err
 	if (err && errlen)
 		err[0] = '\0';
 	if (!text || !cfg) {
-		fail(err, errlen, "no configuration text");
+		bkd_fail(err, errlen, "no configuration text");
 		return -1;
 	}
 	config_defaults(cfg);
@@ -498,7 +485,7 @@ int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t err
 
 		ps.line++;
 		if (n >= sizeof(line)) {
-			fail(err, errlen, "line %d: longer than %d characters", ps.line,
+			bkd_fail(err, errlen, "line %d: longer than %d characters", ps.line,
 			     LINE_MAX_LEN - 1);
 			return -1;
 		}
@@ -523,7 +510,7 @@ int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t err
 
 	for (size_t i = 0; i < NKEYS; i++) {
 		if (keys[i].required && !ps.key_line[i]) {
-			fail(err, errlen, "[%s] %s: missing", section_name[keys[i].sec],
+			bkd_fail(err, errlen, "[%s] %s: missing", section_name[keys[i].sec],
 			     keys[i].name);
 			return -1;
 		}
@@ -540,27 +527,27 @@ int config_load(const char *path, struct bkd_config *cfg, char *err, size_t errl
 
 	f = fopen(path, "r");
 	if (!f) {
-		fail(err, errlen, "%s: %s", path, strerror(errno));
+		bkd_fail(err, errlen, "%s: %s", path, strerror(errno));
 		return -1;
 	}
 	n = fread(buf, 1, sizeof(buf), f);
 	if (ferror(f)) {
-		fail(err, errlen, "%s: read error", path);
+		bkd_fail(err, errlen, "%s: read error", path);
 		fclose(f);
 		return -1;
 	}
 	fclose(f);
 	if (n > FILE_MAX_LEN) {
-		fail(err, errlen, "%s: larger than %d bytes", path, FILE_MAX_LEN);
+		bkd_fail(err, errlen, "%s: larger than %d bytes", path, FILE_MAX_LEN);
 		return -1;
 	}
 	buf[n] = '\0';
 	if (strlen(buf) != n) {
-		fail(err, errlen, "%s: contains a NUL byte", path);
+		bkd_fail(err, errlen, "%s: contains a NUL byte", path);
 		return -1;
 	}
 	if (config_parse(buf, cfg, inner, sizeof(inner))) {
-		fail(err, errlen, "%s: %s", path, inner);
+		bkd_fail(err, errlen, "%s: %s", path, inner);
 		return -1;
 	}
 	return 0;
@@ -602,7 +589,7 @@ static int check_assembly(const struct bkd_config *cfg, char *err, size_t errlen
 			double dy = cfg->pin[i][1] - cfg->pin[j][1];
 
 			if (hypot(dx, dy) < PIN_MIN_DIST) {
-				fail(err, errlen, "[pins] %c, %c: coincident pins",
+				bkd_fail(err, errlen, "[pins] %c, %c: coincident pins",
 				     pin_letter[i], pin_letter[j]);
 				return -1;
 			}
@@ -610,7 +597,7 @@ static int check_assembly(const struct bkd_config *cfg, char *err, size_t errlen
 	}
 
 	if (linkage_from_config(cfg, &m, why, sizeof(why))) {
-		fail(err, errlen, "[pins]: the linkage cannot assemble: %s", why);
+		bkd_fail(err, errlen, "[pins]: the linkage cannot assemble: %s", why);
 		return -1;
 	}
 
@@ -618,14 +605,14 @@ static int check_assembly(const struct bkd_config *cfg, char *err, size_t errlen
 		double len = m.nominal.dv[c];
 
 		if (!(len >= m.dv_min[c] - STROKE_TOL && len <= m.dv_max[c] + STROKE_TOL)) {
-			fail(err, errlen, "[pins]: the linkage cannot assemble: %s cylinder "
+			bkd_fail(err, errlen, "[pins]: the linkage cannot assemble: %s cylinder "
 			     "%.4f m at the pin pose, outside its stroke %.4f..%.4f m",
 			     cyl_name[c], len, m.dv_min[c], m.dv_max[c]);
 			return -1;
 		}
 	}
 	if (assembly_solve(&m, m.nominal.dv, th)) {
-		fail(err, errlen, "[pins]: the linkage cannot assemble at the pin pose");
+		bkd_fail(err, errlen, "[pins]: the linkage cannot assemble at the pin pose");
 		return -1;
 	}
 
@@ -646,7 +633,7 @@ static int check_assembly(const struct bkd_config *cfg, char *err, size_t errlen
 				closes = assembly_solve(&m, dv, th) == 0;
 			}
 			if (!closes) {
-				fail(err, errlen, "[cylinders]: the linkage cannot assemble with "
+				bkd_fail(err, errlen, "[cylinders]: the linkage cannot assemble with "
 				     "the boom %s (%.4f m) and the stick %s (%.4f m)",
 				     bi ? "extended" : "retracted", dv[BKD_CYL_BOOM],
 				     si ? "extended" : "retracted", dv[BKD_CYL_STICK]);
@@ -666,18 +653,18 @@ int config_validate(const struct bkd_config *cfg, char *err, size_t errlen)
 			return -1;
 
 	if (cfg->invalid_after_s < cfg->stale_after_s) {
-		fail(err, errlen, "[sensors] invalid_after: must be >= stale_after (%g s), got %g",
+		bkd_fail(err, errlen, "[sensors] invalid_after: must be >= stale_after (%g s), got %g",
 		     cfg->stale_after_s, cfg->invalid_after_s);
 		return -1;
 	}
 	/* Outputs are decimated from the tick grid by a whole factor. */
 	if (!divides(cfg->rate_hz, cfg->output_rate_hz)) {
-		fail(err, errlen, "[bus] output_rate_hz: must divide [tracker] rate_hz "
+		bkd_fail(err, errlen, "[bus] output_rate_hz: must divide [tracker] rate_hz "
 		     "(%g Hz) by a whole number, got %g", cfg->rate_hz, cfg->output_rate_hz);
 		return -1;
 	}
 	if (!divides(cfg->rate_hz, cfg->status_rate_hz)) {
-		fail(err, errlen, "[bus] status_rate_hz: must divide [tracker] rate_hz "
+		bkd_fail(err, errlen, "[bus] status_rate_hz: must divide [tracker] rate_hz "
 		     "(%g Hz) by a whole number, got %g", cfg->rate_hz, cfg->status_rate_hz);
 		return -1;
 	}

@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "bucketd/errmsg.h"
 #include "bucketd/engine.h"
 #include "bucketd/frames.h"
 
@@ -29,18 +30,6 @@
 
 /* Highest tick rate the grid arithmetic below is sized for. */
 #define RATE_HZ_MAX 100000.0
-
-static int fail(char *err, size_t errlen, const char *fmt, ...)
-{
-	va_list ap;
-
-	if (err && errlen) {
-		va_start(ap, fmt);
-		vsnprintf(err, errlen, fmt, ap);
-		va_end(ap);
-	}
-	return -1;
-}
 
 /* Ticks between two frames of a stream at rate r; 0 if r does not divide
  * the tick rate by a whole number (config_validate() refuses that too). */
@@ -67,33 +56,33 @@ int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, s
 	e->cfg = *cfg;
 
 	if (!(cfg->rate_hz > 0.0) || cfg->rate_hz > RATE_HZ_MAX)
-		return fail(err, errlen, "engine: rate_hz must be in (0, %g], got %g",
+		return bkd_fail(err, errlen, "engine: rate_hz must be in (0, %g], got %g",
 			    RATE_HZ_MAX, cfg->rate_hz);
 	/* Millihertz keep a non-integer rate exact enough while the grid
 	 * stays in integer arithmetic (a double of k * 1e6 loses
 	 * microseconds once k is a few years of 200 Hz ticks). */
 	e->rate_mhz = (uint64_t)llround(cfg->rate_hz * 1000.0);
 	if (e->rate_mhz == 0)
-		return fail(err, errlen, "engine: rate_hz %g is too small", cfg->rate_hz);
+		return bkd_fail(err, errlen, "engine: rate_hz %g is too small", cfg->rate_hz);
 
 	e->output_every = every_n_ticks(cfg->rate_hz, cfg->output_rate_hz);
 	if (!e->output_every)
-		return fail(err, errlen, "engine: output_rate_hz %g must divide rate_hz %g by a whole number",
+		return bkd_fail(err, errlen, "engine: output_rate_hz %g must divide rate_hz %g by a whole number",
 			    cfg->output_rate_hz, cfg->rate_hz);
 	e->status_every = every_n_ticks(cfg->rate_hz, cfg->status_rate_hz);
 	if (!e->status_every)
-		return fail(err, errlen, "engine: status_rate_hz %g must divide rate_hz %g by a whole number",
+		return bkd_fail(err, errlen, "engine: status_rate_hz %g must divide rate_hz %g by a whole number",
 			    cfg->status_rate_hz, cfg->rate_hz);
 
 	if (!(cfg->stale_after_s > 0.0) || !(cfg->invalid_after_s >= 0.0) ||
 	    cfg->stale_after_s > 3600.0 || cfg->invalid_after_s > 3600.0)
-		return fail(err, errlen, "engine: stale_after_s %g and invalid_after_s %g must be in (0, 3600] and [0, 3600]",
+		return bkd_fail(err, errlen, "engine: stale_after_s %g and invalid_after_s %g must be in (0, 3600] and [0, 3600]",
 			    cfg->stale_after_s, cfg->invalid_after_s);
 	if (!(cfg->max_speed_mps > 0.0) || !isfinite(cfg->max_speed_mps))
-		return fail(err, errlen, "engine: max_speed_mps must be positive, got %g", cfg->max_speed_mps);
+		return bkd_fail(err, errlen, "engine: max_speed_mps must be positive, got %g", cfg->max_speed_mps);
 	for (int c = 0; c < BKD_CYL_COUNT; c++) {
 		if (!(cfg->stroke[c] > 0.0) || !isfinite(cfg->stroke[c]))
-			return fail(err, errlen, "engine: stroke of cylinder %d must be positive, got %g",
+			return bkd_fail(err, errlen, "engine: stroke of cylinder %d must be positive, got %g",
 				    c, cfg->stroke[c]);
 	}
 	e->stale_us = seconds_to_us(cfg->stale_after_s);

@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "bucketd/errmsg.h"
 #include "bucketd/frames.h"
 #include "bucketd_dbc.h"
 
@@ -294,18 +295,6 @@ int frames_encode_counters(const struct bkd_counters_msg *v, uint8_t sa, struct 
 
 /* ------------------------------------------------------------ decode */
 
-static int fail(char *err, size_t errlen, const char *fmt, ...)
-{
-	va_list ap;
-
-	if (err && errlen) {
-		va_start(ap, fmt);
-		vsnprintf(err, errlen, fmt, ap);
-		va_end(ap);
-	}
-	return -1;
-}
-
 #define BITS_FROM(r, b) do { \
 	(b).valid = (r).valid; (b).distorted = (r).distorted; \
 	(b).saturated = (r).saturated; (b).stale = (r).stale; \
@@ -318,14 +307,14 @@ int frames_decode(const struct bkd_frame *f, struct bkd_decoded *out, char *err,
 	memset(out, 0, sizeof(*out));
 	out->msg = BKD_MSG_NONE;
 	if (f->error)
-		return fail(err, errlen, "error frame");
+		return bkd_fail(err, errlen, "error frame");
 	m = frames_lookup(f->id, f->extended);
 	if (m == BKD_MSG_NONE)
-		return fail(err, errlen, "not a bucketd frame");
+		return bkd_fail(err, errlen, "not a bucketd frame");
 	if (f->rtr)
-		return fail(err, errlen, "%s: remote request", frames_name(m));
+		return bkd_fail(err, errlen, "%s: remote request", frames_name(m));
 	if (f->len != BKD_FRAME_DLC)
-		return fail(err, errlen, "%s: DLC %u, expected %u", frames_name(m),
+		return bkd_fail(err, errlen, "%s: DLC %u, expected %u", frames_name(m),
 			    (unsigned)f->len, (unsigned)BKD_FRAME_DLC);
 	out->msg = m;
 
@@ -416,7 +405,7 @@ int frames_decode(const struct bkd_frame *f, struct bkd_decoded *out, char *err,
 		break;
 	}
 	default:
-		return fail(err, errlen, "not a bucketd frame");
+		return bkd_fail(err, errlen, "not a bucketd frame");
 	}
 	return 0;
 }

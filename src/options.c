@@ -14,6 +14,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "bucketd/errmsg.h"
 #include "bucketd/options.h"
 
 enum {
@@ -97,18 +98,6 @@ void options_usage(FILE *f, const char *prog)
 		prog, prog, prog);
 }
 
-static int fail(char *err, size_t errlen, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-
-static int fail(char *err, size_t errlen, const char *fmt, ...)
-{
-	va_list ap;
-
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
-	return -1;
-}
-
 /* A finite number and nothing after it. */
 static int parse_double(const char *name, const char *s, double *out, char *err, size_t errlen)
 {
@@ -118,9 +107,9 @@ static int parse_double(const char *name, const char *s, double *out, char *err,
 	errno = 0;
 	v = strtod(s, &end);
 	if (end == s || *end != '\0')
-		return fail(err, errlen, "--%s: expected a number, got '%s'", name, s);
+		return bkd_fail(err, errlen, "--%s: expected a number, got '%s'", name, s);
 	if (errno == ERANGE || !isfinite(v))
-		return fail(err, errlen, "--%s: '%s' is not a finite number", name, s);
+		return bkd_fail(err, errlen, "--%s: '%s' is not a finite number", name, s);
 	*out = v;
 	return 0;
 }
@@ -131,7 +120,7 @@ static int parse_rate(const char *name, const char *s, double *out, char *err, s
 	if (parse_double(name, s, out, err, errlen))
 		return -1;
 	if (!(*out > 0.0))
-		return fail(err, errlen, "--%s: a rate must be above 0 Hz, got '%s'", name, s);
+		return bkd_fail(err, errlen, "--%s: a rate must be above 0 Hz, got '%s'", name, s);
 	return 0;
 }
 
@@ -144,9 +133,9 @@ static int parse_long(const char *name, const char *s, long lo, long hi, long *o
 	errno = 0;
 	v = strtol(s, &end, 0);
 	if (end == s || *end != '\0')
-		return fail(err, errlen, "--%s: expected an integer, got '%s'", name, s);
+		return bkd_fail(err, errlen, "--%s: expected an integer, got '%s'", name, s);
 	if (errno == ERANGE || v < lo || v > hi)
-		return fail(err, errlen, "--%s: '%s' is outside %ld..%ld", name, s, lo, hi);
+		return bkd_fail(err, errlen, "--%s: '%s' is outside %ld..%ld", name, s, lo, hi);
 	*out = v;
 	return 0;
 }
@@ -158,17 +147,17 @@ static int parse_one(int c, const char *arg, struct bkd_options *o, char *err, s
 	switch (c) {
 	case 'i':
 		if (!*arg)
-			return fail(err, errlen, "--interface: empty interface name");
+			return bkd_fail(err, errlen, "--interface: empty interface name");
 		o->interface = arg;
 		return 0;
 	case 'c':
 		if (!*arg)
-			return fail(err, errlen, "--config: empty file name");
+			return bkd_fail(err, errlen, "--config: empty file name");
 		o->config_path = arg;
 		return 0;
 	case OPT_REPLAY:
 		if (!*arg)
-			return fail(err, errlen, "--replay: empty file name (use - for stdin)");
+			return bkd_fail(err, errlen, "--replay: empty file name (use - for stdin)");
 		o->replay_path = arg;
 		return 0;
 	case OPT_STATS:
@@ -195,7 +184,7 @@ static int parse_one(int c, const char *arg, struct bkd_options *o, char *err, s
 		else if (!strcmp(arg, "robust"))
 			o->algorithm = BKD_ALG_ROBUST;
 		else
-			return fail(err, errlen, "--algorithm: expected newton or robust, got '%s'", arg);
+			return bkd_fail(err, errlen, "--algorithm: expected newton or robust, got '%s'", arg);
 		o->set |= BKD_OV_ALGORITHM;
 		return 0;
 	case OPT_OUTPUT:
@@ -204,7 +193,7 @@ static int parse_one(int c, const char *arg, struct bkd_options *o, char *err, s
 		else if (!strcmp(arg, "undistorted"))
 			o->output = BKD_OUTPUT_UNDISTORTED;
 		else
-			return fail(err, errlen, "--output: expected deformed or undistorted, got '%s'",
+			return bkd_fail(err, errlen, "--output: expected deformed or undistorted, got '%s'",
 				    arg);
 		o->set |= BKD_OV_OUTPUT;
 		return 0;
@@ -240,7 +229,7 @@ static int parse_one(int c, const char *arg, struct bkd_options *o, char *err, s
 		o->set |= BKD_OV_SOURCE_ADDR;
 		return 0;
 	}
-	return fail(err, errlen, "internal: unhandled option %d", c);
+	return bkd_fail(err, errlen, "internal: unhandled option %d", c);
 }
 
 int options_parse(int argc, char *const argv[], struct bkd_options *o, char *err, size_t errlen)
@@ -256,29 +245,29 @@ int options_parse(int argc, char *const argv[], struct bkd_options *o, char *err
 	while ((c = getopt_long(argc, argv, ":i:c:vqh", long_options, NULL)) != -1) {
 		if (c == '?') {
 			if (optopt && optopt < 256)
-				return fail(err, errlen, "unknown option '-%c'", optopt);
-			return fail(err, errlen, "unknown option '%s'", argv[optind - 1]);
+				return bkd_fail(err, errlen, "unknown option '-%c'", optopt);
+			return bkd_fail(err, errlen, "unknown option '%s'", argv[optind - 1]);
 		}
 		if (c == ':') {
 			if (optopt && optopt < 256)
-				return fail(err, errlen, "option '-%c' needs a value", optopt);
-			return fail(err, errlen, "option '%s' needs a value", argv[optind - 1]);
+				return bkd_fail(err, errlen, "option '-%c' needs a value", optopt);
+			return bkd_fail(err, errlen, "option '%s' needs a value", argv[optind - 1]);
 		}
 		if (parse_one(c, optarg, o, err, errlen))
 			return -1;
 	}
 	if (optind < argc)
-		return fail(err, errlen, "unexpected argument '%s'", argv[optind]);
+		return bkd_fail(err, errlen, "unexpected argument '%s'", argv[optind]);
 	if (o->help || o->version)
 		return 0;
 
 	modes = !!o->interface + !!o->replay_path + !!o->check_config;
 	if (modes == 0)
-		return fail(err, errlen, "give one of -i IFACE, --replay FILE or --check-config");
+		return bkd_fail(err, errlen, "give one of -i IFACE, --replay FILE or --check-config");
 	if (modes > 1)
-		return fail(err, errlen, "-i, --replay and --check-config exclude each other");
+		return bkd_fail(err, errlen, "-i, --replay and --check-config exclude each other");
 	if (o->stats && !o->replay_path)
-		return fail(err, errlen, "--stats only applies to --replay");
+		return bkd_fail(err, errlen, "--stats only applies to --replay");
 	return 0;
 }
 
@@ -308,7 +297,7 @@ int options_apply(const struct bkd_options *o, struct bkd_config *cfg, char *err
 		cfg->source_address = o->source_address;
 
 	if (config_validate(cfg, why, sizeof(why)))
-		return fail(err, errlen, "%s%s", o->set ? "with the command-line overrides: " : "",
+		return bkd_fail(err, errlen, "%s%s", o->set ? "with the command-line overrides: " : "",
 			    why);
 	return 0;
 }
