@@ -45,57 +45,10 @@
 #include "bucketd/assembly.h"
 #include "bucketd/smallest_sv.h"
 #include "bucketd/tracker.h"
+#include "support_heap.h"
 #include "support_trace.h"
 
 #define RATE_HZ 200.0
-
-/* Heap calls while counting (as in test_tracker.c; not under ASan, which
- * owns malloc; the bench is not built with it). */
-#if defined(__SANITIZE_ADDRESS__)
-#define UNDER_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define UNDER_ASAN 1
-#endif
-#endif
-
-static volatile int counting;
-static volatile long heap_calls;
-
-#ifndef UNDER_ASAN
-extern void *__libc_malloc(size_t n);
-extern void *__libc_calloc(size_t n, size_t m);
-extern void *__libc_realloc(void *p, size_t n);
-extern void __libc_free(void *p);
-
-void *malloc(size_t n)
-{
-	if (counting)
-		heap_calls++;
-	return __libc_malloc(n);
-}
-
-void *calloc(size_t n, size_t m)
-{
-	if (counting)
-		heap_calls++;
-	return __libc_calloc(n, m);
-}
-
-void *realloc(void *p, size_t n)
-{
-	if (counting)
-		heap_calls++;
-	return __libc_realloc(p, n);
-}
-
-void free(void *p)
-{
-	if (counting)
-		heap_calls++;
-	__libc_free(p);
-}
-#endif
 
 struct samples {
 	size_t n;
@@ -167,8 +120,7 @@ static void bench(const char *name, const struct bkd_config *cfg, const struct s
 		fprintf(stderr, "bench_tracker: %s\n", err);
 		exit(1);
 	}
-	heap_calls = 0;
-	counting = 1;
+	heap_count_begin();
 	cpu0 = cpu_ns();
 	while (got < want && steps < want * 50) {
 		for (size_t i = 0; i < s->n && got < want; i++) {
@@ -188,8 +140,7 @@ static void bench(const char *name, const struct bkd_config *cfg, const struct s
 		}
 	}
 	cpu1 = cpu_ns();
-	counting = 0;
-	calls = heap_calls;
+	calls = heap_count_end();
 	allsteps = (double)steps;
 	if (got == 0) {
 		printf("%-18s no steps with the flag\n", name);

@@ -23,93 +23,12 @@
 
 #include "bucketd/assembly.h"
 #include "bucketd/tracker.h"
+#include "support_heap.h"
 #include "support_trace.h"
 
 #define RATE_HZ 200.0
 #define NOISE_SD 0.0002 /* m, sensor noise of the toggle traces */
 #define QUANT 0.0001    /* m, sensor resolution */
-
-/* ------------------------------------------------------------ allocation */
-
-/*
- * Count heap calls while `counting` is set. Without ASan, malloc & co are
- * interposed here and forward to glibc's __libc_* entry points; ASan
- * intercepts malloc itself, so under ASan its allocator hooks count.
- */
-#if defined(__SANITIZE_ADDRESS__)
-#define UNDER_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define UNDER_ASAN 1
-#endif
-#endif
-
-static volatile int counting;
-static volatile long heap_calls;
-
-#ifdef UNDER_ASAN
-/* from <sanitizer/allocator_interface.h>, which gcc does not install */
-int __sanitizer_install_malloc_and_free_hooks(
-	void (*malloc_hook)(const volatile void *, size_t),
-	void (*free_hook)(const volatile void *));
-
-static void on_malloc(const volatile void *p, size_t n)
-{
-	(void)p;
-	(void)n;
-	if (counting)
-		heap_calls++;
-}
-
-static void on_free(const volatile void *p)
-{
-	(void)p;
-	if (counting)
-		heap_calls++;
-}
-
-static void heap_hooks(void)
-{
-	__sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
-}
-#else
-extern void *__libc_malloc(size_t n);
-extern void *__libc_calloc(size_t n, size_t m);
-extern void *__libc_realloc(void *p, size_t n);
-extern void __libc_free(void *p);
-
-void *malloc(size_t n)
-{
-	if (counting)
-		heap_calls++;
-	return __libc_malloc(n);
-}
-
-void *calloc(size_t n, size_t m)
-{
-	if (counting)
-		heap_calls++;
-	return __libc_calloc(n, m);
-}
-
-void *realloc(void *p, size_t n)
-{
-	if (counting)
-		heap_calls++;
-	return __libc_realloc(p, n);
-}
-
-void free(void *p)
-{
-	if (counting)
-		heap_calls++;
-	__libc_free(p);
-}
-
-static void heap_hooks(void)
-{
-}
-#endif
 
 /* ------------------------------------------------------------ traces */
 
@@ -592,16 +511,13 @@ static void test_no_allocation(void **state)
 
 	(void)state;
 	/* the counter itself must see a heap call */
-	heap_hooks();
-	heap_calls = 0;
-	counting = 1;
+	heap_count_begin();
 	{
 		void *volatile p = malloc(64);
 
 		free(p);
 	}
-	counting = 0;
-	assert_int_equal(heap_calls, 2);
+	assert_int_equal(heap_count_end(), 2);
 
 	make_truth(&dig, 0.0, 1);
 	dig_cycle(&dig);
@@ -611,8 +527,7 @@ static void test_no_allocation(void **state)
 	assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), 0);
 	trace_rng_seed(&r, 9);
 
-	heap_calls = 0;
-	counting = 1;
+	heap_count_begin();
 	for (int i = 0; i < 10000; i++) {
 		const struct trace *tr = (i / 1000) % 2 ? &tog : &dig;
 		struct trace_sample s;
@@ -627,8 +542,7 @@ static void test_no_allocation(void **state)
 			tracker_reset(&t);
 		tracker_step(&t, s.dv, &e);
 	}
-	counting = 0;
-	calls = heap_calls;
+	calls = heap_count_end();
 	print_message("heap calls in 10000 steps: %ld\n", calls);
 	assert_int_equal(calls, 0);
 }
