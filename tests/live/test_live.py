@@ -97,12 +97,25 @@ def fresh(age):
 	return np.asarray(age) < cfg()["stale"] - 0.006
 
 
+def after_stall(r, age):
+	"""Frames within SETTLE after a tick whose inputs were not fresh: the
+	player stalled (the emulated guest) and the tracker is catching up on
+	the burst that followed. Judged like the end of a fault."""
+	r = np.asarray(r)
+	stalls = np.sort(r[~fresh(age)])
+	if len(stalls) == 0:
+		return np.zeros(len(r), bool)
+	i = np.searchsorted(stalls, r, side="right") - 1
+	last = np.where(i >= 0, stalls[np.maximum(i, 0)], -np.inf)
+	return (r - last) < SETTLE
+
+
 def tip_errors(run, exclude=()):
 	"""Tip errors of valid frames on fresh ticks, after SETTLE and outside
 	the windows (start, end) in seconds from the trace start."""
 	e = compare.tip_errors(run.o, run.truth)
 	r = rel(run, e["t"])
-	keep = (r >= SETTLE) & fresh(e["age"])
+	keep = (r >= SETTLE) & fresh(e["age"]) & ~after_stall(r, e["age"])
 	for a, b in exclude:
 		keep &= ~((r >= a) & (r < b))
 	return {k: v[keep] for k, v in e.items()}
@@ -115,7 +128,7 @@ def judged(run, table, exclude=()):
 	base = r >= SETTLE
 	for a, b in exclude:
 		base &= ~((r >= a) & (r < b))
-	ok = base & fresh(table["age"])
+	ok = base & fresh(table["age"]) & ~after_stall(r, table["age"])
 	assert ok.sum() >= 0.8 * base.sum(), \
 		f"the player could not keep real time: only {ok.sum()} of {base.sum()} ticks had fresh inputs"
 	return ok
@@ -177,8 +190,12 @@ def test_normal_accuracy(run_normal):
 	assert np.all(tip["Distorted"][ok] == 0)
 	assert_accuracy(e, NORMAL_RMS, NORMAL_MAX, "normal cycles")
 	a = compare.angle_errors(run.o, run.truth)
+	ra = rel(run, a["t"])
+	keep = ra >= SETTLE
+	if "age" in a:
+		keep &= fresh(a["age"]) & ~after_stall(ra, a["age"])
 	for k, lim in ANGLE_MAX.items():
-		assert a[k][rel(run, a["t"]) >= SETTLE].max() <= lim, f"{k} error {a[k].max():.4f} rad"
+		assert a[k][keep].max() <= lim, f"{k} error {a[k][keep].max():.4f} rad"
 	st = run.o.table("TrackerStatus")
 	assert np.all(st["Singular"][judged(run, st)] == 0)
 	# 200 Hz in, 200 Hz out: one BucketTip per tick over the whole run.

@@ -28,7 +28,11 @@ TRACES = {
 		    "--sensor-fault", "boom:12:0.3:0x11", "--sensor-fault", "bucket:14:0.2:0xFE",
 		    "--glitch", "boom:16:0:0.05", "--glitch", "stick:18:0:0.08",
 		    "--glitch", "bucket:20:0:-0.1"],
-	"foreign": ["--scenario", "foreign", "--duration", "20", "--seed", "106"],
+	# 60 % of a 250 kbit/s bus: a high load for a real bus, and what a
+	# python-can player keeps up with in the emulated guest (at 500 kbit/s,
+	# 3,400 frames/s, it fell seconds behind)
+	"foreign": ["--scenario", "foreign", "--duration", "20", "--seed", "106",
+		    "--bitrate", "250000"],
 	"linkdown": ["--scenario", "normal", "--duration", "24", "--seed", "107"],
 	"sigterm": ["--scenario", "normal", "--duration", "10", "--seed", "108"],
 }

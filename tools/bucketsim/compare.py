@@ -105,6 +105,8 @@ def angle_errors(outputs, truth):
 	sel = (a["Valid"] == 1) & (a["t"] >= truth["time"][0]) & (a["t"] <= truth["time"][-1])
 	t = a["t"][sel]
 	out = {"t": t}
+	if "age" in a:
+		out["age"] = a["age"][sel]
 	for sig, col in (("BoomAngle", "boom_angle"), ("StickAngle", "stick_angle"), ("BucketAngle", "bucket_angle")):
 		# Interpolate the truth's unwrapped angle, then compare wrapped.
 		tr = np.interp(t, truth["time"], np.unwrap(truth[col]))
