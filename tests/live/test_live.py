@@ -198,10 +198,13 @@ def test_normal_accuracy(run_normal):
 		assert a[k][keep].max() <= lim, f"{k} error {a[k][keep].max():.4f} rad"
 	st = run.o.table("TrackerStatus")
 	assert np.all(st["Singular"][judged(run, st)] == 0)
-	# 200 Hz in, 200 Hz out: one BucketTip per tick over the whole run.
+	# 200 Hz in, 200 Hz out: one BucketTip per tick over the whole run,
+	# each one tick after the last (by the rolling counter, in arrival
+	# order). Not by counting frames over the span of their tick times:
+	# those are inferred from arrival, and a guest that wakes 14 ticks
+	# late puts a few frames on a neighbouring tick.
 	assert counters_continuous(run) == 0
-	span = tip["t"][-1] - tip["t"][0]
-	assert abs(len(tip["t"]) - span * 200) <= 3
+	assert len(tip["t"]) > 0.9 * 200 * run.meta["duration"]
 
 
 def test_runs_unprivileged(run_normal):
