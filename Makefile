@@ -119,8 +119,9 @@ regress-rebuild: cmds
 test-py: cmds
 	$(PYTHON) -m pytest -q tests/py
 
+# LIVE_ARGS: extra pytest arguments, e.g. LIVE_ARGS="-m 'not realtime'".
 test-live: cmds
-	tools/run-live.sh
+	tools/run-live.sh $(LIVE_ARGS)
 
 test-deploy: cmds
 	tools/test-deploy.sh

@@ -10,7 +10,14 @@ start=$(date +%s)
 for s in "${SUITES[@]}"; do
 	t0=$(date +%s)
 	echo "==== suite $s"
-	if [ "$s" = build ]; then cmd=(make -j"$JOBS" all units benches); else cmd=(make -j"$JOBS" "$s"); fi
+	case "$s" in
+	build) cmd=(make -j"$JOBS" all units benches) ;;
+	# The live tests marked realtime need a player that keeps real time,
+	# which the emulated guest cannot promise (tests/live/conftest.py):
+	# they run in `make test-live`, and pytest reports them deselected here.
+	test-live) cmd=(make test-live "LIVE_ARGS=-m 'not realtime'") ;;
+	*) cmd=(make -j"$JOBS" "$s") ;;
+	esac
 	if "${cmd[@]}"; then
 		passed=$((passed + 1)); echo "==== suite $s: ok ($(( $(date +%s) - t0 )) s)"
 	else

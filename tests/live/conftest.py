@@ -12,6 +12,15 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import livebus  # noqa: E402
 
 
+def pytest_configure(config):
+	config.addinivalue_line(
+		"markers",
+		"realtime: needs a player that keeps real time to a few ms; in a QEMU "
+		"guest under software emulation its stalls (up to 150 ms, and bursts "
+		"after them) make these verdicts vary from run to run. make test "
+		"deselects them (pytest -m 'not realtime'); make test-live runs all.")
+
+
 def pytest_sessionstart(session):
 	up, state = livebus.iface_up()
 	if not up:

@@ -211,6 +211,7 @@ def test_runs_unprivileged(run_normal):
 	assert run_normal.uid != 0, "bucketd ran as root in the live test"
 
 
+@pytest.mark.realtime
 def test_toggle_accuracy(run_toggle):
 	run = run_toggle
 	assert run.exit_code == 0, run.stderr()
@@ -247,6 +248,7 @@ def test_pin_error_accuracy(run_pin_error):
 			float(floor.max()) + PIN_MARGIN_MAX, "5 mm pin-error model")
 
 
+@pytest.mark.realtime
 def test_starved_ticks_flagged(run_normal, run_toggle, run_foreign):
 	"""Where delivery fell behind (a loaded guest) so that a cylinder's
 	newest sample was older than stale_after_s, bucketd flagged the
@@ -264,6 +266,7 @@ def test_starved_ticks_flagged(run_normal, run_toggle, run_foreign):
 
 
 # -------------------------------------------------------------------- faults
+@pytest.mark.realtime
 def test_stale_and_recovered(run_dropout):
 	run = run_dropout
 	assert run.exit_code == 0, run.stderr()
@@ -301,6 +304,7 @@ def test_stale_and_recovered(run_dropout):
 	assert_accuracy(e, NORMAL_RMS, NORMAL_MAX, "outside the dropouts")
 
 
+@pytest.mark.realtime
 def test_rejected_frames_counted(run_rejects):
 	run = run_rejects
 	assert run.exit_code == 0, run.stderr()
@@ -326,6 +330,7 @@ def test_rejected_frames_counted(run_rejects):
 	assert_accuracy(e, NORMAL_RMS, NORMAL_MAX, "between the rejected frames")
 
 
+@pytest.mark.realtime
 def test_foreign_traffic_high_load(run_foreign):
 	run = run_foreign
 	assert run.exit_code == 0, run.stderr()
@@ -368,6 +373,7 @@ def test_sigterm_during_run():
 
 
 # ----------------------------------------------------------- live = replay
+@pytest.mark.realtime
 def test_live_equals_replay(run_normal, tmp_path):
 	run = run_normal
 	inputs = run.write_inputs(str(tmp_path / "live-input.log"))
