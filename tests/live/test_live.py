@@ -180,6 +180,7 @@ def run_foreign():
 
 
 # ------------------------------------------------------------------ accuracy
+@pytest.mark.realtime
 def test_normal_accuracy(run_normal):
 	run = run_normal
 	assert run.exit_code == 0, run.stderr()
