@@ -9,6 +9,9 @@
 #   SEED=N tools/demo.sh     another pair of cycles
 set -u
 cd "$(dirname "$0")/.."
+# The guest mounts the home folder read-only: give matplotlib its cache here.
+export MPLCONFIGDIR=${MPLCONFIGDIR:-$PWD/build/mplconfig}
+mkdir -p "$MPLCONFIGDIR"
 PY=.venv/bin/python
 OUT=demo-out
 [ -x build/bucketd ] || { echo "demo: build/bucketd missing (make cmds)" >&2; exit 1; }
