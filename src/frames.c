@@ -192,6 +192,15 @@ static struct bkd_out_bits out_bits(const struct bkd_out_bits *b, bool clamped)
 	return o;
 }
 
+/* The flag bits and counter every position message carries, into the
+ * generated struct r (its type differs per message, hence a macro; the
+ * decode side has BITS_FROM). */
+#define BITS_TO(r, bits) do { \
+	struct bkd_out_bits b_ = (bits); \
+	(r).valid = b_.valid; (r).distorted = b_.distorted; \
+	(r).saturated = b_.saturated; (r).stale = b_.stale; (r).counter = b_.counter; \
+} while (0)
+
 int frames_encode_angles(const struct bkd_angles_msg *v, uint8_t sa, struct bkd_frame *f)
 {
 	bool clamped = false;
@@ -200,13 +209,7 @@ int frames_encode_angles(const struct bkd_angles_msg *v, uint8_t sa, struct bkd_
 		.stick_angle = bucketd_dbc_bucket_angles_stick_angle_encode(fit(v->stick, ANGLE_LO, ANGLE_HI, 0.0, &clamped)),
 		.bucket_angle = bucketd_dbc_bucket_angles_bucket_angle_encode(fit(v->bucket, ANGLE_LO, ANGLE_HI, 0.0, &clamped)),
 	};
-	struct bkd_out_bits b = out_bits(&v->bits, clamped);
-
-	r.valid = b.valid;
-	r.distorted = b.distorted;
-	r.saturated = b.saturated;
-	r.stale = b.stale;
-	r.counter = b.counter;
+	BITS_TO(r, out_bits(&v->bits, clamped));
 	frame_start(f, frames_id(BKD_MSG_BUCKET_ANGLES, sa));
 	bucketd_dbc_bucket_angles_pack(f->data, &r, sizeof(f->data));
 	return clamped;
@@ -219,13 +222,7 @@ int frames_encode_tip(const struct bkd_tip_msg *v, uint8_t sa, struct bkd_frame 
 		.tip_x = bucketd_dbc_bucket_tip_tip_x_encode(fit(v->x, TIP_LO, TIP_HI, 0.0, &clamped)),
 		.tip_y = bucketd_dbc_bucket_tip_tip_y_encode(fit(v->y, TIP_LO, TIP_HI, 0.0, &clamped)),
 	};
-	struct bkd_out_bits b = out_bits(&v->bits, clamped);
-
-	r.valid = b.valid;
-	r.distorted = b.distorted;
-	r.saturated = b.saturated;
-	r.stale = b.stale;
-	r.counter = b.counter;
+	BITS_TO(r, out_bits(&v->bits, clamped));
 	frame_start(f, frames_id(BKD_MSG_BUCKET_TIP, sa));
 	bucketd_dbc_bucket_tip_pack(f->data, &r, sizeof(f->data));
 	return clamped;
@@ -239,13 +236,7 @@ int frames_encode_tip3d(const struct bkd_tip3d_msg *v, uint8_t sa, struct bkd_fr
 		.tip_y3_d = bucketd_dbc_bucket_tip3_d_tip_y3_d_encode(fit(v->y, TIP3D_LO, TIP3D_HI, 0.0, &clamped)),
 		.tip_z3_d = bucketd_dbc_bucket_tip3_d_tip_z3_d_encode(fit(v->z, TIP3D_LO, TIP3D_HI, 0.0, &clamped)),
 	};
-	struct bkd_out_bits b = out_bits(&v->bits, clamped);
-
-	r.valid = b.valid;
-	r.distorted = b.distorted;
-	r.saturated = b.saturated;
-	r.stale = b.stale;
-	r.counter = b.counter;
+	BITS_TO(r, out_bits(&v->bits, clamped));
 	frame_start(f, frames_id(BKD_MSG_BUCKET_TIP_3D, sa));
 	bucketd_dbc_bucket_tip3_d_pack(f->data, &r, sizeof(f->data));
 	return clamped;
