@@ -14,6 +14,7 @@
 #include <string.h>
 #include <stdio.h>
 
+#include <lapack.h>
 #include <lapacke.h>
 
 #include "bucketd/assembly.h"
@@ -549,10 +550,13 @@ int linkage_from_config(const struct bkd_config *cfg, struct bkd_linkage *m,
 int linkage_solve(const double j[BKD_NC * BKD_NTH], double b[BKD_NC])
 {
 	double lu[BKD_NC * BKD_NTH];
-	lapack_int ipiv[BKD_NTH];
+	lapack_int ipiv[BKD_NTH], m = BKD_NC, n = BKD_NTH, info = 0;
 
+	/* the unblocked dgetf2: at 8x8 dgetrf's blocking and recursion
+	 * cost three times its work (tracker.c lu()) */
 	memcpy(lu, j, sizeof(lu));
-	if (LAPACKE_dgetrf_work(LAPACK_COL_MAJOR, BKD_NC, BKD_NTH, lu, BKD_NC, ipiv) != 0)
+	LAPACK_dgetf2(&m, &n, lu, &m, ipiv, &info);
+	if (info != 0)
 		return -1;
 	if (LAPACKE_dgetrs_work(LAPACK_COL_MAJOR, 'N', BKD_NC, 1, lu, BKD_NC, ipiv,
 				b, BKD_NC) != 0)

@@ -17,6 +17,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include <lapack.h>
 #include <lapacke.h>
 
 #include "bucketd/assembly.h"
@@ -31,11 +32,21 @@ static int svd(struct bkd_tracker *t, const double j[N * N], bool vectors,
 	return smallest_sv(&t->sv, j, vectors, sigma, u, v);
 }
 
-/* LU of J into t->lu, t->ipiv. */
+/*
+ * LU of J into t->lu, t->ipiv. Through LAPACK's unblocked dgetf2, not
+ * dgetrf: at n = 8 dgetrf asks ilaenv for a block size and recurses
+ * through dgetrf2, dtrsm and dgemm, about 9,700 instructions against
+ * dgetf2's 3,400 (callgrind, reference LAPACK 3.11) for the same
+ * partial-pivoting LU. info > 0 (an exact zero pivot) is refused as
+ * dgetrf's was.
+ */
 static int lu(struct bkd_tracker *t, const double j[N * N])
 {
+	lapack_int n = N, info = 0;
+
 	memcpy(t->lu, j, sizeof(t->lu));
-	return LAPACKE_dgetrf_work(LAPACK_COL_MAJOR, N, N, t->lu, N, t->ipiv) == 0 ? 0 : -1;
+	LAPACK_dgetf2(&n, &n, t->lu, &n, t->ipiv, &info);
+	return info == 0 ? 0 : -1;
 }
 
 /* Solve J x = b (trans 'N') or J^T x = b ('T') with the LU in t. */
