@@ -25,7 +25,6 @@ CFLAGS   += -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes \
             -Wmissing-prototypes -fno-math-errno -ffp-contract=off
 CPPFLAGS += -Iinclude -D_POSIX_C_SOURCE=200809L
 LDLIBS   += -llapacke -llapack -lblas -lm
-SYSTEMD_LIBS := $(shell $(PKG_CONFIG) --libs libsystemd 2>/dev/null || echo -lsystemd)
 CMOCKA_LIBS  := $(shell $(PKG_CONFIG) --libs cmocka 2>/dev/null || echo -lcmocka)
 
 # make SAN=1: AddressSanitizer + UndefinedBehaviorSanitizer, no recovery.
@@ -83,15 +82,15 @@ $(LIB): $(LIB_OBJ)
 	$(AR) rcs $@ $^
 
 $(BUILD)/%: $(BUILD)/obj/cmd/%.o $(LIB)
-	$(CC) $(LDFLAGS) -o $@ $< $(LIB) $(SYSTEMD_LIBS) $(LDLIBS)
+	$(CC) $(LDFLAGS) -o $@ $< $(LIB) $(LDLIBS)
 
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(UNIT_HOBJ) $(LIB)
 	@mkdir -p $(@D)
-	$(CC) $(LDFLAGS) -o $@ $< $(UNIT_HOBJ) $(LIB) $(CMOCKA_LIBS) $(SYSTEMD_LIBS) $(LDLIBS)
+	$(CC) $(LDFLAGS) -o $@ $< $(UNIT_HOBJ) $(LIB) $(CMOCKA_LIBS) $(LDLIBS)
 
 $(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(UNIT_HOBJ) $(LIB)
 	@mkdir -p $(@D)
-	$(CC) $(LDFLAGS) -o $@ $< $(UNIT_HOBJ) $(LIB) $(SYSTEMD_LIBS) $(LDLIBS)
+	$(CC) $(LDFLAGS) -o $@ $< $(UNIT_HOBJ) $(LIB) $(LDLIBS)
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
 

@@ -2,7 +2,7 @@
 # deps-cross.sh [ARCH] - install what `make cross` / `make test-cross` need
 # for a foreign Debian architecture (default arm64), if missing:
 #   the cross compiler (gcc-aarch64-linux-gnu), qemu-user to run the result,
-#   and the target's LAPACKE, cmocka and libsystemd through multiarch
+#   and the target's LAPACKE and cmocka through multiarch
 #   (dpkg --add-architecture), so the cross gcc finds them in
 #   /usr/lib/aarch64-linux-gnu without a sysroot of our own.
 # Debian 12, as root (or with sudo). Idempotent: a second run changes nothing.
@@ -19,7 +19,7 @@ SUDO=; [ "$(id -u)" -eq 0 ] || SUDO=sudo
 
 PKGS=("gcc-$TRIPLET" "libc6-dev:$ARCH" qemu-user file
 	"liblapacke-dev:$ARCH" "liblapack-dev:$ARCH" "libblas-dev:$ARCH"
-	"libcmocka-dev:$ARCH" "libsystemd-dev:$ARCH")
+	"libcmocka-dev:$ARCH")
 
 added=0
 if ! dpkg --print-foreign-architectures | grep -qx "$ARCH"; then

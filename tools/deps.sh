@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # deps.sh - install what bucketd's build, tests and demo need, if missing.
 # Debian 12, as root (or with sudo). Idempotent: a second run changes nothing.
-#   apt: compiler, LAPACKE, cmocka, libsystemd, can-utils, and for the vcan
-#        guest (tools/guest.sh) QEMU, busybox and a distribution kernel.
+#   apt: compiler, LAPACKE, cmocka, can-utils, and for the vcan guest
+#        (tools/guest.sh) QEMU, busybox and a distribution kernel.
+#        bucketd no longer links libsystemd (src/notify.c); libsystemd-dev
+#        stays only while tools/fuzz.sh still links it.
 #   .venv: python-can, cantools, pytest, numpy, scipy, matplotlib, virtme-ng
 #          (pinned in tools/requirements.txt).
 set -euo pipefail
