@@ -1,30 +1,65 @@
 /* SPDX-License-Identifier: MIT */
 /*
  * canpace.c - send a candump -l log on a CAN interface at the log's own
- * pace, the sensor side of `make bench-live`.
+ * pace: the sensor side of `make bench-live` and the player of the live
+ * suite (tests/live/livebus.py).
  *
- *   canpace IFACE LOG
+ *   canpace [-s START_US] [-l LATENESS_FILE] [-p PRIO] IFACE LOG
  *
  * Each frame is sent at start + (its stamp - the first stamp), with
  * clock_nanosleep(TIMER_ABSTIME) on CLOCK_MONOTONIC: no drift over a long
  * run and no bunching, where canplayer polls on a 1 ms gap and sends what
- * has fallen due in bursts. Only the forms the sensor logs use are read:
- * "(sec.usec) if ID#HEX" with a 3- or 8-digit identifier; other lines are
- * skipped. Prints the frames sent and the worst send lateness at the end.
+ * has fallen due in bursts. The whole log is read before the first frame
+ * goes out, so no file read (9p in the test guest) stalls the sending.
+ * Only the forms the sensor logs use are read: "(sec.usec) if ID#HEX" with
+ * a 3- or 8-digit identifier; other lines are skipped.
  *
- * A test tool: built by `make bench-live`, never installed.
+ * Why C and not python-can: in the QEMU/TCG guest of the live suite a
+ * Python sender stalled for up to 150 ms and then sent a burst; a plain
+ * absolute-time sleep loop with nothing else to do keeps the schedule to
+ * the emulator's own scheduling delays.
+ *
+ *   -s START_US  CLOCK_MONOTONIC time (us) of the log's first frame, so a
+ *                caller can time its own actions (link down, SIGTERM) on
+ *                the same clock; default 10 ms after the log is read.
+ *   -l FILE      write one line per frame of the log: its lateness (us,
+ *                write time - due time) and 0 if sent, 1 if refused.
+ *   -p PRIO      run under SCHED_FIFO at PRIO and lock memory (the sensors
+ *                of a real machine are hardware the daemon cannot starve);
+ *                a warning, not a failure, where that is not permitted.
+ *
+ * A frame the interface refuses (link down: ENETDOWN) is counted and
+ * dropped, as a real bus would lose it; the player goes on. Prints the
+ * frames sent and refused and the worst send lateness at the end.
+ *
+ * A test tool: built by `make bench-live` and tools/run-live.sh, never
+ * installed.
  */
+#define _GNU_SOURCE
 #include <errno.h>
 #include <net/if.h>
+#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <linux/can.h>
 #include <linux/can/raw.h>
+
+/* How long a full send queue is retried before the frame counts as
+ * refused: vcan has no queue to fill, so this is a guard, not a policy. */
+#define ENOBUFS_RETRY_US 100000
+
+struct item {
+	long long t_us;  /* stamp in the log */
+	struct can_frame f;
+	long long late_us;
+	int refused;
+};
 
 static int hexval(int c)
 {
@@ -78,64 +113,157 @@ static long long mono_us(void)
 	return (long long)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
 
+static struct item *load(FILE *in, size_t *count)
+{
+	struct item *v = NULL, *nv;
+	size_t n = 0, cap = 0;
+	char line[256];
+	struct item it;
+
+	while (fgets(line, sizeof(line), in)) {
+		memset(&it, 0, sizeof(it));
+		if (parse(line, &it.t_us, &it.f))
+			continue;
+		if (n == cap) {
+			cap = cap ? 2 * cap : 4096;
+			nv = realloc(v, cap * sizeof(*v));
+			if (!nv) {
+				free(v);
+				return NULL;
+			}
+			v = nv;
+		}
+		v[n++] = it;
+	}
+	*count = n;
+	return v ? v : calloc(1, sizeof(*v));
+}
+
+/* 0 sent, 1 refused by the interface, -1 a real error. */
+static int send_frame(int fd, const struct can_frame *f)
+{
+	long long give_up = mono_us() + ENOBUFS_RETRY_US;
+
+	while (write(fd, f, sizeof(*f)) != (ssize_t)sizeof(*f)) {
+		struct timespec pause = { 0, 100000 };
+
+		if (errno == EINTR)
+			continue;
+		if (errno == ENETDOWN || errno == ENXIO || errno == ENODEV)
+			return 1;
+		if (errno != ENOBUFS && errno != EAGAIN)
+			return -1;
+		if (mono_us() > give_up)
+			return 1;
+		nanosleep(&pause, NULL);
+	}
+	return 0;
+}
+
+static void realtime(int prio)
+{
+	struct sched_param sp = { .sched_priority = prio };
+
+	if (sched_setscheduler(0, SCHED_FIFO, &sp) < 0)
+		fprintf(stderr, "canpace: SCHED_FIFO %d not permitted (%s): normal priority\n", prio,
+			strerror(errno));
+	if (mlockall(MCL_CURRENT | MCL_FUTURE) < 0)
+		fprintf(stderr, "canpace: mlockall: %s\n", strerror(errno));
+}
+
 int main(int argc, char **argv)
 {
 	struct sockaddr_can addr = { .can_family = AF_CAN };
-	long long t0_log = -1, t0 = 0, worst = 0, t_us;
-	unsigned long sent = 0;
-	struct can_frame f;
-	char line[256];
+	const char *late_path = NULL;
+	long long t0 = -1, worst = 0;
+	unsigned long sent = 0, refused = 0;
+	struct item *v;
+	size_t n, i;
 	FILE *in;
-	int fd;
+	int fd, opt, prio = 0;
 
-	if (argc != 3) {
-		fprintf(stderr, "usage: canpace IFACE LOG\n");
-		return 2;
+	while ((opt = getopt(argc, argv, "s:l:p:")) != -1) {
+		switch (opt) {
+		case 's':
+			t0 = strtoll(optarg, NULL, 10);
+			break;
+		case 'l':
+			late_path = optarg;
+			break;
+		case 'p':
+			prio = atoi(optarg);
+			break;
+		default:
+			goto usage;
+		}
 	}
-	in = fopen(argv[2], "r");
+	if (argc - optind != 2)
+		goto usage;
+	in = fopen(argv[optind + 1], "r");
 	if (!in) {
-		perror(argv[2]);
+		perror(argv[optind + 1]);
+		return 1;
+	}
+	v = load(in, &n);
+	fclose(in);
+	if (!v) {
+		fprintf(stderr, "canpace: out of memory reading %s\n", argv[optind + 1]);
 		return 1;
 	}
 	fd = socket(PF_CAN, SOCK_RAW, CAN_RAW);
-	addr.can_ifindex = (int)if_nametoindex(argv[1]);
+	addr.can_ifindex = (int)if_nametoindex(argv[optind]);
 	if (fd < 0 || !addr.can_ifindex || bind(fd, (struct sockaddr *)&addr, sizeof(addr)) < 0) {
 		perror("canpace: socket");
 		return 1;
 	}
 	/* Send only: receive nothing, so the socket queue never fills. */
 	setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, NULL, 0);
+	if (prio > 0)
+		realtime(prio);
+	if (t0 < 0)
+		t0 = mono_us() + 10000;
 
-	while (fgets(line, sizeof(line), in)) {
-		long long due;
-		struct timespec ts;
+	for (i = 0; i < n; i++) {
+		long long due = t0 + (v[i].t_us - v[0].t_us);
+		struct timespec ts = { .tv_sec = due / 1000000, .tv_nsec = (due % 1000000) * 1000 };
+		int rc;
 
-		if (parse(line, &t_us, &f))
-			continue;
-		if (t0_log < 0) {
-			t0_log = t_us;
-			t0 = mono_us() + 10000;
-		}
-		due = t0 + (t_us - t0_log);
-		ts.tv_sec = due / 1000000;
-		ts.tv_nsec = (due % 1000000) * 1000;
 		while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
 			;
-		/* A full send queue on vcan is not expected; retry briefly. */
-		while (write(fd, &f, sizeof(f)) != (ssize_t)sizeof(f)) {
-			if (errno != ENOBUFS && errno != EAGAIN) {
-				perror("canpace: write");
-				return 1;
-			}
-			struct timespec pause = { 0, 100000 };
-
-			nanosleep(&pause, NULL);
+		v[i].late_us = mono_us() - due;
+		rc = send_frame(fd, &v[i].f);
+		if (rc < 0) {
+			perror("canpace: write");
+			return 1;
 		}
-		if (mono_us() - due > worst)
-			worst = mono_us() - due;
-		sent++;
+		v[i].refused = rc;
+		if (rc)
+			refused++;
+		else
+			sent++;
+		if (v[i].late_us > worst)
+			worst = v[i].late_us;
 	}
-	fprintf(stderr, "canpace: %lu frames sent, worst send lateness %.3f ms\n", sent,
-		(double)worst / 1000.0);
+	if (late_path) {
+		FILE *lf = fopen(late_path, "w");
+
+		if (!lf) {
+			perror(late_path);
+			return 1;
+		}
+		for (i = 0; i < n; i++)
+			fprintf(lf, "%lld %d\n", v[i].late_us, v[i].refused);
+		if (fclose(lf)) {
+			perror(late_path);
+			return 1;
+		}
+	}
+	fprintf(stderr, "canpace: %lu frames sent, %lu refused, worst send lateness %.3f ms\n", sent,
+		refused, (double)worst / 1000.0);
+	free(v);
 	return 0;
+
+usage:
+	fprintf(stderr, "usage: canpace [-s START_US] [-l LATENESS_FILE] [-p PRIO] IFACE LOG\n");
+	return 2;
 }
