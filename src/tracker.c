@@ -510,11 +510,23 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 	if (!in_closure(t, q)) {
 		double lo = 0.0, hi = 1.0;
 
-		/* the last output is a pose of the closure (it was checked when
-		 * it was made); without one, nothing sound to pull towards */
-		pose_angles(&t->last, qa);
-		if (!t->have_last || !in_closure(t, qa))
-			return -1;
+		/*
+		 * Pull towards this sample's own pose in the closure (past a
+		 * toggle, the nearest pose the machine can take): it moves with
+		 * the boom and stick. Pulling towards the last output instead
+		 * froze the output once that sat on the toggle, however far the
+		 * other cylinders then moved (a fuzzer finding). The last output
+		 * only if rounding refuses this sample's pose; without either,
+		 * nothing sound to pull towards.
+		 */
+		if (rc > 0)
+			linkage_pose(&t->model, &p, thc, &ps);
+		pose_angles(&ps, qa);
+		if (!in_closure(t, qa)) {
+			pose_angles(&t->last, qa);
+			if (!t->have_last || !in_closure(t, qa))
+				return -1;
+		}
 		for (int it = 0; it < 40; it++) {
 			double mid = 0.5 * (lo + hi), qm[3];
 
