@@ -4,10 +4,12 @@
  * vectors, from the smallest eigenpair of J^T J (see smallest_sv.h for
  * why that route and where it hands over to the full SVD).
  */
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
+#include <lapack.h>
 #include <lapacke.h>
 
 #include "bucketd/smallest_sv.h"
@@ -74,23 +76,31 @@ int smallest_sv_full(struct bkd_smallest_sv *s, const double j[N * N], bool vect
 	return 0;
 }
 
-int smallest_sv(struct bkd_smallest_sv *s, const double j[N * N], bool vectors,
-		double *sigma, double u[N], double v[N])
+/* The upper triangle of J^T J into a; returns its trace, |J|_F^2. */
+static double gram(const double j[N * N], double a[N * N])
 {
-	double jv[N], trace = 0.0, n2 = 0.0;
-	lapack_int m = 0, info;
+	double trace = 0.0;
 
-	/* the upper triangle of J^T J; its trace is |J|_F^2 */
 	for (int c = 0; c < N; c++) {
 		for (int r = 0; r <= c; r++) {
 			double acc = 0.0;
 
 			for (int k = 0; k < N; k++)
 				acc += j[k + N * r] * j[k + N * c];
-			s->a[r + N * c] = acc;
+			a[r + N * c] = acc;
 		}
-		trace += s->a[c + N * c];
+		trace += a[c + N * c];
 	}
+	return trace;
+}
+
+int smallest_sv(struct bkd_smallest_sv *s, const double j[N * N], bool vectors,
+		double *sigma, double u[N], double v[N])
+{
+	double jv[N], trace, n2 = 0.0;
+	lapack_int m = 0, info;
+
+	trace = gram(j, s->a);
 	/* always with the vector: sigma is |J v| (see smallest_sv.h) */
 	info = LAPACKE_dsyevr_work(LAPACK_COL_MAJOR, 'V', 'I', 'U', N, s->a, N, 0.0, 0.0, 1, 1,
 				   0.0, &m, s->w, s->z, N, s->isuppz, s->work, s->lwork,
@@ -118,4 +128,214 @@ int smallest_sv(struct bkd_smallest_sv *s, const double j[N * N], bool vectors,
 		}
 	}
 	return 0;
+}
+
+/*
+ * A bound on the rounding that separates a successful Cholesky of the
+ * computed J^T J - mu I from a proof about the exact one, as a multiple
+ * of u |J|_F^2 (u = DBL_EPSILON / 2): forming J^T J costs at most
+ * gamma_N |J|_F^2 in the Frobenius norm (each entry is a dot product of
+ * two columns; the column norms multiply out to |J|_F^2), subtracting mu
+ * on the diagonal at most 2 u |J|_F^2 (mu < |J|_F^2), and a Cholesky that
+ * runs to completion is exact for a matrix within gamma_(N+1) trace of
+ * it (Demmel 1989), trace <= |J|_F^2; gamma_k ~ k u. So the smallest
+ * eigenvalue of the exact J^T J is at least mu - (2N + 3) u |J|_F^2;
+ * twice that is used, for the higher-order terms and headroom.
+ */
+#define CERT_ROUND (2.0 * (2 * N + 3))
+
+void smallest_sv_forget(struct bkd_smallest_sv *s)
+{
+	s->have_warm = false;
+}
+
+/* The cold route; keeps its v as the next warm start. */
+static int cold(struct bkd_smallest_sv *s, const double j[N * N], bool vectors,
+		double *sigma, double u[N], double v[N], unsigned long *why)
+{
+	double uu[N], vv[N];
+
+	(*why)++;
+	s->have_warm = false;
+	if (smallest_sv(s, j, true, sigma, uu, vv))
+		return -1;
+	memcpy(s->warm_v, vv, sizeof(vv));
+	s->have_warm = true;
+	if (vectors) {
+		memcpy(u, uu, sizeof(uu));
+		memcpy(v, vv, sizeof(vv));
+	}
+	return 0;
+}
+
+/* y = J x / |J x|; returns |J x| (the loop order keeps the vectoriser
+ * free: each y[i] sums over c in order, as the dot-product form would) */
+static double jx_unit(const double j[N * N], const double x[N], double y[N])
+{
+	double sg = 0.0;
+
+	for (int i = 0; i < N; i++)
+		y[i] = 0.0;
+	for (int c = 0; c < N; c++)
+		for (int i = 0; i < N; i++)
+			y[i] += j[i + N * c] * x[c];
+	for (int i = 0; i < N; i++)
+		sg += y[i] * y[i];
+	sg = sqrt(sg);
+	for (int i = 0; i < N; i++)
+		y[i] /= sg;
+	return sg;
+}
+
+/* |J^T u - sigma x| */
+static double resid(const double j[N * N], const double u[N], const double x[N], double sg)
+{
+	double rn = 0.0;
+
+	for (int c = 0; c < N; c++) {
+		double acc = -sg * x[c];
+
+		for (int i = 0; i < N; i++)
+			acc += j[i + N * c] * u[i];
+		rn += acc * acc;
+	}
+	return sqrt(rn);
+}
+
+/* Cholesky of J^T J - mu I into s->chol; 0 if it ran to completion. */
+static int shifted_cholesky(struct bkd_smallest_sv *s, double mu)
+{
+	lapack_int n = N, info = 0;
+
+	memcpy(s->chol, s->ata, sizeof(s->chol));
+	for (int i = 0; i < N; i++)
+		s->chol[i + N * i] -= mu;
+	LAPACK_dpotf2("U", &n, s->chol, &n, &info);
+	s->counts.cholesky++;
+	return info == 0 ? 0 : -1;
+}
+
+/* The answer of the warm route: x and y = J x / sg. */
+static int accept(struct bkd_smallest_sv *s, const double x[N], const double y[N], double sg,
+		  bool vectors, double *sigma, double u[N], double v[N])
+{
+	*sigma = sg;
+	memcpy(s->warm_v, x, sizeof(s->warm_v));
+	if (vectors) {
+		memcpy(u, y, N * sizeof(*u));
+		memcpy(v, x, N * sizeof(*v));
+	}
+	s->counts.warm++;
+	return 0;
+}
+
+int smallest_sv_warm(struct bkd_smallest_sv *s, const double j[N * N], bool vectors,
+		     double *sigma, double u[N], double v[N])
+{
+	const double unit = DBL_EPSILON / 2.0;
+	double x[N], y[N], fro2, fro, delta, lo2 = -1.0, rn_last = 0.0;
+	lapack_int n = N, one = 1, info = 0;
+	bool factored = false;
+	int chols = 0;
+
+	if (!s->have_warm)
+		return cold(s, j, vectors, sigma, u, v, &s->counts.no_start);
+	fro2 = gram(j, s->ata);
+	fro = sqrt(fro2);
+	if (!(fro2 > 0.0) || !isfinite(fro2))
+		return cold(s, j, vectors, sigma, u, v, &s->counts.failed);
+	delta = CERT_ROUND * unit * fro2;
+	memcpy(x, s->warm_v, sizeof(x));
+
+	for (int round = 0;; round++) {
+		double sg, rn, xn = 0.0;
+		bool converged;
+
+		sg = jx_unit(j, x, y);
+		/* at the floor the cold route hands over to dgesvd: so must we */
+		if (!(sg * sg >= BKD_SV_EIG_FLOOR * fro2) || !isfinite(sg))
+			return cold(s, j, vectors, sigma, u, v, &s->counts.failed);
+		rn = resid(j, y, x, sg);
+		if (!isfinite(rn))
+			return cold(s, j, vectors, sigma, u, v, &s->counts.failed);
+		/*
+		 * Some singular value lies in [sg - rn, sg + rn] (the pair's
+		 * residual in the symmetric embedding [0 J; J^T 0] is
+		 * rn / sqrt 2); the last Cholesky proved that none lies below
+		 * sqrt(lo2). Both tight: sg is sigma_min.
+		 */
+		converged = rn <= BKD_SV_RESID_TOL * fro;
+		if (converged && lo2 > 0.0 && sg + rn - sqrt(lo2) <= BKD_SV_CERT_TOL * fro)
+			return accept(s, x, y, sg, vectors, sigma, u, v);
+		/*
+		 * A new factor when there is none, when the residual has
+		 * converged (the proof must be this iterate's), or when the
+		 * last solve gained less than a factor 100 (the shift was
+		 * taken too far below sigma_min^2).
+		 */
+		if (!factored || converged || !(rn < 1e-2 * rn_last)) {
+			double lo = sg - rn, mu = lo * lo - 2.0 * delta;
+			bool fast_ok = false;
+
+			if (chols >= BKD_SV_WARM_CHOLS)
+				return cold(s, j, vectors, sigma, u, v, &s->counts.not_converged);
+			/*
+			 * Not converged: a shift for speed. sg^2 = x^T J^T J x
+			 * exceeds lambda_8 by the square of x's error only,
+			 * while (sg - rn)^2 lies 2 sg rn below sg^2, far below
+			 * lambda_8 (rn also carries x's error along the large
+			 * singular vectors, amplified by them). A tenth of that
+			 * distance is still below lambda_8 unless x's error is
+			 * nearly all along v_7 and large; if the Cholesky says
+			 * so, the safe shift follows.
+			 */
+			if (!converged) {
+				/*
+				 * x far off (rn of the order of sg: its error
+				 * along the large singular vectors, amplified):
+				 * no shift at all, plain inverse iteration,
+				 * which removes those components at once
+				 */
+				double fast = sg * sg - 0.2 * sg * rn;
+
+				if (!(fast > delta))
+					fast = 0.0;
+				chols++;
+				fast_ok = shifted_cholesky(s, fast) == 0;
+				if (fast_ok)
+					lo2 = fast - delta;
+			}
+			if (!fast_ok) {
+				/* the safe shift: lambda_8 >= (sg - rn)^2 if sg is
+				 * sigma_min, so it fails only if sg is not */
+				chols++;
+				if (!(lo > 0.0) || !(mu > delta) || shifted_cholesky(s, mu))
+					return cold(s, j, vectors, sigma, u, v,
+						    &s->counts.not_certified);
+				lo2 = mu - delta;
+				if (converged) {
+					if (sg + rn - sqrt(lo2) <= BKD_SV_CERT_TOL * fro)
+						return accept(s, x, y, sg, vectors, sigma, u, v);
+					return cold(s, j, vectors, sigma, u, v,
+						    &s->counts.not_certified);
+				}
+			}
+			factored = true;
+		}
+		if (round == BKD_SV_WARM_SOLVES)
+			return cold(s, j, vectors, sigma, u, v, &s->counts.not_converged);
+		rn_last = rn;
+		/* x = (J^T J - mu I)^-1 x, normalised */
+		LAPACK_dpotrs("U", &n, &one, s->chol, &n, x, &n, &info);
+		s->counts.solves++;
+		if (info != 0)
+			return cold(s, j, vectors, sigma, u, v, &s->counts.failed);
+		for (int i = 0; i < N; i++)
+			xn += x[i] * x[i];
+		xn = sqrt(xn);
+		if (!(xn > 0.0) || !isfinite(xn))
+			return cold(s, j, vectors, sigma, u, v, &s->counts.failed);
+		for (int i = 0; i < N; i++)
+			x[i] /= xn;
+	}
 }

@@ -25,11 +25,15 @@
 
 #define N BKD_NTH /* J is N x N */
 
-/* sigma of J at the reference and, if vectors, u and v (smallest_sv.h) */
+/*
+ * sigma of J at the reference and, if vectors, u and v: warm-started from
+ * the last step's v and certified, or else the full route (smallest_sv.h).
+ * Algorithm 1 only reports sigma, but keeps the warm start the same way.
+ */
 static int svd(struct bkd_tracker *t, const double j[N * N], bool vectors,
 	       double *sigma, double u[N], double v[N])
 {
-	return smallest_sv(&t->sv, j, vectors, sigma, u, v);
+	return smallest_sv_warm(&t->sv, j, vectors, sigma, u, v);
 }
 
 /*
@@ -139,6 +143,9 @@ static int seed(struct bkd_tracker *t, const double dv[BKD_NDV])
 	memset(t->sum_phi, 0, sizeof(t->sum_phi));
 	t->singular = false;
 	t->seeded = true;
+	/* and the warm start of the SVD: a re-seeded state owes nothing to
+	 * the one that was lost */
+	smallest_sv_forget(&t->sv);
 	/* the history belongs to the state that was lost */
 	t->und_valid = false;
 	t->hist_n = 0;

@@ -104,6 +104,7 @@ struct stats {
 	double max_err_after;  /* ... from 0.5 s after leaving the region */
 	double min_sigma;      /* reported sigma, valid steps */
 	double t_enter, t_exit;/* the truth's singular region, s (-1: none) */
+	struct bkd_sv_counts sv; /* the SVD's routes (smallest_sv_warm()) */
 };
 
 static bool out_in_closure(const struct bkd_linkage *m, const struct bkd_estimate *e)
@@ -179,6 +180,25 @@ static void run(const struct bkd_config *cfg, const struct trace *tr, double noi
 		if (st->t_exit >= 0 && time >= st->t_exit + 0.5)
 			st->max_err_after = fmax(st->max_err_after, e);
 	}
+	st->sv = t.sv.counts;
+}
+
+/*
+ * The SVD took the certified warm route on every step but the re-seeds
+ * (each of which drops the warm start) and at most 1 % of the others, so
+ * the speed-up cannot vanish in silence.
+ */
+static void assert_warm_route(const struct stats *st)
+{
+	unsigned long other = st->sv.not_certified + st->sv.not_converged + st->sv.failed;
+
+	print_message("  SVD: %lu warm, %lu cold after a re-seed, %lu other fallbacks; "
+		      "%.2f Choleskys and %.2f solves per warm answer\n", st->sv.warm,
+		      st->sv.no_start, other, (double)st->sv.cholesky / (double)st->sv.warm,
+		      (double)st->sv.solves / (double)st->sv.warm);
+	assert_true(st->sv.no_start == (unsigned long)st->reseeded);
+	assert_true(st->sv.warm + st->sv.no_start + other == (unsigned long)st->steps);
+	assert_true(other * 100 <= (unsigned long)st->steps);
 }
 
 static void config(struct bkd_config *cfg, enum bkd_algorithm alg, enum bkd_output_mode out)
@@ -212,6 +232,7 @@ static void test_newton_dig_cycle(void **state)
 	dig_cycle(&tr);
 	run(&cfg, &tr, 0.0, 0.0, 1, &st);
 	print_stats("Algorithm 1, dig cycle, noise-free", &st);
+	assert_warm_route(&st);
 	assert_int_equal(st.valid, st.steps);
 	assert_int_equal(st.reseeded, 1);
 	assert_int_equal(st.lost, 0);
@@ -250,6 +271,7 @@ static void test_robust_dig_cycle(void **state)
 
 	run(&cfg, &tr, NOISE_SD, QUANT, 2, &st);
 	print_stats("Algorithms 2+3, dig cycle, noise + quantisation", &st);
+	assert_warm_route(&st);
 	assert_int_equal(st.valid, st.steps);
 	assert_int_equal(st.lost, 0);
 	assert_true(st.max_err < 1e-2); /* measured 5 mm: 0.2 mm noise on 10 m of lever */
@@ -289,6 +311,7 @@ static void test_robust_toggle(void **state)
 	toggle_approach(&tr);
 	run(&cfg, &tr, NOISE_SD, QUANT, 3, &st);
 	print_stats("Algorithms 2+3, toggle approach, deformed output", &st);
+	assert_warm_route(&st);
 	assert_int_equal(st.valid, st.steps);
 	assert_int_equal(st.lost, 0);
 	assert_int_equal(st.closure_bad, 0);
