@@ -24,7 +24,23 @@ CFLAGS   ?= $(OPT) -g
 CFLAGS   += -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes \
             -Wmissing-prototypes -fno-math-errno -ffp-contract=off
 CPPFLAGS += -Iinclude -D_POSIX_C_SOURCE=200809L
+# Reference LAPACK, BLAS and libgfortran go in statically when $(CC) finds
+# their archives (liblapacke-dev, liblapack-dev, libblas-dev,
+# libgfortran-12-dev; tools/deps.sh): the linker then takes only the
+# routines bucketd calls, where the shared libraries mapped 2.5 MiB of the
+# daemon's resident memory (docs/performance.md, section 4; goal 4 MiB).
+# Without one of them (a cross gcc without the target's libgfortran.a, say)
+# the shared libraries are used as before (`ldd build/bucketd` shows which).
+# libquadmath only exists, and is only needed, where libgfortran uses it
+# (x86-64).
+found_a = $(filter /%,$(shell $(CC) -print-file-name=$(1) 2>/dev/null))
+LAPACK_A := $(foreach a,liblapacke.a liblapack.a libblas.a libgfortran.a,$(call found_a,$(a)))
+ifeq ($(words $(LAPACK_A)),4)
+LDLIBS   += -Wl,-Bstatic -llapacke -llapack -lblas -lgfortran \
+            $(if $(call found_a,libquadmath.a),-lquadmath) -Wl,-Bdynamic -lm
+else
 LDLIBS   += -llapacke -llapack -lblas -lm
+endif
 CMOCKA_LIBS  := $(shell $(PKG_CONFIG) --libs cmocka 2>/dev/null || echo -lcmocka)
 
 # make SAN=1: AddressSanitizer + UndefinedBehaviorSanitizer, no recovery.

@@ -4,7 +4,11 @@
 #   the cross compiler (gcc-aarch64-linux-gnu), qemu-user to run the result,
 #   and the target's LAPACKE and cmocka through multiarch
 #   (dpkg --add-architecture), so the cross gcc finds them in
-#   /usr/lib/aarch64-linux-gnu without a sysroot of our own.
+#   /usr/lib/aarch64-linux-gnu without a sysroot of our own; and the cross
+#   gcc's own libgfortran.a (libgfortran-12-dev-arm64-cross: the multiarch
+#   libgfortran-12-dev:arm64 lands outside its search path), so that LAPACK
+#   links statically as on x86-64. Without it the Makefile links the
+#   shared LAPACK instead.
 # Debian 12, as root (or with sudo). Idempotent: a second run changes nothing.
 set -euo pipefail
 
@@ -19,7 +23,7 @@ SUDO=; [ "$(id -u)" -eq 0 ] || SUDO=sudo
 
 PKGS=("gcc-$TRIPLET" "libc6-dev:$ARCH" qemu-user file
 	"liblapacke-dev:$ARCH" "liblapack-dev:$ARCH" "libblas-dev:$ARCH"
-	"libcmocka-dev:$ARCH")
+	"libcmocka-dev:$ARCH" "libgfortran-12-dev-$ARCH-cross")
 
 added=0
 if ! dpkg --print-foreign-architectures | grep -qx "$ARCH"; then

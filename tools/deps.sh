@@ -10,8 +10,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# libgfortran-12-dev: libgfortran.a, so that the Makefile links reference
+# LAPACK statically (only the routines used get mapped: peak RSS).
 APT_PKGS=(build-essential pkg-config liblapacke-dev liblapack-dev libblas-dev
-	libcmocka-dev libsystemd-dev can-utils iproute2 kmod python3-venv
+	libgfortran-12-dev libcmocka-dev libsystemd-dev can-utils iproute2 kmod python3-venv
 	qemu-system-x86 busybox-static linux-image-amd64 clang valgrind
 	systemd strace)
 
