@@ -281,22 +281,27 @@ int smallest_sv_warm(struct bkd_smallest_sv *s, const double j[N * N], bool vect
 				return cold(s, j, vectors, sigma, u, v, &s->counts.not_converged);
 			/*
 			 * Not converged: a shift for speed. sg^2 = x^T J^T J x
-			 * exceeds lambda_8 by the square of x's error only,
-			 * while (sg - rn)^2 lies 2 sg rn below sg^2, far below
-			 * lambda_8 (rn also carries x's error along the large
-			 * singular vectors, amplified by them). A tenth of that
-			 * distance is still below lambda_8 unless x's error is
-			 * nearly all along v_7 and large; if the Cholesky says
-			 * so, the safe shift follows.
+			 * exceeds lambda_8 by x's error squared, (sg rn)^2 /
+			 * (lambda_7 - lambda_8) at most (Temple), while rn
+			 * itself mostly measures x's error along the large
+			 * singular vectors, amplified by them: a start one
+			 * tick old sits orders of magnitude closer to
+			 * lambda_8 than sg rn. A shift sg rn / 100 below sg^2
+			 * is below lambda_8 when lambda_7 - lambda_8 >= 100 sg
+			 * rn, and often when not; if the Cholesky says it is
+			 * not, the safe shift follows (one Cholesky more).
+			 * (On bench_tracker's cycles 1/5, 1/20, 1/100, 1/500
+			 * gave 35.0, 33.7, 32.5, 31.4 thousand instructions per
+			 * step; 1/100 keeps a margin for other machines.)
 			 */
 			if (!converged) {
 				/*
-				 * x far off (rn of the order of sg: its error
-				 * along the large singular vectors, amplified):
-				 * no shift at all, plain inverse iteration,
-				 * which removes those components at once
+				 * x far off (rn >= sg: its error along the
+				 * large singular vectors, amplified): no shift
+				 * at all, plain inverse iteration, which
+				 * removes those components at once
 				 */
-				double fast = sg * sg - 0.2 * sg * rn;
+				double fast = rn < sg ? sg * sg - 0.01 * sg * rn : 0.0;
 
 				if (!(fast > delta))
 					fast = 0.0;
@@ -304,6 +309,11 @@ int smallest_sv_warm(struct bkd_smallest_sv *s, const double j[N * N], bool vect
 				fast_ok = shifted_cholesky(s, fast) == 0;
 				if (fast_ok)
 					lo2 = fast - delta;
+				else if (fast == 0.0 || !(lo > 0.0) || !(mu > delta))
+					/* no lower shift to try: J^T J itself is not
+					 * positive definite to rounding */
+					return cold(s, j, vectors, sigma, u, v,
+						    &s->counts.not_certified);
 			}
 			if (!fast_ok) {
 				/* the safe shift: lambda_8 >= (sg - rn)^2 if sg is

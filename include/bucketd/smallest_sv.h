@@ -106,7 +106,7 @@ int smallest_sv(struct bkd_smallest_sv *s, const double j[BKD_NC * BKD_NTH], boo
  * eigenvalue of J^T J lies below mu, or it succeeds and proves
  * sigma_min^2 >= mu - (rounding bound); the same factor gives the next
  * x = (J^T J - mu I)^-1 x / |...|. While x has not converged, mu is a
- * shift for speed (sigma^2 - sigma |r| / 5, or 0 when x is far off); once
+ * shift for speed (sigma^2 - sigma |r| / 100, or 0 when x is far off); once
  * |r| <= BKD_SV_RESID_TOL |J|_F, mu = (sigma - |r|)^2 less the rounding
  * bound is the certificate: it succeeds only if no singular value lies
  * below sigma - |r|. The answer is accepted when the certified interval
