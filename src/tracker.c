@@ -143,6 +143,7 @@ static int seed(struct bkd_tracker *t, const double dv[BKD_NDV])
 	memset(t->sum_phi, 0, sizeof(t->sum_phi));
 	t->singular = false;
 	t->seeded = true;
+	t->trig_valid = false;
 	/* and the warm start of the SVD: a re-seeded state owes nothing to
 	 * the one that was lost */
 	smallest_sv_forget(&t->sv);
@@ -151,6 +152,17 @@ static int seed(struct bkd_tracker *t, const double dv[BKD_NDV])
 	t->hist_n = 0;
 	t->hist_head = 0;
 	return 0;
+}
+
+/* The trigonometry of the state the step starts from: the one the last
+ * step's closing check computed, if (ref, th) have not moved since. */
+static void start_trig(struct bkd_tracker *t, struct bkd_trig *tr)
+{
+	if (t->trig_valid)
+		*tr = t->trig;
+	else
+		linkage_trig(&t->ref, t->th, tr);
+	t->trig_valid = false;
 }
 
 /*
@@ -194,7 +206,7 @@ static int step_newton(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 	double j[N * N], ddv[BKD_NDV];
 	struct bkd_trig tr;
 
-	linkage_trig(&t->ref, t->th, &tr);
+	start_trig(t, &tr);
 	linkage_jacobian_trig(&tr, j);
 	/* sigma only for the output: Algorithm 1 does not use it */
 	if (svd(t, j, false, sigma, NULL, NULL))
@@ -231,7 +243,7 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 
 	/* step 2: SVD at the reference and the predicted sigma; the
 	 * trigonometry of this state once, for J, dsigma and the Newton step */
-	linkage_trig(&t->ref, t->th, &tr);
+	start_trig(t, &tr);
 	linkage_jacobian_trig(&tr, j);
 	if (svd(t, j, true, sigma, u, v))
 		return -1;
@@ -578,22 +590,22 @@ void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], str
 		if (svd(t, j, false, &sigma, NULL, NULL))
 			sigma = 0.0;
 	} else {
-		struct bkd_trig tr;
-
 		if (t->algorithm == BKD_ALG_NEWTON)
 			rc = step_newton(t, length, &sigma);
 		else
 			rc = step_robust(t, length, &sigma);
-		/* |C| and the closure of the new state, one trigonometry */
-		linkage_trig(&t->ref, t->th, &tr);
-		out->residual = linkage_residual_trig(&tr);
+		/* |C| and the closure of the new state, one trigonometry, kept
+		 * for the next step */
+		linkage_trig(&t->ref, t->th, &t->trig);
+		out->residual = linkage_residual_trig(&t->trig);
 		if (rc || !all_finite(t->th, N) || !(out->residual <= t->residual_limit) ||
-		    !closure_kept(t, &tr)) {
+		    !closure_kept(t, &t->trig)) {
 			/* lost: never report it; assemble afresh next step */
 			out->flags |= BKD_EST_LOST;
 			out->residual = isfinite(out->residual) ? out->residual : 0.0;
 			out->sigma = isfinite(sigma) ? sigma : 0.0;
 			t->seeded = false;
+			t->trig_valid = false;
 			hold(t, out);
 			return;
 		}
@@ -608,9 +620,11 @@ void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], str
 			t->th[i] = w;
 		}
 		/* |C| anew only if an angle moved by a turn (or on a re-seed,
-		 * where none was taken): otherwise it is the one just checked */
+		 * where none was taken): otherwise it is the one just checked,
+		 * and so is the trigonometry the next step starts from */
 		if (wrapped || (out->flags & BKD_EST_RESEEDED))
 			out->residual = linkage_residual(&t->ref, t->th);
+		t->trig_valid = !wrapped && !(out->flags & BKD_EST_RESEEDED);
 	}
 	out->sigma = sigma;
 	out->deformation = deformation_size(t);

@@ -33,6 +33,10 @@ struct bkd_tracker {
 	bool reseed_pending;       /* the last sound state was lost */
 	struct bkd_params ref;
 	double th[BKD_NTH];
+	/* linkage_trig() of (ref, th) as the last step left them, kept so
+	 * the next step need not recompute it; false when either changed */
+	bool trig_valid;
+	struct bkd_trig trig;
 
 	/* cumulative perturbations of Algorithm 3 */
 	double sum_dc[BKD_NDC];
