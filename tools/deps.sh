@@ -3,8 +3,7 @@
 # Debian 12, as root (or with sudo). Idempotent: a second run changes nothing.
 #   apt: compiler, LAPACKE, cmocka, can-utils, and for the vcan guest
 #        (tools/guest.sh) QEMU, busybox and a distribution kernel.
-#        bucketd no longer links libsystemd (src/notify.c); libsystemd-dev
-#        stays only while tools/fuzz.sh still links it.
+#        No libsystemd: src/notify.c speaks the sd_notify protocol itself.
 #   .venv: python-can, cantools, pytest, numpy, scipy, matplotlib, virtme-ng
 #          (pinned in tools/requirements.txt).
 set -euo pipefail
@@ -13,7 +12,7 @@ cd "$(dirname "$0")/.."
 # libgfortran-12-dev: libgfortran.a, so that the Makefile links reference
 # LAPACK statically (only the routines used get mapped: peak RSS).
 APT_PKGS=(build-essential pkg-config liblapacke-dev liblapack-dev libblas-dev
-	libgfortran-12-dev libcmocka-dev libsystemd-dev can-utils iproute2 kmod python3-venv
+	libgfortran-12-dev libcmocka-dev can-utils iproute2 kmod python3-venv
 	qemu-system-x86 busybox-static linux-image-amd64 clang valgrind
 	systemd strace)
 

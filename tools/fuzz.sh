@@ -8,7 +8,14 @@
 #                              into tests/fuzz/regressions/NAME/ and fix it)
 #   tools/fuzz.sh smoke        CI: replay the checked-in corpora and every
 #                              regression input once, then fuzz each target
-#                              for FUZZ_SMOKE_SECONDS (default 10)
+#                              for a fixed number of runs from a fixed seed
+#                              (FUZZ_SMOKE_SEED, default 1; the runs per
+#                              target are in smoke_runs(), about 10 s each
+#                              on a quiet 2-core VM): the same result on
+#                              every machine for the same code, so a CI run
+#                              never fails on the luck of the draw. New
+#                              ground is for `run`, whose time-bounded
+#                              random search finds what smoke cannot.
 #   tools/fuzz.sh merge        minimise build/fuzz/corpus/NAME into
 #                              tests/fuzz/corpus/NAME (commit the result)
 #
@@ -23,14 +30,13 @@ cd "$(dirname "$0")/.."
 CLANG=${CLANG:-clang}
 OUT=${FUZZ_BUILD:-build/fuzz}
 FUZZ_SECONDS=${FUZZ_SECONDS:-60}
-FUZZ_SMOKE_SECONDS=${FUZZ_SMOKE_SECONDS:-10}
+FUZZ_SMOKE_SEED=${FUZZ_SMOKE_SEED:-1}
 # -ffp-contract=off and -fno-math-errno as in the Makefile, so the numbers
 # the fuzzer sees are those of the real build.
 CFLAGS=(-std=c11 -g -O1 -fno-omit-frame-pointer -fno-math-errno -ffp-contract=off
 	-fsanitize=address,undefined -fno-sanitize-recover=all
 	-Iinclude -Isrc -D_POSIX_C_SOURCE=200809L)
 LIBS=(-llapacke -llapack -lblas -lm)
-SYSTEMD_LIBS=$(pkg-config --libs libsystemd 2>/dev/null || echo -lsystemd)
 # ASan's leak checker is on; UBSan stops at the first report. Timeouts and
 # memory are bounded so that a hang or a runaway allocation is a finding.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=0:detect_leaks=1:allocator_may_return_null=1}
@@ -69,7 +75,7 @@ build()
 		"$CLANG" "${CFLAGS[@]}" -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes \
 			-Wmissing-prototypes -Itests/fuzz -fsanitize=fuzzer \
 			-o "$OUT/fuzz_$t" "tests/fuzz/fuzz_$t.c" $(ls tests/fuzz/support_*.c 2>/dev/null) \
-			"$OUT/libbucketd-fuzz.a" $SYSTEMD_LIBS "${LIBS[@]}"
+			"$OUT/libbucketd-fuzz.a" "${LIBS[@]}"
 	done
 	echo "fuzz: built $(targets | wc -l) targets in $OUT"
 }
@@ -126,13 +132,50 @@ replay_inputs()
 	return $rc
 }
 
+# Executions per target in a smoke run: about 10 s each at the rates of a
+# quiet 2-core VM (docs/reliability.md), far less where a run is a whole
+# trace of tracker steps.
+smoke_runs()
+{
+	case $1 in
+	candump) echo 1000000 ;;
+	config) echo 40000 ;;
+	engine) echo 600 ;;
+	frames) echo 300000 ;;
+	tracker) echo 800 ;;
+	*) echo 10000 ;;
+	esac
+}
+
+# fuzz_for TARGET smoke|SECONDS. A smoke run starts from the checked-in
+# corpus only (no build/ corpus of an earlier run), so that it is the same
+# run everywhere.
 fuzz_for()
 {
-	local t=$1 secs=$2
+	local t=$1 how=$2 limit dirs norand=()
 	mkdir -p "$OUT/corpus/$t" "$OUT/crash/$t"
-	echo "fuzz: $t: fuzzing for $secs s"
-	if ! "$OUT/fuzz_$t" "${RUN_FLAGS[@]}" -max_total_time="$secs" \
-		-artifact_prefix="$OUT/crash/$t/" "$OUT/corpus/$t" "tests/fuzz/corpus/$t" \
+	if [ "$how" = smoke ]; then
+		rm -rf "$OUT/smoke-corpus/$t"
+		mkdir -p "$OUT/smoke-corpus/$t"
+		# -reload=0 and no address randomisation: libFuzzer rereads its
+		# corpus on a timer and its comparison tracing sees pointers,
+		# the two sources of run-to-run difference under a fixed seed
+		limit=(-seed="$FUZZ_SMOKE_SEED" -runs="$(smoke_runs "$t")" -reload=0)
+		dirs=("$OUT/smoke-corpus/$t" "tests/fuzz/corpus/$t")
+		norand=()
+		if setarch "$(uname -m)" -R true 2>/dev/null; then
+			norand=(setarch "$(uname -m)" -R)
+		else
+			echo "fuzz: setarch -R refused here: this smoke run may differ from others" >&2
+		fi
+		echo "fuzz: $t: ${limit[1]#-} from seed $FUZZ_SMOKE_SEED"
+	else
+		limit=(-max_total_time="$how")
+		dirs=("$OUT/corpus/$t" "tests/fuzz/corpus/$t")
+		echo "fuzz: $t: fuzzing for $how s"
+	fi
+	if ! "${norand[@]}" "$OUT/fuzz_$t" "${RUN_FLAGS[@]}" "${limit[@]}" \
+		-artifact_prefix="$OUT/crash/$t/" "${dirs[@]}" \
 		>"$OUT/log/$t.fuzz" 2>&1; then
 		local sig
 		while IFS= read -r sig; do
@@ -157,13 +200,13 @@ build)
 run|smoke)
 	build
 	mkdir -p "$OUT/log"
-	secs=$FUZZ_SECONDS; [ "$cmd" = smoke ] && secs=$FUZZ_SMOKE_SECONDS
+	how=$FUZZ_SECONDS; [ "$cmd" = smoke ] && how=smoke
 	passed=0; failed=0
 	for t in $(targets); do
 		# Fuzz even when an old input still fails: new findings count too.
 		ok=1
 		replay_inputs "$t" || ok=0
-		fuzz_for "$t" "$secs" || ok=0
+		fuzz_for "$t" "$how" || ok=0
 		if [ $ok = 1 ]; then
 			passed=$((passed + 1))
 		else
