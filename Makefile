@@ -97,14 +97,16 @@ $(LIB): $(LIB_OBJ)
 	rm -f $@
 	$(AR) rcs $@ $^
 
-$(BUILD)/%: $(BUILD)/obj/cmd/%.o $(LIB)
+# Programs depend on the Makefile too: it holds the link flags (static or
+# shared LAPACK), and a build dir linked the old way must not survive them.
+$(BUILD)/%: $(BUILD)/obj/cmd/%.o $(LIB) Makefile
 	$(CC) $(LDFLAGS) -o $@ $< $(LIB) $(LDLIBS)
 
-$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(UNIT_HOBJ) $(LIB)
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(UNIT_HOBJ) $(LIB) Makefile
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) -o $@ $< $(UNIT_HOBJ) $(LIB) $(CMOCKA_LIBS) $(LDLIBS)
 
-$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(UNIT_HOBJ) $(LIB)
+$(BUILD)/bench/%: $(BUILD)/obj/bench/%.o $(UNIT_HOBJ) $(LIB) Makefile
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS) -o $@ $< $(UNIT_HOBJ) $(LIB) $(LDLIBS)
 
