@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include <cblas.h>
 #include <lapack.h>
 #include <lapacke.h>
 
@@ -234,7 +235,6 @@ int smallest_sv_warm(struct bkd_smallest_sv *s, const double j[N * N], bool vect
 {
 	const double unit = DBL_EPSILON / 2.0;
 	double x[N], y[N], fro2, fro, delta, lo2 = -1.0, rn_last = 0.0;
-	lapack_int n = N, one = 1, info = 0;
 	bool factored = false;
 	int chols = 0;
 
@@ -335,11 +335,14 @@ int smallest_sv_warm(struct bkd_smallest_sv *s, const double j[N * N], bool vect
 		if (round == BKD_SV_WARM_SOLVES)
 			return cold(s, j, vectors, sigma, u, v, &s->counts.not_converged);
 		rn_last = rn;
-		/* x = (J^T J - mu I)^-1 x, normalised */
-		LAPACK_dpotrs("U", &n, &one, s->chol, &n, x, &n, &info);
+		/* x = (J^T J - mu I)^-1 x = R^-1 R^-T x, normalised: dpotrs'
+		 * two triangular solves, through BLAS dtrsv (dpotrs' dtrsm
+		 * costs ~200 instructions more at n = 8, one column) */
+		cblas_dtrsv(CblasColMajor, CblasUpper, CblasTrans, CblasNonUnit, N, s->chol, N, x,
+			    1);
+		cblas_dtrsv(CblasColMajor, CblasUpper, CblasNoTrans, CblasNonUnit, N, s->chol, N, x,
+			    1);
 		s->counts.solves++;
-		if (info != 0)
-			return cold(s, j, vectors, sigma, u, v, &s->counts.failed);
 		for (int i = 0; i < N; i++)
 			xn += x[i] * x[i];
 		xn = sqrt(xn);

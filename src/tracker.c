@@ -17,6 +17,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include <cblas.h>
 #include <lapack.h>
 #include <lapacke.h>
 
@@ -53,11 +54,29 @@ static int lu(struct bkd_tracker *t, const double j[N * N])
 	return info == 0 ? 0 : -1;
 }
 
-/* Solve J x = b (trans 'N') or J^T x = b ('T') with the LU in t. */
+/*
+ * Solve J x = b (trans 'N') or J^T x = b ('T') with the LU in t: what
+ * dgetrs does for one right-hand side (row swaps, two triangular solves),
+ * through BLAS dtrsv rather than dgetrs' dtrsm, which at n = 8 and one
+ * column is mostly argument checking: ~1,300 instructions against ~1,550.
+ * The same operations, except that dtrsv sums the transposed lower solve
+ * in the other order (on bench_tracker's traces only the deformation
+ * changed, by 1e-17).
+ */
 static int lu_solve(struct bkd_tracker *t, char trans, double b[N])
 {
-	if (LAPACKE_dgetrs_work(LAPACK_COL_MAJOR, trans, N, 1, t->lu, N, t->ipiv, b, N))
-		return -1;
+	lapack_int one = 1, n = N, back = -1;
+
+	if (trans == 'N') {
+		LAPACK_dlaswp(&one, b, &n, &one, &n, t->ipiv, &one);
+		cblas_dtrsv(CblasColMajor, CblasLower, CblasNoTrans, CblasUnit, N, t->lu, N, b, 1);
+		cblas_dtrsv(CblasColMajor, CblasUpper, CblasNoTrans, CblasNonUnit, N, t->lu, N,
+			    b, 1);
+	} else {
+		cblas_dtrsv(CblasColMajor, CblasUpper, CblasTrans, CblasNonUnit, N, t->lu, N, b, 1);
+		cblas_dtrsv(CblasColMajor, CblasLower, CblasTrans, CblasUnit, N, t->lu, N, b, 1);
+		LAPACK_dlaswp(&one, b, &n, &one, &n, t->ipiv, &back);
+	}
 	for (int i = 0; i < N; i++)
 		if (!isfinite(b[i]))
 			return -1;
