@@ -252,6 +252,34 @@ void linkage_dc_ddc(const struct bkd_params *p, const double th[BKD_NTH],
 	}
 }
 
+void linkage_dc_ddc_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NDC])
+{
+	memset(out, 0, sizeof(double) * BKD_NC * BKD_NDC);
+	for (size_t n = 0; n < NTERMS; n++) {
+		const struct term *t = &terms[n];
+
+		if (vec[t->vec].src != LEN_DC)
+			continue;
+		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * tr->c[t->vec];
+		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * tr->s[t->vec];
+	}
+}
+
+void linkage_dc_dphi_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NPHI])
+{
+	memset(out, 0, sizeof(double) * BKD_NC * BKD_NPHI);
+	for (size_t n = 0; n < NTERMS; n++) {
+		const struct term *t = &terms[n];
+		int ph = vec[t->vec].phi;
+		double d = tr->d[t->vec];
+
+		if (ph < 0)
+			continue;
+		out[2 * t->loop + BKD_NC * ph] += -t->sign * d * tr->s[t->vec];
+		out[2 * t->loop + 1 + BKD_NC * ph] += t->sign * d * tr->c[t->vec];
+	}
+}
+
 /*
  * dC/dphi_c (eq. 9): a design angle turns its vector like a body angle,
  * including the house vectors 4 and 7, whose angles are phi_c themselves.
@@ -321,8 +349,8 @@ void linkage_dsigma_trig(const struct bkd_trig *tr, const double u[BKD_NC],
 	}
 }
 
-static void total(const double *dcdp, int np, const double w[BKD_NC],
-		  const double *ds_dp, double *out)
+void linkage_dsigma_total_block(const double *dcdp, int np, const double w[BKD_NC],
+				const double *ds_dp, double *out)
 {
 	for (int i = 0; i < np; i++) {
 		double s = 0.0;
@@ -340,18 +368,22 @@ void linkage_dsigma_total(const struct bkd_params *p, const double th[BKD_NTH],
 			  double t_phi[BKD_NPHI])
 {
 	double g[BKD_NC * BKD_NDC];
+	struct bkd_trig tr;
 
+	/* through the _trig parts the tracker calls, so the finite-difference
+	 * tests of this function check those */
+	linkage_trig(p, th, &tr);
 	if (t_dv) {
-		linkage_dc_ddv(p, th, g);
-		total(g, BKD_NDV, w, ds_ddv, t_dv);
+		linkage_dc_ddv_trig(&tr, g);
+		linkage_dsigma_total_block(g, BKD_NDV, w, ds_ddv, t_dv);
 	}
 	if (t_dc) {
-		linkage_dc_ddc(p, th, g);
-		total(g, BKD_NDC, w, ds_ddc, t_dc);
+		linkage_dc_ddc_trig(&tr, g);
+		linkage_dsigma_total_block(g, BKD_NDC, w, ds_ddc, t_dc);
 	}
 	if (t_phi) {
-		linkage_dc_dphi(p, th, g);
-		total(g, BKD_NPHI, w, ds_dphi, t_phi);
+		linkage_dc_dphi_trig(&tr, g);
+		linkage_dsigma_total_block(g, BKD_NPHI, w, ds_dphi, t_phi);
 	}
 }
 

@@ -190,17 +190,21 @@ static void start_trig(struct bkd_tracker *t, struct bkd_trig *tr)
  * newton_iterations - 1 further steps theta -= J^-1 C.
  */
 static int newton(struct bkd_tracker *t, const struct bkd_trig *tr, const double j[N * N],
-		  bool have_lu, const double ddv[BKD_NDV])
+		  bool have_lu, const double *gdv, const double ddv[BKD_NDV])
 {
 	double c[BKD_NC], g[BKD_NC * BKD_NDV], jj[N * N];
 	struct bkd_trig tri;
 
-	/* tr and j: the state (ref, th) as the step finds it */
+	/* tr and j: the state (ref, th) as the step finds it; gdv, if not
+	 * NULL, its dC/ddv */
 	linkage_constraints_trig(tr, c);
-	linkage_dc_ddv_trig(tr, g);
+	if (!gdv) {
+		linkage_dc_ddv_trig(tr, g);
+		gdv = g;
+	}
 	for (int r = 0; r < BKD_NC; r++)
 		for (int k = 0; k < BKD_NDV; k++)
-			c[r] += g[r + BKD_NC * k] * ddv[k];
+			c[r] += gdv[r + BKD_NC * k] * ddv[k];
 	/* have_lu: t->lu already holds the LU of this j */
 	if ((!have_lu && lu(t, j)) || lu_solve(t, 'N', c))
 		return -1;
@@ -232,7 +236,7 @@ static int step_newton(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 		return -1;
 	for (int k = 0; k < BKD_NDV; k++)
 		ddv[k] = dv[k] - t->ref.dv[k];
-	return newton(t, &tr, j, false, ddv);
+	return newton(t, &tr, j, false, NULL, ddv);
 }
 
 static double dot(const double *a, const double *b, int n)
@@ -270,15 +274,20 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 	memcpy(w, ds_th, sizeof(w));
 	if (lu(t, j) || lu_solve(t, 'T', w))
 		return -1;
-	/* the dagger derivatives (linkage_dsigma_total()); w is shared */
-	linkage_dsigma_total(&t->ref, t->th, w, ds_dv, ds_dc, ds_phi, tdv, NULL, NULL);
+	/* the dagger derivatives (linkage_dsigma_total()); w is shared, and
+	 * so is each dC/dp, with eq. 12 and the Newton step */
+	linkage_dc_ddv_trig(&tr, gdv);
+	linkage_dsigma_total_block(gdv, BKD_NDV, w, ds_dv, tdv);
 	sigma_e = *sigma + dot(tdv, ddv, BKD_NDV);
 
 	/* step 3: Algorithm 3 */
 	if (sigma_e < t->sigma_t || t->singular) {
 		double sigma_p;
 
-		linkage_dsigma_total(&t->ref, t->th, w, ds_dv, ds_dc, ds_phi, NULL, tdc, tphi);
+		linkage_dc_ddc_trig(&tr, gdc);
+		linkage_dc_dphi_trig(&tr, gphi);
+		linkage_dsigma_total_block(gdc, BKD_NDC, w, ds_dc, tdc);
+		linkage_dsigma_total_block(gphi, BKD_NPHI, w, ds_phi, tphi);
 
 		/* 3.1: the part of sigma the present deformation supplies */
 		sigma_p = dot(tphi, t->sum_phi, BKD_NPHI) + dot(tdc, t->sum_dc, BKD_NDC) +
@@ -324,10 +333,8 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 			t->singular = false;
 		}
 
-		/* 3.3: eq. 12, keep C = 0 to first order */
-		linkage_dc_ddv(&t->ref, t->th, gdv);
-		linkage_dc_ddc(&t->ref, t->th, gdc);
-		linkage_dc_dphi(&t->ref, t->th, gphi);
+		/* 3.3: eq. 12, keep C = 0 to first order (gdv, gdc, gphi: at
+		 * the reference before this deformation, as above) */
 		for (int r = 0; r < BKD_NC; r++) {
 			double s = 0.0;
 
@@ -364,7 +371,7 @@ static int step_robust(struct bkd_tracker *t, const double dv[BKD_NDV], double *
 
 	/* step 4: the Newton step on the (possibly deformed) reference; the
 	 * LU of step 2 still holds unless Algorithm 3 moved the reference */
-	if (newton(t, &tr, j, !deformed, ddv))
+	if (newton(t, &tr, j, !deformed, deformed ? NULL : gdv, ddv))
 		return -1;
 	if (!t->singular)
 		memcpy(t->ref.dv, dv, sizeof(t->ref.dv));

@@ -140,6 +140,15 @@ void linkage_dsigma_total(const struct bkd_params *p, const double th[BKD_NTH],
 			  double t_dv[BKD_NDV], double t_dc[BKD_NDC],
 			  double t_phi[BKD_NPHI]);
 
+/*
+ * One block of it from that block's dC/dp (np columns, column-major, e.g.
+ * from linkage_dc_ddv_trig()): out = ds_dp - (dC/dp)^T w. The tracker
+ * forms each dC/dp once per step and uses it here and in Algorithm 3's
+ * eq. 12.
+ */
+void linkage_dsigma_total_block(const double *dcdp, int np, const double w[BKD_NC],
+				const double *ds_dp, double *out);
+
 /* Boom, stick, bucket angles and the tooth tip of the state (p, th). */
 void linkage_pose(const struct bkd_linkage *m, const struct bkd_params *p,
 		  const double th[BKD_NTH], struct bkd_pose *out);
@@ -168,6 +177,8 @@ void linkage_constraints_trig(const struct bkd_trig *tr, double c[BKD_NC]);
 double linkage_residual_trig(const struct bkd_trig *tr);
 void linkage_jacobian_trig(const struct bkd_trig *tr, double j[BKD_NC * BKD_NTH]);
 void linkage_dc_ddv_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NDV]);
+void linkage_dc_ddc_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NDC]);
+void linkage_dc_dphi_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NPHI]);
 void linkage_dsigma_trig(const struct bkd_trig *tr, const double u[BKD_NC],
 			 const double v[BKD_NTH], double ds_dth[BKD_NTH],
 			 double ds_ddv[BKD_NDV], double ds_ddc[BKD_NDC],
