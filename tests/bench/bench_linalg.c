@@ -19,7 +19,12 @@
  *                     smallest_sv() does (it takes sigma as |J v|; here
  *                     sqrt(lambda), to show what the squaring costs)
  *   dsyevr all, dsyev, dsyevd   the other symmetric eigensolvers on J^T J
+ *   smallest_sv_warm  the tracker's route since the certified warm start
+ *                     (smallest_sv.h), each call started 1e-3 rad off the
+ *                     true v, about what one 200 Hz tick moves it
  *   dgetrf + dgetrs   LU of J and one solve
+ *   dgetf2 + dtrsv    the same LU unblocked and the solve by dlaswp and two
+ *                     BLAS dtrsv: the tracker's lu() and lu_solve() now
  *   lu8               a plain C 8x8 LU with partial pivoting and one
  *                     solve, to show LAPACK's per-call overhead at n = 8
  * Each line prints ns per call (median of 15 batches) and, for the SVD
@@ -39,6 +44,10 @@
 #include "bucketd/assembly.h"
 #include "bucketd/config.h"
 #include "bucketd/linkage.h"
+#include "bucketd/smallest_sv.h"
+
+#include <cblas.h>
+#include <lapack.h>
 
 #define N 8
 #define BATCHES 15
@@ -230,6 +239,34 @@ static void r_getrf(struct job *w)
 	LAPACKE_dgetrs_work(LAPACK_COL_MAJOR, 'N', N, 1, w->a, N, w->ipiv, w->b, N);
 }
 
+static void r_getf2(struct job *w)
+{
+	lapack_int n = N, one = 1, info;
+
+	memcpy(w->a, w->j, sizeof(w->a));
+	LAPACK_dgetf2(&n, &n, w->a, &n, w->ipiv, &info);
+	for (int i = 0; i < N; i++)
+		w->b[i] = 1.0 + i;
+	LAPACK_dlaswp(&one, w->b, &n, &one, &n, w->ipiv, &one);
+	cblas_dtrsv(CblasColMajor, CblasLower, CblasNoTrans, CblasUnit, N, w->a, N, w->b, 1);
+	cblas_dtrsv(CblasColMajor, CblasUpper, CblasNoTrans, CblasNonUnit, N, w->a, N, w->b, 1);
+}
+
+/* The warm route's workspace and the start every call gets: the true v
+ * (from dgesvd) turned by 1e-3 rad. */
+static struct bkd_smallest_sv warm_sv;
+static double warm_start[N];
+
+static void r_warm(struct job *w)
+{
+	/* the bench sets the warm start itself (a private field), so every
+	 * call starts equally far off */
+	memcpy(warm_sv.warm_v, warm_start, sizeof(warm_start));
+	warm_sv.have_warm = true;
+	smallest_sv_warm(&warm_sv, w->j, true, &w->sigma, w->uv, w->v);
+	w->has_u = 1;
+}
+
 static void r_lu8(struct job *w)
 {
 	double *a = w->a, *b = w->b;
@@ -320,11 +357,13 @@ static void run(const char *label, const double j[N * N], long calls)
 		{ "dgesvd N/N (values only)", r_gesvd_n, 1 },
 		{ "dgesdd A", r_gesdd, 2 },
 		{ "dgesvj G/U/V (Jacobi)", r_gesvj, 2 },
-		{ "dsyevr J^T J 1 pair (now)", r_syevr, 2 },
+		{ "dsyevr J^T J 1 pair", r_syevr, 2 },
 		{ "dsyevr on J^T J, all", r_syevr_all, 2 },
 		{ "dsyev on J^T J", r_syev, 2 },
 		{ "dsyevd on J^T J", r_syevd, 2 },
+		{ "smallest_sv_warm (now)", r_warm, 2 },
 		{ "dgetrf + dgetrs", r_getrf, 0 },
+		{ "dgetf2 + dtrsv (now)", r_getf2, 0 },
 		{ "plain C LU 8x8 + solve", r_lu8, 0 },
 	};
 	static struct job ref, w;
@@ -337,6 +376,17 @@ static void run(const char *label, const double j[N * N], long calls)
 	r_gesvd_a(&ref);
 	sig_ref = ref.sigma;
 	memcpy(u_ref, ref.uv, sizeof(u_ref));
+	{
+		/* v turned by 1e-3 rad towards a fixed direction */
+		double n2 = 0.0;
+
+		for (int i = 0; i < N; i++) {
+			warm_start[i] = ref.v[i] + 1e-3 * ((i % 3) - 1.0) / sqrt(5.0);
+			n2 += warm_start[i] * warm_start[i];
+		}
+		for (int i = 0; i < N; i++)
+			warm_start[i] /= sqrt(n2);
+	}
 	printf("%s: sigma %.6g\n", label, sig_ref);
 	for (size_t r = 0; r < sizeof(routes) / sizeof(routes[0]); r++) {
 		double ns;
@@ -368,6 +418,10 @@ int main(int argc, char **argv)
 
 	config_defaults(&cfg);
 	if (linkage_from_config(&cfg, &m, err, sizeof(err)) || assembly_prepare(&m, err, sizeof(err))) {
+		fprintf(stderr, "bench_linalg: %s\n", err);
+		return 1;
+	}
+	if (smallest_sv_init(&warm_sv, err, sizeof(err))) {
 		fprintf(stderr, "bench_linalg: %s\n", err);
 		return 1;
 	}

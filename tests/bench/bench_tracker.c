@@ -15,7 +15,8 @@
  *   dgesvd 8x8      LAPACKE_dgesvd_work alone ('A','A'), what the tracker
  *                   called for sigma, u, v before smallest_sv()
  *   smallest_sv 8x8 smallest_sv() alone (dsyevr on J^T J, u = J v / sigma),
- *                   the floor under Algorithms 2+3 with reference LAPACK
+ *                   the fallback of the tracker's certified warm route
+ *                   (smallest_sv_warm(): bench_linalg times that one)
  * Each step is timed with CLOCK_MONOTONIC; median, 99th percentile and
  * maximum are printed in microseconds. Pin it to one core (tools/bench.sh
  * does). A bench, not a test: it prints figures and never judges them.
@@ -149,10 +150,13 @@ static void bench(const char *name, const struct bkd_config *cfg, const struct s
 	qsort(ns, got, sizeof(*ns), cmp_i64);
 	/* cpu: thread CPU time of the whole loop per step (every step, the
 	 * clock calls included), scaled by the timed share of the wall time */
+	/* warm: the share of all steps whose SVD took the certified warm
+	 * route (smallest_sv.h); the rest went through dsyevr */
 	printf("%-18s %8zu steps  median %6.2f us  p99 %7.2f us  max %9.2f us  "
-	       "cpu %6.2f us/step  heap calls/step %.3g\n", name, got, ns[got / 2] / 1e3,
-	       ns[(size_t)(got * 0.99)] / 1e3, ns[got - 1] / 1e3,
-	       (cpu1 - cpu0) / allsteps / 1e3, calls / allsteps);
+	       "cpu %6.2f us/step  heap calls/step %.3g  warm svd %.1f%%\n", name, got,
+	       ns[got / 2] / 1e3, ns[(size_t)(got * 0.99)] / 1e3, ns[got - 1] / 1e3,
+	       (cpu1 - cpu0) / allsteps / 1e3, calls / allsteps,
+	       100.0 * (double)t.sv.counts.warm / allsteps);
 	(void)wall_sum;
 }
 
