@@ -14,37 +14,19 @@
 #include <cmocka.h>
 
 #include "bucketd/log.h"
-
-static char *buf;
-static size_t len;
-static FILE *mem;
+#include "support_logcap.h"
 
 static int open_log(void **state)
 {
 	(void)state;
-	buf = NULL;
-	len = 0;
-	mem = open_memstream(&buf, &len);
-	if (!mem)
-		return -1;
-	log_set_stream(mem);
-	log_set_level(BKD_LOG_INFO);
-	return 0;
+	return logcap_begin(BKD_LOG_INFO);
 }
 
 static int close_log(void **state)
 {
 	(void)state;
-	log_set_stream(NULL);
-	fclose(mem);
-	free(buf);
+	logcap_end();
 	return 0;
-}
-
-static const char *text(void)
-{
-	fflush(mem);
-	return buf ? buf : "";
 }
 
 static void test_prefixes_and_level(void **state)
@@ -55,18 +37,18 @@ static void test_prefixes_and_level(void **state)
 	log_notice("n");
 	log_info("i");
 	log_debug("d");
-	assert_string_equal(text(), "<3>e 1\n<4>w\n<5>n\n<6>i\n");
+	assert_string_equal(logcap_text(), "<3>e 1\n<4>w\n<5>n\n<6>i\n");
 
 	log_set_level(BKD_LOG_INFO + 1); /* -v */
 	log_debug("d2");
-	assert_non_null(strstr(text(), "<7>d2\n"));
+	assert_non_null(strstr(logcap_text(), "<7>d2\n"));
 
 	log_set_level(BKD_LOG_INFO - 10); /* -qqqq...: errors stay */
 	assert_int_equal(log_get_level(), BKD_LOG_ERR);
 	log_warn("hidden");
 	log_err("shown");
-	assert_null(strstr(text(), "hidden"));
-	assert_non_null(strstr(text(), "<3>shown\n"));
+	assert_null(strstr(logcap_text(), "hidden"));
+	assert_non_null(strstr(logcap_text(), "<3>shown\n"));
 }
 
 static void test_ratelimit(void **state)
@@ -79,7 +61,7 @@ static void test_ratelimit(void **state)
 	/* 200 Hz for two minutes and a bit: three lines, not 24000. */
 	for (t = 1000000; t < 1000000 + 121000000u; t += 5000)
 		log_ratelimited(&rl, t, BKD_LOG_WARNING, "queue full");
-	assert_string_equal(text(), "<4>queue full\n"
+	assert_string_equal(logcap_text(), "<4>queue full\n"
 				    "<4>queue full (11999 more in the last 60 s)\n"
 				    "<4>queue full (11999 more in the last 60 s)\n");
 }

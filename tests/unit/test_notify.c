@@ -25,23 +25,16 @@
 
 #include "bucketd/log.h"
 #include "bucketd/notify.h"
+#include "support_logcap.h"
 
-static char *logbuf;
-static size_t loglen;
-static FILE *logmem;
 static char dir[64];
 static char path[128];
 
 static int setup(void **state)
 {
 	(void)state;
-	logbuf = NULL;
-	loglen = 0;
-	logmem = open_memstream(&logbuf, &loglen);
-	if (!logmem)
+	if (logcap_begin(BKD_LOG_INFO))
 		return -1;
-	log_set_stream(logmem);
-	log_set_level(BKD_LOG_INFO);
 	snprintf(dir, sizeof(dir), "/tmp/bkd-notify.XXXXXX");
 	if (!mkdtemp(dir))
 		return -1;
@@ -55,21 +48,13 @@ static int setup(void **state)
 static int teardown(void **state)
 {
 	(void)state;
-	log_set_stream(NULL);
-	fclose(logmem);
-	free(logbuf);
+	logcap_end();
 	unlink(path);
 	rmdir(dir);
 	unsetenv("NOTIFY_SOCKET");
 	unsetenv("WATCHDOG_USEC");
 	unsetenv("WATCHDOG_PID");
 	return 0;
-}
-
-static const char *logged(void)
-{
-	fflush(logmem);
-	return logbuf ? logbuf : "";
 }
 
 static int count(const char *hay, const char *needle)
@@ -232,7 +217,7 @@ static void test_unset_is_silent_noop(void **state)
 	notify_stopping(&n);
 	assert_false(notify_status_due(&n, 10000000));
 	assert_int_equal(n.send_failures, 0);
-	assert_string_equal(logged(), "");
+	assert_string_equal(logcap_text(), "");
 }
 
 static void test_path_socket_messages(void **state)
@@ -251,7 +236,7 @@ static void test_path_socket_messages(void **state)
 	assert_true(n.active);
 	assert_int_equal(n.watchdog_us, 2000000);
 	assert_int_equal(n.ping_every_us, 1000000);
-	assert_string_equal(logged(), "<6>watchdog: 2.000 s, pinging every 1.000 s\n");
+	assert_string_equal(logcap_text(), "<6>watchdog: 2.000 s, pinging every 1.000 s\n");
 	assert_string_equal(next_msg(m), "");
 
 	notify_ready(&n, 1000, "live on vcan0: sigma 0.600");
@@ -308,7 +293,7 @@ static void test_abstract_socket(void **state)
 	assert_string_equal(next_msg(m), "");
 	notify_stopping(&n);
 	assert_string_equal(next_msg(m), "STOPPING=1\nSTATUS=stopping");
-	assert_string_equal(logged(), "");
+	assert_string_equal(logcap_text(), "");
 	close(m);
 }
 
@@ -324,16 +309,16 @@ static void test_bad_address_logged_not_fatal(void **state)
 	setenv("NOTIFY_SOCKET", s, 1);
 	notify_init(&n, 0);
 	assert_false(n.active);
-	assert_int_equal(count(logged(), "<4>NOTIFY_SOCKET='/aaa"), 1);
-	assert_int_equal(count(logged(), "too long for a socket address; not notifying"), 1);
+	assert_int_equal(count(logcap_text(), "<4>NOTIFY_SOCKET='/aaa"), 1);
+	assert_int_equal(count(logcap_text(), "too long for a socket address; not notifying"), 1);
 	notify_ready(&n, 1, "x");
 	notify_stopping(&n);
-	assert_int_equal(count(logged(), "\n"), 1);
+	assert_int_equal(count(logcap_text(), "\n"), 1);
 
 	setenv("NOTIFY_SOCKET", "relative.sock", 1);
 	notify_init(&n, 0);
 	assert_false(n.active);
-	assert_int_equal(count(logged(), "neither an absolute path"), 1);
+	assert_int_equal(count(logcap_text(), "neither an absolute path"), 1);
 }
 
 static void test_bad_watchdog_logged(void **state)
@@ -344,7 +329,7 @@ static void test_bad_watchdog_logged(void **state)
 	setenv("WATCHDOG_USEC", "2s", 1);
 	notify_init(&n, 0);
 	assert_int_equal(n.ping_every_us, 0);
-	assert_string_equal(logged(),
+	assert_string_equal(logcap_text(),
 			    "<4>watchdog: bad WATCHDOG_USEC/WATCHDOG_PID in the environment, ignored\n");
 
 	/* Another process's watchdog: off, and nothing to warn about. */
@@ -352,7 +337,7 @@ static void test_bad_watchdog_logged(void **state)
 	setenv("WATCHDOG_PID", "1", 1);
 	notify_init(&n, 0);
 	assert_int_equal(n.ping_every_us, 0);
-	assert_int_equal(count(logged(), "\n"), 1);
+	assert_int_equal(count(logcap_text(), "\n"), 1);
 }
 
 /* Nobody bound at the path: every send fails, one warning for the whole
@@ -372,20 +357,20 @@ static void test_send_failure_logged_once(void **state)
 	assert_int_equal(n.pings, 10);
 	assert_int_equal(n.send_failures, 10);
 	assert_true(n.failing);
-	assert_int_equal(count(logged(), "<4>sd_notify: cannot send to NOTIFY_SOCKET: "), 1);
-	assert_int_equal(count(logged(), "\n"), 2); /* the watchdog line and that */
+	assert_int_equal(count(logcap_text(), "<4>sd_notify: cannot send to NOTIFY_SOCKET: "), 1);
+	assert_int_equal(count(logcap_text(), "\n"), 2); /* the watchdog line and that */
 
 	m = bind_path(path);
 	notify_status(&n, 20000, "back");
 	assert_string_equal(next_msg(m), "STATUS=back");
 	assert_false(n.failing);
-	assert_int_equal(count(logged(), "<6>sd_notify: sending again, after 10 messages lost"), 1);
+	assert_int_equal(count(logcap_text(), "<6>sd_notify: sending again, after 10 messages lost"), 1);
 
 	close(m);
 	unlink(path);
 	notify_status(&n, 30000, "gone again");
 	notify_status(&n, 40000, "still gone");
-	assert_int_equal(count(logged(), "<4>sd_notify: cannot send"), 2);
+	assert_int_equal(count(logcap_text(), "<4>sd_notify: cannot send"), 2);
 	assert_int_equal(n.send_failures, 12);
 	notify_stopping(&n);
 }
@@ -405,7 +390,7 @@ static void test_full_queue_never_blocks(void **state)
 		notify_status(&n, (uint64_t)i, "a status line nobody reads");
 	assert_true(n.send_failures > 0);
 	assert_true(n.send_failures < 5000);
-	assert_int_equal(count(logged(), "<4>sd_notify: cannot send"), 1);
+	assert_int_equal(count(logcap_text(), "<4>sd_notify: cannot send"), 1);
 	assert_string_equal(next_msg(m), "STATUS=a status line nobody reads");
 	notify_stopping(&n);
 	close(m);
