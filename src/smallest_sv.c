@@ -77,7 +77,8 @@ int smallest_sv_full(struct bkd_smallest_sv *s, const double j[N * N], bool vect
 	return 0;
 }
 
-/* The upper triangle of J^T J into a; returns its trace, |J|_F^2. */
+/* J^T J into a, both triangles (dsyevr reads the upper, dpotf2 the
+ * lower); returns its trace, |J|_F^2. */
 static double gram(const double j[N * N], double a[N * N])
 {
 	double trace = 0.0;
@@ -89,6 +90,7 @@ static double gram(const double j[N * N], double a[N * N])
 			for (int k = 0; k < N; k++)
 				acc += j[k + N * r] * j[k + N * c];
 			a[r + N * c] = acc;
+			a[c + N * r] = acc;
 		}
 		trace += a[c + N * c];
 	}
@@ -211,7 +213,8 @@ static int shifted_cholesky(struct bkd_smallest_sv *s, double mu)
 	memcpy(s->chol, s->ata, sizeof(s->chol));
 	for (int i = 0; i < N; i++)
 		s->chol[i + N * i] -= mu;
-	LAPACK_dpotf2("U", &n, s->chol, &n, &info);
+	/* the lower triangle: dpotf2 'L' is ~7 % cheaper than 'U' here */
+	LAPACK_dpotf2("L", &n, s->chol, &n, &info);
 	s->counts.cholesky++;
 	return info == 0 ? 0 : -1;
 }
@@ -335,14 +338,22 @@ int smallest_sv_warm(struct bkd_smallest_sv *s, const double j[N * N], bool vect
 		if (round == BKD_SV_WARM_SOLVES)
 			return cold(s, j, vectors, sigma, u, v, &s->counts.not_converged);
 		rn_last = rn;
-		/* x = (J^T J - mu I)^-1 x = R^-1 R^-T x, normalised: dpotrs'
-		 * two triangular solves, through BLAS dtrsv (dpotrs' dtrsm
-		 * costs ~200 instructions more at n = 8, one column) */
-		cblas_dtrsv(CblasColMajor, CblasUpper, CblasTrans, CblasNonUnit, N, s->chol, N, x,
-			    1);
-		cblas_dtrsv(CblasColMajor, CblasUpper, CblasNoTrans, CblasNonUnit, N, s->chol, N, x,
-			    1);
-		s->counts.solves++;
+		/*
+		 * x = (J^T J - mu I)^-1 x, normalised: dpotrs' two triangular
+		 * solves, through BLAS dtrsv (dpotrs' dtrsm costs ~200
+		 * instructions more at n = 8, one column). Twice after the first
+		 * shift without looking in between: from a start one tick old
+		 * one solve never reaches the tolerance, and the residual costs
+		 * half a solve.
+		 */
+		for (int rep = 0; rep < (round == 0 ? 2 : 1); rep++) {
+			/* x = (L L^T)^-1 x */
+			cblas_dtrsv(CblasColMajor, CblasLower, CblasNoTrans, CblasNonUnit, N,
+				    s->chol, N, x, 1);
+			cblas_dtrsv(CblasColMajor, CblasLower, CblasTrans, CblasNonUnit, N,
+				    s->chol, N, x, 1);
+			s->counts.solves++;
+		}
 		for (int i = 0; i < N; i++)
 			xn += x[i] * x[i];
 		xn = sqrt(xn);

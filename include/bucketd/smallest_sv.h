@@ -44,7 +44,7 @@ struct bkd_smallest_sv {
 	struct bkd_sv_counts counts;
 	bool have_warm;               /* warm_v holds the last answer's v */
 	double warm_v[BKD_NTH];
-	double ata[BKD_NTH * BKD_NTH];  /* J^T J (upper triangle) */
+	double ata[BKD_NTH * BKD_NTH];  /* J^T J */
 	double chol[BKD_NTH * BKD_NTH]; /* Cholesky of J^T J - mu I */
 	int lwork, liwork;
 	double work[BKD_SV_LWORK];
@@ -86,8 +86,9 @@ int smallest_sv_init(struct bkd_smallest_sv *s, char *err, size_t errlen);
 int smallest_sv(struct bkd_smallest_sv *s, const double j[BKD_NC * BKD_NTH], bool vectors,
 		double *sigma, double u[BKD_NC], double v[BKD_NTH]);
 
-/* Most Choleskys and solves smallest_sv_warm() makes before it hands
- * over to smallest_sv(). */
+/* Most Choleskys, and rounds of shift-and-invert solves (the first round
+ * solves twice), smallest_sv_warm() makes before it hands over to
+ * smallest_sv(). */
 #define BKD_SV_WARM_CHOLS 4
 #define BKD_SV_WARM_SOLVES 8
 
@@ -102,7 +103,7 @@ int smallest_sv(struct bkd_smallest_sv *s, const double j[BKD_NC * BKD_NTH], boo
  * The warm route is shift-and-invert iteration on J^T J: from the
  * present x (|x| = 1), sigma = |J x|, u = J x / sigma and the residual
  * r = J^T u - sigma x; some singular value lies within |r| of sigma.
- * A Cholesky (LAPACK dpotf2) of J^T J - mu I either fails, and then some
+ * A Cholesky (LAPACK dpotf2, lower) of J^T J - mu I either fails, and then some
  * eigenvalue of J^T J lies below mu, or it succeeds and proves
  * sigma_min^2 >= mu - (rounding bound); the same factor gives the next
  * x = (J^T J - mu I)^-1 x / |...|. While x has not converged, mu is a
