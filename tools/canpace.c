@@ -4,7 +4,8 @@
  * pace: the sensor side of `make bench-live` and the player of the live
  * suite (tests/live/livebus.py).
  *
- *   canpace [-s START_US] [-l LATENESS_FILE] [-p PRIO] IFACE LOG
+ *   canpace [-s START_US] [-l LATENESS_FILE] [-p PRIO] [-c CPU] [-k KEEP_US]
+ *           [-a SECONDS]... IFACE LOG
  *
  * Each frame is sent at start + (its stamp - the first stamp), with
  * clock_nanosleep(TIMER_ABSTIME) on CLOCK_MONOTONIC: no drift over a long
@@ -23,7 +24,30 @@
  *                caller can time its own actions (link down, SIGTERM) on
  *                the same clock; default 10 ms after the log is read.
  *   -l FILE      write one line per frame of the log: its lateness (us,
- *                write time - due time) and 0 if sent, 1 if refused.
+ *                write time - due time), 0 if sent or 1 if refused, and the
+ *                schedule's total shift so far (us, see -k).
+ *   -c CPU       run on that CPU only. vcan delivers a frame to the
+ *                receiving sockets from the softirq of the CPU that sent
+ *                it, through that CPU's backlog; a sender that moves
+ *                between CPUs while one CPU's softirq work is deferred (to
+ *                ksoftirqd, in a busy guest) has its frames delivered out
+ *                of stamp order, which no real interface does (one device,
+ *                one receive queue). bucketd, which takes a frame stamped
+ *                after a tick as proof that the earlier ones are in, then
+ *                runs the tick without a frame stamped before it.
+ *   -k KEEP_US   keep the log's spacing rather than its schedule: a frame
+ *                written more than KEEP_US late shifts every later frame by
+ *                its lateness. Without it a player that was held up (the
+ *                emulator did not run it) sends what fell due in one burst:
+ *                samples stamped microseconds apart that were taken 5 ms
+ *                apart, which no sensor does. With it the bus sees a pause
+ *                (a late sensor, which the daemon must flag) and then the
+ *                trace again at its own pace.
+ *   -a SECONDS   print "at SECONDS" on stdout (flushed) when the trace
+ *                reaches SECONDS from its first frame, before sending the
+ *                frame due then (after the last frame for later marks): the
+ *                caller's cue for an action at that point of the trace
+ *                (link down, SIGTERM), however far -k has shifted it.
  *   -p PRIO      run under SCHED_FIFO at PRIO and lock memory (the sensors
  *                of a real machine are hardware the daemon cannot starve);
  *                a warning, not a failure, where that is not permitted.
@@ -53,11 +77,14 @@
 /* How long a full send queue is retried before the frame counts as
  * refused: vcan has no queue to fill, so this is a guard, not a policy. */
 #define ENOBUFS_RETRY_US 100000
+/* Most -a marks. */
+#define MAX_MARKS 16
 
 struct item {
 	long long t_us;  /* stamp in the log */
 	struct can_frame f;
 	long long late_us;
+	long long shift_us;
 	int refused;
 };
 
@@ -175,14 +202,15 @@ int main(int argc, char **argv)
 {
 	struct sockaddr_can addr = { .can_family = AF_CAN };
 	const char *late_path = NULL;
-	long long t0 = -1, worst = 0;
+	long long t0 = -1, worst = 0, keep_us = -1, shift = 0;
+	long long marks[MAX_MARKS];
 	unsigned long sent = 0, refused = 0;
+	size_t n, i, n_marks = 0, next_mark = 0;
 	struct item *v;
-	size_t n, i;
 	FILE *in;
-	int fd, opt, prio = 0;
+	int fd, opt, prio = 0, cpu = -1;
 
-	while ((opt = getopt(argc, argv, "s:l:p:")) != -1) {
+	while ((opt = getopt(argc, argv, "s:l:p:c:k:a:")) != -1) {
 		switch (opt) {
 		case 's':
 			t0 = strtoll(optarg, NULL, 10);
@@ -192,6 +220,27 @@ int main(int argc, char **argv)
 			break;
 		case 'p':
 			prio = atoi(optarg);
+			break;
+		case 'c':
+			cpu = atoi(optarg);
+			break;
+		case 'k':
+			keep_us = strtoll(optarg, NULL, 10);
+			break;
+		case 'a':
+			if (n_marks == MAX_MARKS)
+				goto usage;
+			/* in order of time: insertion into the sorted list */
+			{
+				long long m = (long long)(strtod(optarg, NULL) * 1e6);
+				size_t j = n_marks++;
+
+				while (j > 0 && marks[j - 1] > m) {
+					marks[j] = marks[j - 1];
+					j--;
+				}
+				marks[j] = m;
+			}
 			break;
 		default:
 			goto usage;
@@ -218,19 +267,37 @@ int main(int argc, char **argv)
 	}
 	/* Send only: receive nothing, so the socket queue never fills. */
 	setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, NULL, 0);
+	if (cpu >= 0) {
+		cpu_set_t set;
+
+		CPU_ZERO(&set);
+		CPU_SET(cpu, &set);
+		if (sched_setaffinity(0, sizeof(set), &set) < 0) {
+			fprintf(stderr, "canpace: cannot run on CPU %d: %s\n", cpu, strerror(errno));
+			return 1;
+		}
+	}
 	if (prio > 0)
 		realtime(prio);
 	if (t0 < 0)
 		t0 = mono_us() + 10000;
 
 	for (i = 0; i < n; i++) {
-		long long due = t0 + (v[i].t_us - v[0].t_us);
+		long long rel = v[i].t_us - v[0].t_us;
+		long long due = t0 + shift + rel;
 		struct timespec ts = { .tv_sec = due / 1000000, .tv_nsec = (due % 1000000) * 1000 };
 		int rc;
 
 		while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
 			;
+		for (; next_mark < n_marks && marks[next_mark] <= rel; next_mark++) {
+			printf("at %.6f\n", (double)marks[next_mark] / 1e6);
+			fflush(stdout);
+		}
 		v[i].late_us = mono_us() - due;
+		if (keep_us >= 0 && v[i].late_us > keep_us)
+			shift += v[i].late_us;
+		v[i].shift_us = shift;
 		rc = send_frame(fd, &v[i].f);
 		if (rc < 0) {
 			perror("canpace: write");
@@ -244,6 +311,10 @@ int main(int argc, char **argv)
 		if (v[i].late_us > worst)
 			worst = v[i].late_us;
 	}
+	for (; next_mark < n_marks; next_mark++) {
+		printf("at %.6f\n", (double)marks[next_mark] / 1e6);
+		fflush(stdout);
+	}
 	if (late_path) {
 		FILE *lf = fopen(late_path, "w");
 
@@ -252,18 +323,20 @@ int main(int argc, char **argv)
 			return 1;
 		}
 		for (i = 0; i < n; i++)
-			fprintf(lf, "%lld %d\n", v[i].late_us, v[i].refused);
+			fprintf(lf, "%lld %d %lld\n", v[i].late_us, v[i].refused, v[i].shift_us);
 		if (fclose(lf)) {
 			perror(late_path);
 			return 1;
 		}
 	}
-	fprintf(stderr, "canpace: %lu frames sent, %lu refused, worst send lateness %.3f ms\n", sent,
-		refused, (double)worst / 1000.0);
+	fprintf(stderr, "canpace: %lu frames sent, %lu refused, worst send lateness %.3f ms, "
+		"schedule shifted by %.3f ms\n", sent, refused, (double)worst / 1000.0,
+		(double)shift / 1000.0);
 	free(v);
 	return 0;
 
 usage:
-	fprintf(stderr, "usage: canpace [-s START_US] [-l LATENESS_FILE] [-p PRIO] IFACE LOG\n");
+	fprintf(stderr, "usage: canpace [-s START_US] [-l LATENESS_FILE] [-p PRIO] [-c CPU] "
+		"[-k KEEP_US] [-a SECONDS]... IFACE LOG\n");
 	return 2;
 }

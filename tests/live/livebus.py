@@ -16,6 +16,7 @@ slow guest shifts the truth we compare with, not the verdict).
 import os
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -29,9 +30,19 @@ REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, os.path.join(REPO, "tools"))
 
 from bucketsim import compare, trace  # noqa: E402
+from bucketsim.geometry import Geometry, Machine, load_machine  # noqa: E402
 
 IFACE = os.environ.get("BUCKETD_LIVE_IFACE", "vcan0")
 BUCKETD = os.path.join(REPO, os.environ.get("BUCKETD_BUILD", "build"), "bucketd")
+CANPACE = os.path.join(REPO, os.environ.get("BUCKETD_BUILD", "build"), "tools", "canpace")
+# The player shifts the rest of the trace when it was held up longer than
+# this (us): above the guest's ordinary wake-up jitter (< 1 ms), below a
+# sensor period (5 ms).
+KEEP_US = 2000
+# The recorder's end mark (Recorder.stop): a standard identifier and a
+# payload that no trace of the suite sends.
+SENTINEL_ID = 0x7FF
+SENTINEL_DATA = b"END-LIVE"
 CONFIG = os.path.join(REPO, "etc", "reference-machine.ini")
 UNPRIV = ["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups"]
 
@@ -57,8 +68,14 @@ class Recorder(threading.Thread):
 
 	def __init__(self, path):
 		super().__init__(daemon=True)
-		self.path = path
-		open(path, "w").close()
+		# candump writes to a file of the machine it runs on (/tmp: the
+		# guest's own memory), not through the guest's 9p share, whose
+		# round trips to the host cost the emulator while it plays; stop()
+		# copies it to `path`.
+		import tempfile
+		self.final_path = path
+		fd, self.path = tempfile.mkstemp(prefix="bucketd-live-", suffix=".log")
+		os.close(fd)
 		self.running = True
 		self.proc = None
 		self.restarts = 0
@@ -66,6 +83,7 @@ class Recorder(threading.Thread):
 		self._offset = 0
 		self._lock = threading.Lock()
 		self.ready = threading.Event()
+		self.incomplete = None
 
 	def run(self):
 		with open(self.path, "ab") as out:
@@ -82,22 +100,37 @@ class Recorder(threading.Thread):
 					time.sleep(0.05)
 
 	def stop(self):
-		# On a starved guest candump lags behind the bus, holding seconds
-		# of frames in its socket buffer; stopping it at once would cut
-		# the recording short. Let it drain: wait until the log stops
-		# growing (bounded, so a wedged recorder cannot hang the suite).
-		last = -1
-		deadline = time.monotonic() + 60
-		while time.monotonic() < deadline:
-			size = os.path.getsize(self.path)
-			if size == last:
-				break
-			last = size
-			time.sleep(1.0)
+		"""Stop once candump has recorded everything sent so far: on a
+		starved guest it lags seconds behind the bus, holding the rest in
+		its socket buffer, and a log that stopped growing for a while is
+		no proof it has caught up. So send a sentinel frame (SENTINEL_ID,
+		which nothing else on the bus uses) and wait until it is in the
+		log (a socket delivers in order); bounded, so a wedged recorder
+		cannot hang the suite. The sentinel is left out of msgs."""
+		deadline = time.monotonic() + 180
+		try:
+			with socket.socket(socket.PF_CAN, socket.SOCK_RAW, socket.CAN_RAW) as sk:
+				sk.bind((IFACE,))
+				sk.send(struct.pack("=IB3x8s", SENTINEL_ID, len(SENTINEL_DATA), SENTINEL_DATA))
+			mark = f"{SENTINEL_ID:03X}#{SENTINEL_DATA.hex().upper()}".encode()
+			while time.monotonic() < deadline:
+				with open(self.path, "rb") as f:
+					f.seek(max(0, os.path.getsize(self.path) - 4096))
+					if mark in f.read():
+						break
+				time.sleep(0.2)
+			else:
+				self.incomplete = "candump had not recorded the end mark after 180 s"
+		except OSError as e:
+			self.incomplete = f"cannot send the end mark: {e}"
 		self.running = False
 		if self.proc and self.proc.poll() is None:
 			self.proc.send_signal(signal.SIGTERM)
 		self.join(10)
+		import shutil
+		shutil.copyfile(self.path, self.final_path)
+		os.unlink(self.path)
+		self.path = self.final_path  # a copy: the parse offset holds
 
 	@property
 	def msgs(self):
@@ -120,9 +153,57 @@ class Recorder(threading.Thread):
 				i = int(ident, 16)
 				if len(ident) == 8 and i & 0x20000000:
 					continue  # error frame
+				if len(ident) == 3 and i == SENTINEL_ID and data == SENTINEL_DATA:
+					continue  # the recorder's own end mark
 				self._msgs.append(can.Message(timestamp=float(m.group(1)), arbitration_id=i & 0x1FFFFFFF,
 							      is_extended_id=len(ident) == 8, dlc=len(data), data=data))
 			return self._msgs
+
+
+# Output frames further apart in arrival than this start a new segment of
+# the counter unwrap (ticks_from_counters): bucketd sends every tick, so a
+# longer silence is a stall (outputs delayed, sent in a burst after it) or
+# a loss (link down, ticks too late to send).
+SEGMENT_GAP_S = 0.040
+
+
+_DBC = []
+
+
+def dbc():
+	"""The project's DBC, loaded once (cantools is slow in the guest)."""
+	if not _DBC:
+		_DBC.append(compare.load_dbc())
+	return _DBC[0]
+
+
+def ticks_from_counters(arr, ctr, rate_hz, gap_s=SEGMENT_GAP_S):
+	"""Tick index of each output frame from its rolling counter (tick
+	index mod 16) and its arrival time (s), frames in arrival order.
+
+	Within a segment (no arrival gap above gap_s) bucketd sent every
+	tick's frames, so the counter is unwrapped frame by frame: a step of
+	(ctr - previous) mod 16 ticks, 0 between frames of one tick. A segment
+	is anchored by causality: no frame arrives before its tick, so the
+	segment's first tick is at most min(arrival tick - unwrapped offset);
+	the largest such index with the first frame's counter is it, provided
+	the segment's quickest frame took less than 16 ticks (80 ms at
+	200 Hz). A burst after a stall is thus put on its own ticks however
+	late it came, and a real gap (link down for 2 s, outputs lost) starts
+	afresh from arrival times instead of miscounting the lost ticks."""
+	arr = np.asarray(arr, float)
+	ctr = np.asarray(ctr, np.int64)
+	k = np.zeros(len(arr), np.int64)
+	if len(arr) == 0:
+		return k
+	k_arr = np.floor(arr * rate_hz + 1e-6).astype(np.int64)
+	cut = np.flatnonzero(np.diff(arr) > gap_s) + 1
+	for seg in np.split(np.arange(len(arr)), cut):
+		u = np.concatenate([[0], np.cumsum((np.diff(ctr[seg])) % 16)])
+		bound = int(np.min(k_arr[seg] - u))
+		first = bound - ((bound - int(ctr[seg[0]])) % 16)
+		k[seg] = first + u
+	return k
 
 
 def is_output(db_outputs, m):
@@ -142,6 +223,8 @@ class LiveRun:
 		self.sent = []        # (index into trace, wall time) of frames sent
 		self.send_errors = 0
 		self.lateness = []
+		self.behind_s = 0.0
+		self.err = None
 		self.exit_code = None
 		self.stop_seconds = None
 
@@ -160,7 +243,7 @@ class LiveRun:
 		# Ready when it speaks: before it has seen the sensors it sends a
 		# TrackerStatus every tick. Waiting is a hang guard, not a timing
 		# requirement.
-		outs = compare.Outputs()
+		outs = compare.Outputs(dbc())
 		deadline = time.monotonic() + 30
 		while time.monotonic() < deadline:
 			if self.proc.poll() is not None:
@@ -178,40 +261,52 @@ class LiveRun:
 			return ""
 
 	def play(self, actions=(), tail=0.5):
-		"""Send the trace in real time, paced by its timestamps. actions:
-		(seconds from the trace's start, callable) run when the player
-		reaches that time. Frames refused by the socket (link down) are
-		counted and dropped, as a real bus would lose them."""
+		"""Send the trace with tools/canpace.c, paced by its timestamps
+		(C, absolute-time sleeps: in the emulated guest a python-can
+		sender stalled for up to 150 ms and then burst). The player keeps
+		the trace's spacing (canpace -k): held up by more than KEEP_US it
+		shifts the rest of the trace rather than bursting, so the bus sees
+		a late sensor, never samples bunched together. actions: (seconds
+		of trace time, callable), run when the player reaches that point
+		of the trace (canpace -a cues). Frames refused by the socket (link
+		down) are counted and dropped by the player, as a real bus would
+		lose them."""
 		msgs = list(compare.read_log(self.trace_path))
 		self.trace_msgs = msgs
-		bus = can.Bus(interface="socketcan", channel=IFACE)
 		acts = sorted(actions, key=lambda a: a[0])
-		t_first = msgs[0].timestamp
-		wall0 = time.perf_counter() + 0.1
-		ai = 0
-		try:
-			for i, m in enumerate(msgs):
-				rel = m.timestamp - t_first
-				while ai < len(acts) and acts[ai][0] <= rel:
-					acts[ai][1]()
-					ai += 1
-				if self.exit_code is not None:
-					break  # an action stopped bucketd: nothing more to play to
-				target = wall0 + rel
-				now = time.perf_counter()
-				if target - now > 0.0005:
-					time.sleep(target - now)
-					now = time.perf_counter()
-				self.lateness.append(now - target)
-				try:
-					bus.send(m, timeout=0.01)
-					self.sent.append(i)
-				except can.CanError:
-					self.send_errors += 1
-			for _, fn in acts[ai:]:
-				fn()
-		finally:
-			bus.shutdown()
+		late_path = trace.sidecar(self.trace_path, ".pace.txt")
+		if os.path.exists(late_path):
+			os.unlink(late_path)
+		# Half a second to start the player and let it read the log.
+		# One CPU: frames delivered in the order they were stamped, as from
+		# one real interface (canpace.c, -c).
+		cmd = [CANPACE, "-s", str(int((time.monotonic() + 0.5) * 1e6)), "-l", late_path, "-k", str(KEEP_US),
+		       "-c", str(min(os.sched_getaffinity(0)))]
+		if os.geteuid() == 0:
+			cmd += ["-p", "10"]
+		for at, _ in acts:
+			cmd += ["-a", f"{at:.6f}"]
+		self.player = subprocess.Popen(cmd + [IFACE, self.trace_path], stdout=subprocess.PIPE,
+					       stderr=subprocess.PIPE, text=True)
+		for at, fn in acts:
+			line = self.player.stdout.readline()
+			if not line.startswith("at "):
+				break  # the player ended early; its status says why
+			fn()
+			if self.exit_code is not None:
+				break  # an action stopped bucketd: nothing more to play to
+		if self.exit_code is not None and self.player.poll() is None:
+			self.player.terminate()
+		_, err = self.player.communicate(timeout=(msgs[-1].timestamp - msgs[0].timestamp) + 300)
+		self.player_log = err.strip()
+		if self.player.returncode not in (0, -signal.SIGTERM):
+			raise RuntimeError(f"canpace exited with {self.player.returncode}: {self.player_log}")
+		if os.path.exists(late_path):
+			pace = np.loadtxt(late_path, dtype=np.int64, ndmin=2)
+			self.lateness = list(pace[:, 0] * 1e-6)
+			self.sent = list(np.nonzero(pace[:, 1] == 0)[0])
+			self.send_errors = int(np.sum(pace[:, 1] != 0))
+			self.behind_s = float(pace[-1, 2] * 1e-6) if len(pace) else 0.0
 		time.sleep(tail)
 		return self
 
@@ -226,15 +321,22 @@ class LiveRun:
 			self.exit_code = self.proc.wait()
 			self.exit_code = f"hung (killed after {timeout} s)"
 		self.stop_seconds = time.monotonic() - t0
+		# Stopped mid-trace (the SIGTERM test): the player goes too, so
+		# that the recorder's drain below sees the bus fall quiet.
+		player = getattr(self, "player", None)
+		if player is not None and player.poll() is None:
+			player.terminate()
 		time.sleep(0.1)
 		self.rec.stop()
 		self.err.close()
+		if self.rec.incomplete:
+			raise RuntimeError(f"the recording is incomplete: {self.rec.incomplete}")
 		return self
 
 	# ----------------------------------------------------------- results
 	def split(self):
 		"""(inputs, outputs) as recorded, each a list of can.Message."""
-		outs = compare.Outputs()
+		outs = compare.Outputs(dbc())
 		ins, out = [], []
 		for m in self.rec.msgs:
 			(out if is_output(outs, m) else ins).append(m)
@@ -254,13 +356,13 @@ class LiveRun:
 		trace.write_frames(path, (t, ids, ext, dlc, data), "log", IFACE)
 		return path
 
-	def time_map(self):
-		"""Kernel time -> trace time, from the delivered inputs: the
+	def matched_inputs(self):
+		"""(recorded message, trace message) for each delivered input: the
 		recorded inputs are the trace's frames in order (some lost while
 		the link was down), matched by identifier and data."""
 		ins, _ = self.split()
 		tm = self.trace_msgs
-		kt, tt = [], []
+		pairs = []
 		j = 0
 		for m in ins:
 			key = (m.arbitration_id, bytes(m.data))
@@ -270,68 +372,156 @@ class LiveRun:
 			while k < len(tm) and k < j + 5000 and (tm[k].arbitration_id, bytes(tm[k].data)) != key:
 				k += 1
 			if k < len(tm) and k < j + 5000:
-				kt.append(m.timestamp)
-				tt.append(tm[k].timestamp)
+				pairs.append((m, tm[k]))
 				j = k + 1
-		return np.array(kt), np.array(tt)
+		return pairs
+
+	def time_map(self):
+		"""Kernel time -> trace time, from the delivered inputs."""
+		pairs = self.matched_inputs()
+		return (np.array([m.timestamp for m, _ in pairs]), np.array([t.timestamp for _, t in pairs]))
 
 	def outputs_at_sample_time(self, rate_hz=200.0):
 		"""bucketd's outputs as compare.Outputs, each frame re-stamped
-		with the trace time of its tick."""
+		with the trace time of its tick, and each BucketTip and
+		BucketAngles row given the truth at the samples its tick used
+		(ref_x, ref_y, ref_boom_angle, ...; see reference_at())."""
 		_, out = self.split()
-		kt, tt = self.time_map()
+		pairs = self.matched_inputs()
+		kt = np.array([m.timestamp for m, _ in pairs])
+		tt = np.array([t.timestamp for _, t in pairs])
 		off = kt - tt
-		o = compare.Outputs()
-		ctr = []
+		o = compare.Outputs(dbc())
+		# Decode each output once (cantools is slow in the emulated guest);
+		# the rows go into o as Outputs.add() would put them.
+		rows = []
 		for m in out:
-			sig = o.by_pgn[(m.arbitration_id >> 8) & 0x1FFFF].decode(bytes(m.data), decode_choices=False)
-			ctr.append(int(sig["Counter"]))
+			msg = o.by_pgn[(m.arbitration_id >> 8) & 0x1FFFF]
+			data = bytes(m.data)
+			rows.append((msg, data, msg.decode(data, decode_choices=False, scaling=True)
+				     if len(data) == msg.length else None))
+		ctr = np.array([int(r["Counter"]) if r is not None else -1 for _, _, r in rows], np.int64)
 		arr = np.array([m.timestamp for m in out])
-		ctr = np.array(ctr)
-		# Latency modulo the counter's 16 ticks, then its median: each
-		# frame's tick is the one with its counter nearest arrival minus
-		# that median, so a late frame is still put on its own tick as
-		# long as it is within +-8 ticks of the usual latency.
-		k_arr = np.floor(arr * rate_hz + 1e-6).astype(np.int64)
-		lat = (k_arr - ctr) % 16
-		med = int(np.median(lat)) if len(lat) else 0
-		k_est = k_arr - med
-		k = k_est + ((ctr - k_est + 8) % 16) - 8
+		k = ticks_from_counters(arr, ctr, rate_hz)
 		ticks = np.floor(k * 1e6 / rate_hz) / 1e6
-		self.latency_ticks = (k_arr - k)
+		self.latency_ticks = np.floor(arr * rate_hz + 1e-6).astype(np.int64) - k
 		self.out_ticks = ticks
 		self.out_ids = np.array([m.arbitration_id for m in out], np.int64)
-		# Age at each tick of the oldest of the three cylinders' newest
-		# delivered samples: above stale_after_s bucketd must flag the
-		# output, and the tests judge such ticks by that, not by accuracy.
-		ins, _ = self.split()
-		sensor_ids = {compare.load_dbc().get_message_by_name(n).frame_id for n in trace.MESSAGES.values()}
-		st = [np.array([m.timestamp for m in ins if m.arbitration_id == sid and m.is_extended_id])
-		      for sid in sorted(sensor_ids)]
+		# Per cylinder, the newest delivered sample at each tick: its age
+		# (above stale_after_s bucketd must flag the output, and the tests
+		# judge such ticks by that, not by accuracy) and its trace time
+		# (the truth the tick can know of: a tick holds samples taken up
+		# to a period earlier, more when delivery is late).
+		db = dbc()
 		age = np.zeros(len(ticks))
-		for s in st:
-			j = np.searchsorted(s, ticks + 1e-7, side="right") - 1
-			a = np.where(j >= 0, ticks - s[np.maximum(j, 0)], np.inf)
-			age = np.maximum(age, a)
-		for m, tick, ag in zip(out, ticks, age):
-			i = np.searchsorted(kt, tick, side="right") - 1
-			if i < 0:
+		when = {}
+		ids = np.array([m.arbitration_id if m.is_extended_id else -1 for m, _ in pairs], np.int64)
+		for c, name in trace.MESSAGES.items():
+			sel = ids == db.get_message_by_name(name).frame_id
+			skt, stt = kt[sel], tt[sel]
+			if len(skt) == 0:
+				age[:] = np.inf
+				when[c] = np.full(len(ticks), np.nan)
+				continue
+			j = np.searchsorted(skt, ticks + 1e-7, side="right") - 1
+			ok = j >= 0
+			age = np.maximum(age, np.where(ok, ticks - skt[np.maximum(j, 0)], np.inf))
+			when[c] = np.where(ok, stt[np.maximum(j, 0)], np.nan)
+		# The truth at the samples, once per tick that sent a BucketTip or
+		# BucketAngles frame (the assembly solve is the slow part).
+		need = np.array([r is not None and msg.name in ("BucketTip", "BucketAngles") for msg, _, r in rows], bool)
+		uk, inv = np.unique(k[need], return_inverse=True)
+		first = np.flatnonzero(need)[np.unique(inv, return_index=True)[1]]
+		ref_u = self.reference_at({c: w[first] for c, w in when.items()})
+		ref = {f: np.full(len(k), np.nan) for f in ref_u}
+		for f, v in ref_u.items():
+			ref[f][need] = v[inv]
+		# Trace time of each tick: kernel time less the offset of the
+		# newest input delivered by then.
+		i_in = np.searchsorted(kt, ticks, side="right") - 1
+		for n, (m, (msg, data, row)) in enumerate(zip(out, rows)):
+			if i_in[n] < 0:
 				continue  # before the first input: nothing to compare
-			o.add(tick - off[i], m.arbitration_id, m.data, True, float(ag))
+			t = ticks[n] - off[i_in[n]]
+			o.raw.append((t, m.arbitration_id, data))
+			if row is None:
+				continue
+			row["age"] = float(age[n])
+			if msg.name in ("BucketTip", "BucketAngles"):
+				row.update({f: float(v[n]) for f, v in ref.items()})
+			o.rows[msg.name].append(row)
+			o.times[msg.name].append(t)
 		return o
+
+	def reference_at(self, when):
+		"""The truth at the samples a tick used: each cylinder's true
+		(noise-free) length at the trace time of its newest delivered
+		sample, assembled exactly on the truth machine (the trace's
+		pins_truth; the generator's own geometry, not bucketd's). The
+		three samples are up to a period apart (the sensors' phases), so
+		this is what an exact tracker would report at that tick; comparing
+		with the truth at the tick time instead would charge bucketd for
+		the age of its inputs. Returns arrays ref_x, ref_y and
+		ref_{boom,stick,bucket}_angle (NaN before a cylinder's first
+		sample)."""
+		m = load_machine(CONFIG)
+		pins = self.meta.get("pins_truth", {p: list(v) for p, v in m.pins.items()})
+		g = Geometry(Machine(m.name + "+truth", pins, m.retracted, m.stroke, m.rate_hz,
+				     m.boom_foot_height, m.boom_foot_ahead_of_swing))
+		tr = self.truth
+		cyl = ("boom", "stick", "bucket")
+		L = np.stack([np.interp(np.nan_to_num(when[c], nan=tr["time"][0]), tr["time"], tr[f"{c}_stroke"])
+			      for c in cyl], -1) + m.retracted
+		boom, stick, bucket = g.solve(L)
+		p, _ = g.pose(boom, stick, bucket)
+		known = np.all([np.isfinite(when[c]) for c in cyl], axis=0)
+		nan = np.where(known, 0.0, np.nan)
+		return {"ref_x": p["t"][:, 0] + nan, "ref_y": p["t"][:, 1] + nan,
+			"ref_boom_angle": boom + nan, "ref_stick_angle": stick + nan, "ref_bucket_angle": bucket + nan}
+
+	def daemon_stats(self):
+		"""bucketd's own counts from its stop log: frames in, late frames
+		(stamped before a tick that had already run), input frames lost in
+		the kernel, late wake-ups."""
+		import re
+		if self.err is None:
+			return {}  # no daemon of ours ran (an emulated run)
+		try:
+			text = open(self.stderr_path).read()
+		except OSError:
+			return {}
+		out = {}
+		for key, pat in (("frames_in", r"; in (\d+), out"), ("late_frames", r"(\d+) late frames"),
+				 ("kernel_drops", r"(\d+) input frames lost in the kernel"),
+				 ("late_wakeups", r"(\d+) late wake-ups \(at most"),
+				 ("most_ticks_at_once", r"at most (\d+) ticks at once")):
+			m = re.findall(pat, text)
+			if m:
+				out[key] = int(m[-1])
+		return out
 
 	def report(self, name):
 		"""A line on the terminal and a JSON file on how the run went."""
 		import json
-		lat = np.array(self.lateness) if self.lateness else np.zeros(1)
+		lat = np.array(self.lateness) if len(self.lateness) else np.zeros(1)
+		ins, outs = self.split()
+		olat = getattr(self, "latency_ticks", np.zeros(1))
+		olat = olat if len(olat) else np.zeros(1)
 		info = {"name": name, "frames_sent": len(self.sent), "send_errors": self.send_errors,
 			"player_late_ms": {"p50": float(np.percentile(lat, 50) * 1e3),
 					   "p99": float(np.percentile(lat, 99) * 1e3), "max": float(lat.max() * 1e3)},
-			"recorded": len(self.rec.msgs), "exit_code": self.exit_code,
+			"player_behind_s": self.behind_s,
+			"recorded": len(self.rec.msgs), "recorded_inputs": len(ins), "recorded_outputs": len(outs),
+			"output_latency_ticks": {"p50": float(np.percentile(olat, 50)),
+						 "p99": float(np.percentile(olat, 99)), "max": int(np.max(olat))},
+			"bucketd": self.daemon_stats(), "player": getattr(self, "player_log", ""),
+			"exit_code": self.exit_code,
 			"stop_seconds": self.stop_seconds, "timings_s": getattr(self, "timings", {})}
 		with open(trace.sidecar(self.trace_path, ".live.json"), "w") as f:
 			json.dump(info, f, indent=1)
 		print(f"\nlive {name}: sent {info['frames_sent']} (refused {self.send_errors}), player late "
-		      f"p50 {info['player_late_ms']['p50']:.1f} ms p99 {info['player_late_ms']['p99']:.1f} ms "
-		      f"max {info['player_late_ms']['max']:.0f} ms, exit {self.exit_code}, "
+		      f"p50 {info['player_late_ms']['p50']:.2f} ms p99 {info['player_late_ms']['p99']:.2f} ms "
+		      f"max {info['player_late_ms']['max']:.1f} ms, behind by {self.behind_s:.2f} s at the end; recorded {len(ins)} inputs, {len(outs)} outputs "
+		      f"(latency p50 {info['output_latency_ticks']['p50']:.0f} p99 {info['output_latency_ticks']['p99']:.0f} "
+		      f"max {info['output_latency_ticks']['max']} ticks); bucketd {info['bucketd']}; exit {self.exit_code}, "
 		      f"timings {info['timings_s']}", file=sys.__stderr__, flush=True)

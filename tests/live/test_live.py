@@ -24,16 +24,27 @@ sys.path.insert(0, os.path.join(livebus.REPO, "tools"))
 from bucketsim import compare, trace  # noqa: E402
 from bucketsim.geometry import Geometry, load_machine  # noqa: E402
 
-# Tip error limits (m). Normal: 0.2 mm noise plus up to one sample period
-# of motion (a tick uses samples up to 5 ms old; the tip moves up to
-# ~2 m/s). Toggle: the information limit of ALGORITHM.md section 5 (an
-# exact solve per sample reaches ~8 cm at the toggle). Pin error: the
-# exact solve on the configured (wrong) pins is the floor; allow the
-# normal margin on top.
-NORMAL_RMS, NORMAL_MAX = 0.010, 0.030
+# Tip error limits (m), against the truth at the samples each tick used
+# (livebus.LiveRun.reference_at), so the age of the held samples (up to a
+# period, more when delivery is late) is not part of the error. Normal:
+# what is left is the sensors' 0.2 mm noise and quantisation through the
+# linkage and the tracker's per-tick convergence (replays of the live
+# traces: 1.5 mm RMS, 5.5-6.6 mm max); the limits are about 3x and 2x
+# that. Toggle: the information limit of ALGORITHM.md section 5 (an exact
+# solve per sample reaches ~8 cm at the toggle). Pin error: the exact
+# solve on the configured (wrong) pins is the floor; allow the normal
+# margin on top.
+NORMAL_RMS, NORMAL_MAX = 0.005, 0.015
 TOGGLE_RMS, TOGGLE_MAX = 0.015, 0.080
-PIN_MARGIN_RMS, PIN_MARGIN_MAX = 0.010, 0.030
-ANGLE_MAX = {"boom_angle": 0.005, "stick_angle": 0.005, "bucket_angle": 0.015}  # rad
+PIN_MARGIN_RMS, PIN_MARGIN_MAX = NORMAL_RMS, NORMAL_MAX
+ANGLE_MAX = {"boom_angle": 0.002, "stick_angle": 0.002, "bucket_angle": 0.005}  # rad
+# Fewest fresh ticks a run must have, as a fraction of the ticks judged.
+# A tick whose inputs were not fresh (the emulated guest was not run for
+# longer than stale_after_s) is judged by its flags instead of by accuracy,
+# so every tick is judged either way; this only refuses a run in which the
+# accuracy verdict would rest on too little. On this 2-core VM with other
+# engineers' jobs running, 58-100 % of the ticks were fresh.
+MIN_FRESH = 0.5
 SETTLE = 0.1  # s after the first frame, or after a fault ends, before judging
 
 
@@ -110,10 +121,38 @@ def after_stall(r, age):
 	return (r - last) < SETTLE
 
 
+def sample_tip_errors(run):
+	"""Tip error (m) of each valid BucketTip frame against the truth at
+	the samples its tick used (livebus.LiveRun.reference_at), with the
+	frame's flags, age and the true sigma at its tick."""
+	tip = run.o.table("BucketTip")
+	t = tip["t"]
+	if len(t) == 0:
+		return {k: t for k in ("t", "err", "valid", "distorted", "age", "sigma_true")}
+	tr = run.truth
+	sel = (t >= tr["time"][0]) & (t <= tr["time"][-1]) & (tip["Valid"] == 1) & np.isfinite(tip["ref_x"])
+	return {"t": t[sel], "err": np.hypot(tip["TipX"][sel] - tip["ref_x"][sel], tip["TipY"][sel] - tip["ref_y"][sel]),
+		"valid": tip["Valid"][sel], "distorted": tip["Distorted"][sel], "age": tip["age"][sel],
+		"sigma_true": np.interp(t[sel], tr["time"], tr["sigma"])}
+
+
+def sample_angle_errors(run):
+	"""Absolute angle errors (rad) of valid BucketAngles frames against
+	the truth at the samples their tick used."""
+	a = run.o.table("BucketAngles")
+	if len(a["t"]) == 0:
+		return {}
+	sel = (a["Valid"] == 1) & np.isfinite(a["ref_boom_angle"])
+	out = {"t": a["t"][sel], "age": a["age"][sel]}
+	for sig, col in (("BoomAngle", "boom_angle"), ("StickAngle", "stick_angle"), ("BucketAngle", "bucket_angle")):
+		out[col] = np.abs(compare._wrap(a[sig][sel] - a["ref_" + col][sel]))
+	return out
+
+
 def tip_errors(run, exclude=()):
 	"""Tip errors of valid frames on fresh ticks, after SETTLE and outside
 	the windows (start, end) in seconds from the trace start."""
-	e = compare.tip_errors(run.o, run.truth)
+	e = sample_tip_errors(run)
 	r = rel(run, e["t"])
 	keep = (r >= SETTLE) & fresh(e["age"]) & ~after_stall(r, e["age"])
 	for a, b in exclude:
@@ -129,7 +168,7 @@ def judged(run, table, exclude=()):
 	for a, b in exclude:
 		base &= ~((r >= a) & (r < b))
 	ok = base & fresh(table["age"]) & ~after_stall(r, table["age"])
-	assert ok.sum() >= 0.8 * base.sum(), \
+	assert ok.sum() >= MIN_FRESH * base.sum(), \
 		f"the player could not keep real time: only {ok.sum()} of {base.sum()} ticks had fresh inputs"
 	return ok
 
@@ -190,11 +229,9 @@ def test_normal_accuracy(run_normal):
 	assert np.all(tip["Valid"][ok] == 1), "invalid tip frames on a healthy bus"
 	assert np.all(tip["Distorted"][ok] == 0)
 	assert_accuracy(e, NORMAL_RMS, NORMAL_MAX, "normal cycles")
-	a = compare.angle_errors(run.o, run.truth)
+	a = sample_angle_errors(run)
 	ra = rel(run, a["t"])
-	keep = ra >= SETTLE
-	if "age" in a:
-		keep &= fresh(a["age"]) & ~after_stall(ra, a["age"])
+	keep = (ra >= SETTLE) & fresh(a["age"]) & ~after_stall(ra, a["age"])
 	for k, lim in ANGLE_MAX.items():
 		assert a[k][keep].max() <= lim, f"{k} error {a[k][keep].max():.4f} rad"
 	st = run.o.table("TrackerStatus")
@@ -374,33 +411,63 @@ def test_sigterm_during_run():
 
 
 # ----------------------------------------------------------- live = replay
-@pytest.mark.realtime
-def test_live_equals_replay(run_normal, tmp_path):
-	run = run_normal
+# A frame the kernel stamps before a tick but hands to bucketd's socket
+# after that tick has run ("late frames" in bucketd's stop log) is used by
+# the live tick after, where a replay of the stamps feeds it before: the
+# outputs of the ticks around it may differ. bucketd runs a tick by the
+# clock one period after its time when no later frame has shown that the
+# earlier ones are in; a delivery delay beyond that needs the sender's
+# vCPU descheduled between stamping and queueing, which the emulated
+# guest on a loaded host does and a real bus does not. So: exactly equal
+# when bucketd counted no late frame; otherwise at most one stretch of
+# differing ticks per late frame, each back to equal within
+# LATE_RESYNC_TICKS (the tracker converges to the same output again).
+LATE_RESYNC_TICKS = 40
+
+
+def live_replay_diff(run, tmp_path):
+	"""Live and replay outputs compared tick by tick: (number of ticks
+	compared, sorted indices of ticks whose frames differ, frames the
+	replay has that live did not send)."""
 	inputs = run.write_inputs(str(tmp_path / "live-input.log"))
 	r = subprocess.run([livebus.BUCKETD, "--replay", inputs, "-c", livebus.CONFIG],
 			   capture_output=True, text=True)
 	assert r.returncode == 0, r.stderr
-	rep = []
+	rep = {}
 	for line in r.stdout.splitlines():
-		m = re.match(r"^\((\d+\.\d+)\) \S+ ([0-9A-F]+)#([0-9A-F]*)$", line)
+		m = re.match(r"^\((\d+)\.(\d+)\) \S+ ([0-9A-F]+)#([0-9A-F]*)$", line)
 		assert m, f"replay wrote {line!r}"
-		rep.append((int(m.group(2), 16), bytes.fromhex(m.group(3))))
+		# The replay stamps each output with its tick time: the same
+		# (kernel) clock as the live ticks recovered from the counters.
+		k = (int(m.group(1)) * 1000000 + int(m.group(2))) // 5000
+		rep.setdefault(k, []).append((int(m.group(3), 16), bytes.fromhex(m.group(4))))
 	_, out = run.split()
-	liv = [(m.arbitration_id, bytes(m.data)) for m in out]
+	assert len(out) == len(run.out_ticks)
+	liv = {}
+	for m, t in zip(out, run.out_ticks):
+		liv.setdefault(int(round(t * 200)), []).append((m.arbitration_id, bytes(m.data)))
 	assert len(rep) > 1000
-	# Align on the replay's first frame: live started earlier, and agrees
-	# once both have seen the same first input.
-	starts = [j for j in range(len(liv)) if liv[j] == rep[0]]
-	assert starts, "the replay's first output never appears live"
-	best = None
-	for j in starts[:50]:
-		n = 0
-		while n < len(rep) and j + n < len(liv) and liv[j + n] == rep[n]:
-			n += 1
-		if best is None or n > best[1]:
-			best = (j, n)
-	j, n = best
-	assert n == len(rep), (f"live and replay differ at output {n} of {len(rep)}: "
-			       f"live {liv[j + n][0]:X}#{liv[j + n][1].hex()} replay {rep[n][0]:X}#{rep[n][1].hex()}"
-			       if j + n < len(liv) else f"live output ended after {n} of {len(rep)}")
+	ks = sorted(rep)
+	missing = [k for k in ks if k not in liv]
+	differ = [k for k in ks if k in liv and liv[k] != rep[k]]
+	return len(ks), differ, missing
+
+
+@pytest.mark.realtime
+def test_live_equals_replay(run_normal, tmp_path):
+	run = run_normal
+	n, differ, missing = live_replay_diff(run, tmp_path)
+	stats = run.daemon_stats()
+	assert not missing, f"{len(missing)} of {n} replay ticks have no live output (first at tick {missing[0]}); bucketd: {stats}"
+	late = stats.get("late_frames", 0)
+	if late == 0:
+		assert not differ, f"live and replay differ at {len(differ)} of {n} ticks, first {differ[0]}, with no late frame"
+		return
+	d = np.asarray(differ)
+	onsets = d[np.concatenate([[True], np.diff(d) > 1])] if len(d) else d
+	ends = d[np.concatenate([np.diff(d) > 1, [True]])] if len(d) else d
+	print(f"live = replay: {n} ticks, {len(d)} differ in {len(onsets)} stretches (longest "
+	      f"{int((ends - onsets).max()) + 1 if len(d) else 0} ticks), {late} late frames", file=sys.__stderr__)
+	assert len(onsets) <= late, f"{len(onsets)} stretches of differing ticks but only {late} late frames"
+	assert np.all(ends - onsets < LATE_RESYNC_TICKS), \
+		f"live and replay did not agree again within {LATE_RESYNC_TICKS} ticks after a late frame"
