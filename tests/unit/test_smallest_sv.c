@@ -521,6 +521,70 @@ static void test_warm_singular_and_nan(void **state)
 }
 
 /*
+ * Whatever the start, an answer the warm route gives is sigma_min to the
+ * certified width: 4,000 random J (spread singular values, a sigma_7 within
+ * 1e-12..1 relative of sigma_8, sigma_8 just under sigma_7, and plain),
+ * started near v_8, near v_7, near a random v_i or anywhere. Every
+ * accepted sigma is within BKD_SV_CERT_TOL |J|_F of dgesvd's, and every
+ * answer (warm or not) within SIGMA_ABS_TOL relative of it.
+ */
+static void test_warm_never_wrong(void **state)
+{
+	static struct bkd_smallest_sv sv;
+	struct trace_rng r;
+	char err[BKD_ERR_MAX];
+	unsigned long refused;
+
+	(void)state;
+	assert_int_equal(smallest_sv_init(&sv, err, sizeof(err)), 0);
+	trace_rng_seed(&r, 11);
+	for (int k = 0; k < 4000; k++) {
+		double s[N], j[N * N], u8[N], v8[N], v7[N], x[N], sg, u[N], v[N], s2, fro;
+		double vi[N], eps = pow(10.0, -1.0 - 10.0 * trace_rng_uniform(&r));
+		int mode = k % 4, start = (k / 4) % 4;
+		unsigned long warm0 = sv.counts.warm;
+
+		for (int i = 0; i < N; i++)
+			s[i] = pow(10.0, 1.0 - 4.0 * trace_rng_uniform(&r));
+		for (int i = 0; i < N; i++)
+			for (int l = i + 1; l < N; l++)
+				if (s[l] > s[i]) {
+					double t = s[i];
+
+					s[i] = s[l];
+					s[l] = t;
+				}
+		if (mode == 1)
+			s[N - 2] = s[N - 1] * (1.0 + pow(10.0, -12.0 * trace_rng_uniform(&r)));
+		if (mode == 2)
+			s[N - 1] = s[N - 2] * (1.0 - pow(10.0, -6.0 * trace_rng_uniform(&r)));
+		make_j(&r, s, j, u8, v8, v7);
+		fro = fro_norm(j);
+		if (start == 0) {
+			perturb(&r, v8, eps, x);
+		} else if (start == 1) {
+			perturb(&r, v7, eps, x);
+		} else {
+			for (int i = 0; i < N; i++)
+				vi[i] = start == 2 ? trace_rng_gauss(&r) : 0.0;
+			perturb(&r, vi, 1.0, x);
+		}
+		warm_start(&sv, x);
+		if (smallest_sv_warm(&sv, j, true, &sg, u, v))
+			continue; /* only at the floor, where dgesvd itself fails */
+		assert_int_equal(smallest_sv_full(&sv, j, false, &s2, NULL, NULL), 0);
+		if (sv.counts.warm > warm0)
+			assert_true(fabs(sg - s2) <= BKD_SV_CERT_TOL * fro);
+		assert_true(fabs(sg - s2) <= fmax(SIGMA_ABS_TOL, BKD_SV_CERT_TOL * fro));
+	}
+	print_counts("random starts", &sv);
+	refused = sv.counts.not_certified + sv.counts.not_converged + sv.counts.failed;
+	/* both outcomes were exercised */
+	assert_true(sv.counts.warm > 500);
+	assert_true(refused > 500);
+}
+
+/*
  * The reference machine's Jacobians along the bucket stroke in 2,000 small
  * steps, each call warm-started from the last: after the first (cold) call
  * every one is answered by the warm route, and each agrees with dgesvd
@@ -592,6 +656,7 @@ int main(void)
 		cmocka_unit_test(test_warm_degenerate),
 		cmocka_unit_test(test_warm_wrong_start),
 		cmocka_unit_test(test_warm_singular_and_nan),
+		cmocka_unit_test(test_warm_never_wrong),
 		cmocka_unit_test(test_warm_taken_on_a_sweep),
 	};
 
