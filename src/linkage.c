@@ -77,6 +77,10 @@ static const struct term terms[] = {
 
 double linkage_wrap(double a)
 {
+	/* most angles are in range already: fmod would return them
+	 * unchanged (it is exact), so skip it (NaN takes the long way) */
+	if (a > -PI && a <= PI)
+		return a;
 	a = fmod(a, 2.0 * PI);
 	if (a > PI)
 		a -= 2.0 * PI;
