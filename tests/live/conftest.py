@@ -15,10 +15,10 @@ import livebus  # noqa: E402
 def pytest_configure(config):
 	config.addinivalue_line(
 		"markers",
-		"realtime: needs a player that keeps real time to a few ms; in a QEMU "
-		"guest under software emulation its stalls (up to 150 ms, and bursts "
-		"after them) make these verdicts vary from run to run. make test "
-		"deselects them (pytest -m 'not realtime'); make test-live runs all.")
+		"realtime: the verdict needs inputs played at the trace's pace and outputs "
+		"placed on their ticks (tools/canpace.c, the counter unwrap of livebus.py); "
+		"make test runs them with the rest, -m 'not realtime' gives the four that "
+		"do not.")
 
 
 def pytest_sessionstart(session):

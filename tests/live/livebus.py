@@ -36,9 +36,12 @@ IFACE = os.environ.get("BUCKETD_LIVE_IFACE", "vcan0")
 BUCKETD = os.path.join(REPO, os.environ.get("BUCKETD_BUILD", "build"), "bucketd")
 CANPACE = os.path.join(REPO, os.environ.get("BUCKETD_BUILD", "build"), "tools", "canpace")
 # The player shifts the rest of the trace when it was held up longer than
-# this (us): above the guest's ordinary wake-up jitter (< 1 ms), below a
-# sensor period (5 ms).
-KEEP_US = 2000
+# this (us, canpace -k); a shorter delay it catches up, sending the few
+# frames that fell due together, as a sender woken late on a busy machine
+# would. 20 ms: four sensor periods, well under stale_after_s (50 ms).
+# Shifting at every small delay instead made the emulated guest's runs
+# half again as long (18 s over a 30 s trace at host load 3-4).
+KEEP_US = 20000
 # The recorder's end mark (Recorder.stop): a standard identifier and a
 # payload that no trace of the suite sends.
 SENTINEL_ID = 0x7FF
@@ -263,10 +266,10 @@ class LiveRun:
 	def play(self, actions=(), tail=0.5):
 		"""Send the trace with tools/canpace.c, paced by its timestamps
 		(C, absolute-time sleeps: in the emulated guest a python-can
-		sender stalled for up to 150 ms and then burst). The player keeps
-		the trace's spacing (canpace -k): held up by more than KEEP_US it
-		shifts the rest of the trace rather than bursting, so the bus sees
-		a late sensor, never samples bunched together. actions: (seconds
+		sender stalled for up to 150 ms and then burst). Held up by more
+		than KEEP_US, the player shifts the rest of the trace rather than
+		bursting (canpace -k), so the bus sees a late sensor, not seconds
+		of samples bunched together. actions: (seconds
 		of trace time, callable), run when the player reaches that point
 		of the trace (canpace -a cues). Frames refused by the socket (link
 		down) are counted and dropped by the player, as a real bus would

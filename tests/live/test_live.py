@@ -177,6 +177,8 @@ def assert_accuracy(e, rms_lim, max_lim, what):
 	assert len(e["err"]) > 100, f"{what}: only {len(e['err'])} valid tip frames to judge"
 	rms = float(np.sqrt(np.mean(e["err"] ** 2)))
 	mx = float(e["err"].max())
+	print(f"accuracy, {what}: tip RMS {rms * 1000:.1f} mm, max {mx * 1000:.1f} mm over {len(e['err'])} ticks "
+	      f"(limits {rms_lim * 1000:.1f}, {max_lim * 1000:.1f})", file=sys.__stderr__, flush=True)
 	assert rms <= rms_lim and mx <= max_lim, \
 		f"{what}: tip error RMS {rms * 1000:.1f} mm (limit {rms_lim * 1000:.0f}), max {mx * 1000:.1f} mm (limit {max_lim * 1000:.0f})"
 
@@ -232,6 +234,8 @@ def test_normal_accuracy(run_normal):
 	a = sample_angle_errors(run)
 	ra = rel(run, a["t"])
 	keep = (ra >= SETTLE) & fresh(a["age"]) & ~after_stall(ra, a["age"])
+	print("angle errors max " + ", ".join(f"{k} {a[k][keep].max() * 1000:.2f} mrad" for k in ANGLE_MAX),
+	      file=sys.__stderr__, flush=True)
 	for k, lim in ANGLE_MAX.items():
 		assert a[k][keep].max() <= lim, f"{k} error {a[k][keep].max():.4f} rad"
 	st = run.o.table("TrackerStatus")
@@ -462,6 +466,7 @@ def test_live_equals_replay(run_normal, tmp_path):
 	late = stats.get("late_frames", 0)
 	if late == 0:
 		assert not differ, f"live and replay differ at {len(differ)} of {n} ticks, first {differ[0]}, with no late frame"
+		print(f"live = replay: {n} ticks, all equal, no late frames", file=sys.__stderr__)
 		return
 	d = np.asarray(differ)
 	onsets = d[np.concatenate([[True], np.diff(d) > 1])] if len(d) else d
