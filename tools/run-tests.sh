@@ -12,10 +12,6 @@ for s in "${SUITES[@]}"; do
 	echo "==== suite $s"
 	case "$s" in
 	build) cmd=(make -j"$JOBS" all units benches) ;;
-	# The live tests marked realtime need a player that keeps real time,
-	# which the emulated guest cannot promise (tests/live/conftest.py):
-	# they run in `make test-live`, and pytest reports them deselected here.
-	test-live) cmd=(make test-live "LIVE_ARGS=-m 'not realtime'") ;;
 	*) cmd=(make -j"$JOBS" "$s") ;;
 	esac
 	if "${cmd[@]}"; then
