@@ -498,6 +498,29 @@ static void pose_angles(const struct bkd_pose *p, double q[3])
 }
 
 /*
+ * Move q, a pose outside the closure, to the last point of the straight
+ * line (in angles) from inside, a pose of the closure, that is still in the
+ * closure: 40 bisections, so to about 1e-12 of the line's length.
+ */
+static void pull_into_closure(const struct bkd_tracker *t, const double inside[3], double q[3])
+{
+	double lo = 0.0, hi = 1.0;
+
+	for (int it = 0; it < 40; it++) {
+		double mid = 0.5 * (lo + hi), qm[3];
+
+		for (int c = 0; c < 3; c++)
+			qm[c] = inside[c] + mid * linkage_wrap(q[c] - inside[c]);
+		if (in_closure(t, qm))
+			lo = mid;
+		else
+			hi = mid;
+	}
+	for (int c = 0; c < 3; c++)
+		q[c] = inside[c] + lo * linkage_wrap(q[c] - inside[c]);
+}
+
+/*
  * The undistorted output (cfg output = undistorted): while the reference
  * is deformed, the pose the TRUE geometry gives for the measured lengths,
  * smoothed over the last hist_window samples.
@@ -553,37 +576,42 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 
 	hist_smooth(t, q);
 	if (!in_closure(t, q)) {
-		double lo = 0.0, hi = 1.0;
-
 		/*
-		 * Pull towards this sample's own pose in the closure (past a
-		 * toggle, the nearest pose the machine can take): it moves with
-		 * the boom and stick. Pulling towards the last output instead
+		 * Pull towards this sample's own pose in the closure: it moves
+		 * with the boom and stick. (Pulling towards the last output
 		 * froze the output once that sat on the toggle, however far the
-		 * other cylinders then moved (a fuzzer finding). The last output
-		 * only if rounding refuses this sample's pose; without either,
+		 * other cylinders then moved: a fuzzer finding.) Past a toggle
+		 * the sample's mirror image (ps, assembly_solve_virtual())
+		 * reflected back through the nearest pose the machine can take:
+		 * as far inside the closure as the sample is past it. Not the
+		 * nearest pose itself: that lies on the toggle, where rounding
+		 * decides whether the closure takes it, and arm64 and x86-64
+		 * then pulled from different places (2 mm apart). Where neither
+		 * is in the closure, the nearest to it on the way from the last
+		 * output (checked when it was made); without a last output,
 		 * nothing sound to pull towards.
 		 */
-		if (rc > 0)
-			linkage_pose(&t->model, &p, thc, &ps);
 		pose_angles(&ps, qa);
+		if (rc > 0) {
+			struct bkd_pose pc;
+			double qc[3];
+
+			linkage_pose(&t->model, &p, thc, &pc);
+			pose_angles(&pc, qc);
+			for (int c = 0; c < 3; c++)
+				qa[c] = linkage_wrap(qc[c] + linkage_wrap(qc[c] - qa[c]));
+		}
 		if (!in_closure(t, qa)) {
+			double qs[3];
+
+			memcpy(qs, qa, sizeof(qs));
 			pose_angles(&t->last, qa);
 			if (!t->have_last || !in_closure(t, qa))
 				return -1;
+			pull_into_closure(t, qa, qs);
+			memcpy(qa, qs, sizeof(qs));
 		}
-		for (int it = 0; it < 40; it++) {
-			double mid = 0.5 * (lo + hi), qm[3];
-
-			for (int c = 0; c < 3; c++)
-				qm[c] = qa[c] + mid * linkage_wrap(q[c] - qa[c]);
-			if (in_closure(t, qm))
-				lo = mid;
-			else
-				hi = mid;
-		}
-		for (int c = 0; c < 3; c++)
-			q[c] = qa[c] + lo * linkage_wrap(q[c] - qa[c]);
+		pull_into_closure(t, qa, q);
 	}
 	linkage_pose_from_angles(&t->model, q, pose);
 	return 0;
