@@ -363,11 +363,17 @@ class LiveRun:
 		"""(recorded message, trace message) for each delivered input: the
 		recorded inputs are the trace's frames in order (some lost while
 		the link was down), matched by identifier and data."""
-		ins, _ = self.split()
+		return [(m, t) for m, t, _ in self.matched_inputs_at()]
+
+	def matched_inputs_at(self):
+		"""matched_inputs() with each input's position in the recording."""
 		tm = self.trace_msgs
-		pairs = []
+		outs = compare.Outputs(dbc())
+		triples = []
 		j = 0
-		for m in ins:
+		for pos, m in enumerate(self.rec.msgs):
+			if is_output(outs, m):
+				continue
 			key = (m.arbitration_id, bytes(m.data))
 			# Advance through the trace to the next frame with this content
 			# (a bounded look-ahead: frames lost while the link was down).
@@ -375,9 +381,9 @@ class LiveRun:
 			while k < len(tm) and k < j + 5000 and (tm[k].arbitration_id, bytes(tm[k].data)) != key:
 				k += 1
 			if k < len(tm) and k < j + 5000:
-				pairs.append((m, tm[k]))
+				triples.append((m, tm[k], pos))
 				j = k + 1
-		return pairs
+		return triples
 
 	def time_map(self):
 		"""Kernel time -> trace time, from the delivered inputs."""
@@ -390,10 +396,14 @@ class LiveRun:
 		BucketAngles row given the truth at the samples its tick used
 		(ref_x, ref_y, ref_boom_angle, ...; see reference_at())."""
 		_, out = self.split()
-		pairs = self.matched_inputs()
+		triples = self.matched_inputs_at()
+		pairs = [(m, t) for m, t, _ in triples]
 		kt = np.array([m.timestamp for m, _ in pairs])
 		tt = np.array([t.timestamp for _, t in pairs])
+		ipos = np.array([p for _, _, p in triples], np.int64)
 		off = kt - tt
+		outs_db = compare.Outputs(dbc())
+		opos = np.array([p for p, m in enumerate(self.rec.msgs) if is_output(outs_db, m)], np.int64)
 		o = compare.Outputs(dbc())
 		# Decode each output once (cantools is slow in the emulated guest);
 		# the rows go into o as Outputs.add() would put them.
@@ -410,23 +420,37 @@ class LiveRun:
 		self.latency_ticks = np.floor(arr * rate_hz + 1e-6).astype(np.int64) - k
 		self.out_ticks = ticks
 		self.out_ids = np.array([m.arbitration_id for m in out], np.int64)
-		# Per cylinder, the newest delivered sample at each tick: its age
-		# (above stale_after_s bucketd must flag the output, and the tests
-		# judge such ticks by that, not by accuracy) and its trace time
-		# (the truth the tick can know of: a tick holds samples taken up
-		# to a period earlier, more when delivery is late).
+		# Per cylinder, the newest sample each tick had: stamped at or
+		# before the tick and recorded before the tick's first output. A
+		# frame the kernel handed over only after bucketd had sent that
+		# tick's outputs (a late frame: its sender's vCPU was not run
+		# between stamping and delivering it) was not in that tick, and
+		# the recording shows it. Its age (above stale_after_s bucketd
+		# must flag the output, and the tests judge such ticks by that,
+		# not by accuracy) and its trace time (the truth the tick can
+		# know of: a tick holds samples taken up to a period earlier,
+		# more when delivery is late).
+		first = np.concatenate([[True], np.diff(k) != 0]) if len(k) else np.zeros(0, bool)
+		tick_pos = opos[np.flatnonzero(first)][np.cumsum(first) - 1] if len(k) else opos
 		db = dbc()
 		age = np.zeros(len(ticks))
 		when = {}
+		self.held_back = 0
 		ids = np.array([m.arbitration_id if m.is_extended_id else -1 for m, _ in pairs], np.int64)
 		for c, name in trace.MESSAGES.items():
-			sel = ids == db.get_message_by_name(name).frame_id
-			skt, stt = kt[sel], tt[sel]
+			sel = np.flatnonzero(ids == db.get_message_by_name(name).frame_id)
+			sel = sel[np.argsort(kt[sel], kind="stable")]
+			skt, stt, spos = kt[sel], tt[sel], ipos[sel]
 			if len(skt) == 0:
 				age[:] = np.inf
 				when[c] = np.full(len(ticks), np.nan)
 				continue
 			j = np.searchsorted(skt, ticks + 1e-7, side="right") - 1
+			bad = (j >= 0) & (spos[np.maximum(j, 0)] > tick_pos)
+			self.held_back += int(bad.sum())
+			while bad.any():
+				j[bad] -= 1
+				bad = (j >= 0) & (spos[np.maximum(j, 0)] > tick_pos)
 			ok = j >= 0
 			age = np.maximum(age, np.where(ok, ticks - skt[np.maximum(j, 0)], np.inf))
 			when[c] = np.where(ok, stt[np.maximum(j, 0)], np.nan)
@@ -441,7 +465,9 @@ class LiveRun:
 			ref[f][need] = v[inv]
 		# Trace time of each tick: kernel time less the offset of the
 		# newest input delivered by then.
-		i_in = np.searchsorted(kt, ticks, side="right") - 1
+		order = np.argsort(kt, kind="stable")
+		i_in = np.searchsorted(kt[order], ticks, side="right") - 1
+		off = off[order]
 		for n, (m, (msg, data, row)) in enumerate(zip(out, rows)):
 			if i_in[n] < 0:
 				continue  # before the first input: nothing to compare
@@ -518,6 +544,7 @@ class LiveRun:
 			"output_latency_ticks": {"p50": float(np.percentile(olat, 50)),
 						 "p99": float(np.percentile(olat, 99)), "max": int(np.max(olat))},
 			"bucketd": self.daemon_stats(), "player": getattr(self, "player_log", ""),
+			"samples_held_back": getattr(self, "held_back", 0),
 			"exit_code": self.exit_code,
 			"stop_seconds": self.stop_seconds, "timings_s": getattr(self, "timings", {})}
 		with open(trace.sidecar(self.trace_path, ".live.json"), "w") as f:
@@ -526,5 +553,5 @@ class LiveRun:
 		      f"p50 {info['player_late_ms']['p50']:.2f} ms p99 {info['player_late_ms']['p99']:.2f} ms "
 		      f"max {info['player_late_ms']['max']:.1f} ms, behind by {self.behind_s:.2f} s at the end; recorded {len(ins)} inputs, {len(outs)} outputs "
 		      f"(latency p50 {info['output_latency_ticks']['p50']:.0f} p99 {info['output_latency_ticks']['p99']:.0f} "
-		      f"max {info['output_latency_ticks']['max']} ticks); bucketd {info['bucketd']}; exit {self.exit_code}, "
+		      f"max {info['output_latency_ticks']['max']} ticks); {info['samples_held_back']} samples delivered after their tick's outputs; bucketd {info['bucketd']}; exit {self.exit_code}, "
 		      f"timings {info['timings_s']}", file=sys.__stderr__, flush=True)
