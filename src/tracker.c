@@ -694,6 +694,11 @@ void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], str
 			pose = und;
 		} else {
 			out->flags |= BKD_EST_DISTORTED | BKD_EST_UNRESOLVED;
+			/* the smoother's history must be the samples just before
+			 * this one: kept across an unresolved stretch, it let the
+			 * first resolved sample after it average in poses from
+			 * before the stretch (a fuzzer finding: 57 mm off) */
+			t->hist_n = 0;
 		}
 	} else if (t->output == BKD_OUTPUT_UNDISTORTED) {
 		/* the reference is the true geometry: its pose is the
