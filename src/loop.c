@@ -202,10 +202,11 @@ static uint64_t guard_for(const struct bkd_engine *e)
 	return engine_tick_time(e, 1) - engine_tick_time(e, 0);
 }
 
-/* Ticks with a time up to this may run now (see guard_for()). */
-static uint64_t runnable_through(const struct live *l)
+/* Ticks with a time up to this may run now (see guard_for()); rt_us is
+ * the clock read before the socket was drained. */
+static uint64_t runnable_through(const struct live *l, uint64_t rt_us)
 {
-	uint64_t by_clock = clock_us(CLOCK_REALTIME) - l->guard_us;
+	uint64_t by_clock = rt_us - l->guard_us;
 	uint64_t by_bus = l->newest_t ? l->newest_t - 1 : 0;
 
 	return by_bus > by_clock ? by_bus : by_clock;
@@ -397,7 +398,7 @@ int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const ch
 		 cfg->rate_hz, cfg->algorithm == BKD_ALG_NEWTON ? "newton" : "robust");
 	l->running = true;
 	while (l->running) {
-		uint64_t now, ran;
+		uint64_t now, ran, rt;
 		int i, n, timeout = MAX_SLEEP_MS;
 
 		now = mono_us();
@@ -436,9 +437,15 @@ int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const ch
 		}
 		/* The contract: drain the socket, then run the due ticks;
 		 * frames stamped after a due tick wait in the scheduler. */
+		/* The clock is read before the drain: a frame stamped a guard
+		 * before this reading is in the socket by now, so the drain
+		 * gets it. Read after the drain, a preemption between the two
+		 * (milliseconds in an emulated guest) would let the clock run
+		 * a tick whose frames were queued after the drain ended. */
+		rt = clock_us(CLOCK_REALTIME);
 		drain(l);
 		now = mono_us();
-		ran = sched_run_through(&l->sched, runnable_through(l));
+		ran = sched_run_through(&l->sched, runnable_through(l, rt));
 		after_ticks(l, ran, now);
 		notify_watchdog(&l->notify, now);
 		if (notify_status_due(&l->notify, now)) {
