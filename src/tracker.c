@@ -613,6 +613,23 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 		}
 		pull_into_closure(t, qa, q);
 	}
+	/*
+	 * The pose reported must itself explain the lengths to within
+	 * residual_limit, not only the sample's nearest pose checked above:
+	 * smoothing and the pull add their own few millimetres, and a
+	 * sample just inside the limit gave an output just past it (a
+	 * fuzzer finding, 50.2 mm).
+	 */
+	{
+		double mismatch = 0.0;
+
+		if (assembly_inverse(&t->model, q[0], q[1], q[2], ldv, NULL) != 0)
+			return -1;
+		for (int k = 0; k < BKD_NDV; k++)
+			mismatch = fmax(mismatch, fabs(ldv[k] - dv[k]));
+		if (!(mismatch <= t->residual_limit))
+			return -1;
+	}
 	linkage_pose_from_angles(&t->model, q, pose);
 	return 0;
 }
