@@ -211,62 +211,49 @@ void linkage_jacobian(const struct bkd_params *p, const double th[BKD_NTH],
 	linkage_jacobian_trig(&tr, j);
 }
 
-/* dC/dd_k = sign (cos theta_k, sin theta_k) for the measured lengths (eq. 7). */
-void linkage_dc_ddv(const struct bkd_params *p, const double th[BKD_NTH],
-		    double out[BKD_NC * BKD_NDV])
+/*
+ * dC/dd_k = sign (cos theta_k, sin theta_k) for the lengths of one source:
+ * the measured lengths (eq. 7) or the design lengths (eq. 8); ncols of them.
+ */
+static void dc_dlen_trig(const struct bkd_trig *tr, enum len_src src, int ncols, double *out)
 {
-	memset(out, 0, sizeof(double) * BKD_NC * BKD_NDV);
+	memset(out, 0, sizeof(double) * BKD_NC * ncols);
 	for (size_t n = 0; n < NTERMS; n++) {
 		const struct term *t = &terms[n];
-		double a = vec_ang(p, th, t->vec);
 
-		if (vec[t->vec].src != LEN_DV)
+		if (vec[t->vec].src != src)
 			continue;
-		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * cos(a);
-		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * sin(a);
+		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * tr->c[t->vec];
+		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * tr->s[t->vec];
 	}
 }
 
 void linkage_dc_ddv_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NDV])
 {
-	memset(out, 0, sizeof(double) * BKD_NC * BKD_NDV);
-	for (size_t n = 0; n < NTERMS; n++) {
-		const struct term *t = &terms[n];
-
-		if (vec[t->vec].src != LEN_DV)
-			continue;
-		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * tr->c[t->vec];
-		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * tr->s[t->vec];
-	}
-}
-
-/* The same for the design lengths (eq. 8). */
-void linkage_dc_ddc(const struct bkd_params *p, const double th[BKD_NTH],
-		    double out[BKD_NC * BKD_NDC])
-{
-	memset(out, 0, sizeof(double) * BKD_NC * BKD_NDC);
-	for (size_t n = 0; n < NTERMS; n++) {
-		const struct term *t = &terms[n];
-		double a = vec_ang(p, th, t->vec);
-
-		if (vec[t->vec].src != LEN_DC)
-			continue;
-		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * cos(a);
-		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * sin(a);
-	}
+	dc_dlen_trig(tr, LEN_DV, BKD_NDV, out);
 }
 
 void linkage_dc_ddc_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NDC])
 {
-	memset(out, 0, sizeof(double) * BKD_NC * BKD_NDC);
-	for (size_t n = 0; n < NTERMS; n++) {
-		const struct term *t = &terms[n];
+	dc_dlen_trig(tr, LEN_DC, BKD_NDC, out);
+}
 
-		if (vec[t->vec].src != LEN_DC)
-			continue;
-		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * tr->c[t->vec];
-		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * tr->s[t->vec];
-	}
+void linkage_dc_ddv(const struct bkd_params *p, const double th[BKD_NTH],
+		    double out[BKD_NC * BKD_NDV])
+{
+	struct bkd_trig tr;
+
+	linkage_trig(p, th, &tr);
+	linkage_dc_ddv_trig(&tr, out);
+}
+
+void linkage_dc_ddc(const struct bkd_params *p, const double th[BKD_NTH],
+		    double out[BKD_NC * BKD_NDC])
+{
+	struct bkd_trig tr;
+
+	linkage_trig(p, th, &tr);
+	linkage_dc_ddc_trig(&tr, out);
 }
 
 void linkage_dc_dphi_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NPHI])
@@ -291,17 +278,10 @@ void linkage_dc_dphi_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NPH
 void linkage_dc_dphi(const struct bkd_params *p, const double th[BKD_NTH],
 		     double out[BKD_NC * BKD_NPHI])
 {
-	memset(out, 0, sizeof(double) * BKD_NC * BKD_NPHI);
-	for (size_t n = 0; n < NTERMS; n++) {
-		const struct term *t = &terms[n];
-		int ph = vec[t->vec].phi;
-		double d = vec_len(p, t->vec), a = vec_ang(p, th, t->vec);
+	struct bkd_trig tr;
 
-		if (ph < 0)
-			continue;
-		out[2 * t->loop + BKD_NC * ph] += -t->sign * d * sin(a);
-		out[2 * t->loop + 1 + BKD_NC * ph] += t->sign * d * cos(a);
-	}
+	linkage_trig(p, th, &tr);
+	linkage_dc_dphi_trig(&tr, out);
 }
 
 /*
