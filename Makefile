@@ -137,8 +137,8 @@ test-py: cmds
 	$(PYTHON) -m pytest -q tests/py
 
 # LIVE_ARGS: extra pytest arguments, e.g. LIVE_ARGS="-m 'not realtime'".
-test-live: cmds
-	tools/run-live.sh $(LIVE_ARGS)
+test-live: cmds $(BUILD)/tools/canpace
+	BUCKETD_BUILD=$(BUILD) tools/run-live.sh $(LIVE_ARGS)
 
 test-deploy: cmds
 	tools/test-deploy.sh

@@ -11,7 +11,7 @@ B=${BUCKETD_BUILD:-build}
 [ -x "$B/bucketd" ] || { echo "run-live: $B/bucketd missing (make cmds)" >&2; exit 1; }
 # The player: C, paced by absolute-time sleeps (tools/canpace.c), since a
 # python-can sender in the emulated guest stalls and bursts.
-make -s BUILD="$B" "$B/tools/canpace" || { echo "run-live: cannot build $B/tools/canpace" >&2; exit 1; }
+[ -x "$B/tools/canpace" ] || { echo "run-live: $B/tools/canpace missing (make $B/tools/canpace)" >&2; exit 1; }
 echo "run-live: generating traces"
 $PY tests/live/traces.py >/dev/null || { echo "run-live: trace generation failed" >&2; exit 1; }
 t0=$(date +%s)
