@@ -490,6 +490,24 @@ static bool in_closure(const struct bkd_tracker *t, const double q[3])
 	return assembly_inverse(&t->model, q[0], q[1], q[2], dv, NULL) == 0;
 }
 
+/*
+ * How far the lengths dv are from those of the pose with angles q (the
+ * largest difference, metres): 0 and *mismatch, or -1 if q is not a pose
+ * of the model's closure.
+ */
+static int mismatch_at(const struct bkd_tracker *t, const double q[3], const double dv[BKD_NDV],
+		       double *mismatch)
+{
+	double ldv[BKD_NDV];
+
+	if (assembly_inverse(&t->model, q[0], q[1], q[2], ldv, NULL) != 0)
+		return -1;
+	*mismatch = 0.0;
+	for (int k = 0; k < BKD_NDV; k++)
+		*mismatch = fmax(*mismatch, fabs(ldv[k] - dv[k]));
+	return 0;
+}
+
 static void pose_angles(const struct bkd_pose *p, double q[3])
 {
 	q[0] = p->boom_angle;
@@ -539,7 +557,7 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 		     struct bkd_pose *pose)
 {
 	struct bkd_params p = t->model.nominal;
-	double th[N], thc[N], q[3], qa[3], ldv[BKD_NDV];
+	double th[N], thc[N], q[3], qa[3], qc[3], mismatch;
 	struct bkd_pose ps;
 	int rc;
 
@@ -549,17 +567,12 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 	memcpy(p.dv, dv, sizeof(p.dv));
 	if (rc > 0) {
 		/* past a toggle: how far the lengths are from the nearest
-		 * pose the machine can take */
-		double mismatch = 0.0;
-
+		 * pose the machine can take (qc) */
 		if (assembly_solve_near(&t->model, dv, th, thc) < 0)
 			return -1;
 		linkage_pose(&t->model, &p, thc, &ps);
-		pose_angles(&ps, q);
-		if (assembly_inverse(&t->model, q[0], q[1], q[2], ldv, NULL) == 0)
-			for (int k = 0; k < BKD_NDV; k++)
-				mismatch = fmax(mismatch, fabs(ldv[k] - dv[k]));
-		else
+		pose_angles(&ps, qc);
+		if (mismatch_at(t, qc, dv, &mismatch) != 0)
 			/* exactly at the toggle the inverse may refuse the
 			 * clamped pose by rounding: then the gap its loops
 			 * leave with the measured lengths is the distance */
@@ -575,7 +588,7 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 	hist_push(t, &ps);
 
 	hist_smooth(t, q);
-	if (!in_closure(t, q)) {
+	if (mismatch_at(t, q, dv, &mismatch) != 0) {
 		/*
 		 * Pull towards this sample's own pose in the closure: it moves
 		 * with the boom and stick. (Pulling towards the last output
@@ -592,15 +605,9 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 		 * nothing sound to pull towards.
 		 */
 		pose_angles(&ps, qa);
-		if (rc > 0) {
-			struct bkd_pose pc;
-			double qc[3];
-
-			linkage_pose(&t->model, &p, thc, &pc);
-			pose_angles(&pc, qc);
+		if (rc > 0)
 			for (int c = 0; c < 3; c++)
 				qa[c] = linkage_wrap(qc[c] + linkage_wrap(qc[c] - qa[c]));
-		}
 		if (!in_closure(t, qa)) {
 			double qs[3];
 
@@ -612,6 +619,8 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 			memcpy(qa, qs, sizeof(qs));
 		}
 		pull_into_closure(t, qa, q);
+		if (mismatch_at(t, q, dv, &mismatch) != 0)
+			return -1;
 	}
 	/*
 	 * The pose reported must itself explain the lengths to within
@@ -620,16 +629,8 @@ static int undistort(struct bkd_tracker *t, const double dv[BKD_NDV],
 	 * sample just inside the limit gave an output just past it (a
 	 * fuzzer finding, 50.2 mm).
 	 */
-	{
-		double mismatch = 0.0;
-
-		if (assembly_inverse(&t->model, q[0], q[1], q[2], ldv, NULL) != 0)
-			return -1;
-		for (int k = 0; k < BKD_NDV; k++)
-			mismatch = fmax(mismatch, fabs(ldv[k] - dv[k]));
-		if (!(mismatch <= t->residual_limit))
-			return -1;
-	}
+	if (!(mismatch <= t->residual_limit))
+		return -1;
 	linkage_pose_from_angles(&t->model, q, pose);
 	return 0;
 }
