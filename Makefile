@@ -165,9 +165,11 @@ bench-live: cmds $(BUILD)/tools/canecho $(BUILD)/tools/canpace
 	tools/bench-live.sh $(BUILD)
 
 # bench-live's echo baseline and paced sender: test tools, never installed.
-$(BUILD)/tools/%: tools/%.c
+# They link the library for its shell parts (canpace reads logs with
+# candump.c, as replay does).
+$(BUILD)/tools/%: tools/%.c $(LIB) Makefile
 	@mkdir -p $(@D)
-	$(CC) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ $<
+	$(CC) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ $< $(LIB) $(LDLIBS)
 
 figures: cmds
 	tools/figures.sh

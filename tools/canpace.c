@@ -12,8 +12,8 @@
  * run and no bunching, where canplayer polls on a 1 ms gap and sends what
  * has fallen due in bursts. The whole log is read before the first frame
  * goes out, so no file read (9p in the test guest) stalls the sending.
- * Only the forms the sensor logs use are read: "(sec.usec) if ID#HEX" with
- * a 3- or 8-digit identifier; other lines are skipped.
+ * Lines are read with the daemon's own candump parser (libbucketd's
+ * candump.c); only data frames are sent, other lines are skipped.
  *
  * Why C and not python-can: in the QEMU/TCG guest of the live suite a
  * Python sender stalled for up to 150 ms and then sent a burst; a plain
@@ -74,6 +74,9 @@
 #include <linux/can.h>
 #include <linux/can/raw.h>
 
+#include "bucketd/canbus.h"
+#include "bucketd/candump.h"
+
 /* How long a full send queue is retried before the frame counts as
  * refused: vcan has no queue to fill, so this is a guard, not a policy. */
 #define ENOBUFS_RETRY_US 100000
@@ -88,47 +91,21 @@ struct item {
 	int refused;
 };
 
-static int hexval(int c)
-{
-	if (c >= '0' && c <= '9')
-		return c - '0';
-	if (c >= 'A' && c <= 'F')
-		return c - 'A' + 10;
-	if (c >= 'a' && c <= 'f')
-		return c - 'a' + 10;
-	return -1;
-}
-
-/* "(sec.usec) if ID#HEX" -> stamp in us and frame; 0 or -1. */
+/*
+ * One log line -> stamp in us and kernel frame; 0, or -1 for a line that is
+ * not a data frame (blank, comment, malformed, remote or error frame). The
+ * daemon's own candump reader (src/candump.c) does the parsing, so the
+ * player reads a log exactly as bucketd --replay does.
+ */
 static int parse(const char *line, long long *t_us, struct can_frame *f)
 {
-	const char *hash = strchr(line, '#');
-	long long sec, usec;
-	char ident[16], data[32];
-	unsigned long id;
-	size_t i, n;
-	char *end;
-	int m;
+	struct bkd_candump_line cl;
 
-	m = sscanf(line, "(%lld.%6lld) %*s %15[0-9A-Fa-f]#%31[0-9A-Fa-f]", &sec, &usec, ident, data);
-	if (m < 3 || !hash)
+	if (candump_parse_line(line, &cl, NULL, 0) != BKD_CANDUMP_FRAME || cl.sf.f.rtr ||
+	    cl.sf.f.error)
 		return -1;
-	if (m == 3) {
-		/* "ID#" only: no data; anything else there (R, ##) is not ours */
-		if (!(hash[1] == '\0' || hash[1] == '\n' || hash[1] == '\r'))
-			return -1;
-		data[0] = '\0';
-	}
-	id = strtoul(ident, &end, 16);
-	n = strlen(data);
-	if (*end || (strlen(ident) != 3 && strlen(ident) != 8) || n % 2 || n > 16)
-		return -1;
-	memset(f, 0, sizeof(*f));
-	f->can_id = strlen(ident) == 8 ? (canid_t)id | CAN_EFF_FLAG : (canid_t)id;
-	f->can_dlc = (unsigned char)(n / 2);
-	for (i = 0; i < n / 2; i++)
-		f->data[i] = (unsigned char)(hexval(data[2 * i]) << 4 | hexval(data[2 * i + 1]));
-	*t_us = sec * 1000000 + usec;
+	canbus_frame_to_kernel(&cl.sf.f, f);
+	*t_us = (long long)cl.sf.t_us;
 	return 0;
 }
 
