@@ -97,10 +97,29 @@ static double gram(const double j[N * N], double a[N * N])
 	return trace;
 }
 
+/* y = J x / |J x|; returns |J x| (the loop order keeps the vectoriser
+ * free: each y[i] sums over c in order, as the dot-product form would) */
+static double jx_unit(const double j[N * N], const double x[N], double y[N])
+{
+	double sg = 0.0;
+
+	for (int i = 0; i < N; i++)
+		y[i] = 0.0;
+	for (int c = 0; c < N; c++)
+		for (int i = 0; i < N; i++)
+			y[i] += j[i + N * c] * x[c];
+	for (int i = 0; i < N; i++)
+		sg += y[i] * y[i];
+	sg = sqrt(sg);
+	for (int i = 0; i < N; i++)
+		y[i] /= sg;
+	return sg;
+}
+
 int smallest_sv(struct bkd_smallest_sv *s, const double j[N * N], bool vectors,
 		double *sigma, double u[N], double v[N])
 {
-	double jv[N], trace, n2 = 0.0;
+	double jv[N], trace, n2;
 	lapack_int m = 0, info;
 
 	trace = gram(j, s->a);
@@ -112,23 +131,13 @@ int smallest_sv(struct bkd_smallest_sv *s, const double j[N * N], bool vectors,
 		return -1;
 	if (s->w[0] < BKD_SV_EIG_FLOOR * trace)
 		return smallest_sv_full(s, j, vectors, sigma, u, v);
-	for (int r = 0; r < N; r++) {
-		double acc = 0.0;
-
-		for (int c = 0; c < N; c++)
-			acc += j[r + N * c] * s->z[c];
-		jv[r] = acc;
-		n2 += acc * acc;
-	}
-	n2 = sqrt(n2);
+	n2 = jx_unit(j, s->z, jv);
 	if (!(n2 > 0.0) || !isfinite(n2))
 		return -1;
 	*sigma = n2;
 	if (vectors) {
-		for (int i = 0; i < N; i++) {
-			u[i] = jv[i] / n2;
-			v[i] = s->z[i];
-		}
+		memcpy(u, jv, sizeof(jv));
+		memcpy(v, s->z, sizeof(jv));
 	}
 	return 0;
 }
@@ -169,25 +178,6 @@ static int cold(struct bkd_smallest_sv *s, const double j[N * N], bool vectors,
 		memcpy(v, vv, sizeof(vv));
 	}
 	return 0;
-}
-
-/* y = J x / |J x|; returns |J x| (the loop order keeps the vectoriser
- * free: each y[i] sums over c in order, as the dot-product form would) */
-static double jx_unit(const double j[N * N], const double x[N], double y[N])
-{
-	double sg = 0.0;
-
-	for (int i = 0; i < N; i++)
-		y[i] = 0.0;
-	for (int c = 0; c < N; c++)
-		for (int i = 0; i < N; i++)
-			y[i] += j[i + N * c] * x[c];
-	for (int i = 0; i < N; i++)
-		sg += y[i] * y[i];
-	sg = sqrt(sg);
-	for (int i = 0; i < N; i++)
-		y[i] /= sg;
-	return sg;
 }
 
 /* |J^T u - sigma x| */
