@@ -80,8 +80,6 @@
 /* How long a full send queue is retried before the frame counts as
  * refused: vcan has no queue to fill, so this is a guard, not a policy. */
 #define ENOBUFS_RETRY_US 100000
-/* Most -a marks. */
-#define MAX_MARKS 16
 
 struct item {
 	long long t_us;  /* stamp in the log */
@@ -180,13 +178,19 @@ int main(int argc, char **argv)
 	struct sockaddr_can addr = { .can_family = AF_CAN };
 	const char *late_path = NULL;
 	long long t0 = -1, worst = 0, keep_us = -1, shift = 0;
-	long long marks[MAX_MARKS];
+	/* no more -a marks than arguments: sized by argc, not by a limit
+	 * (make demo cues its progress line every half second) */
+	long long *marks = calloc((size_t)argc, sizeof(*marks));
 	unsigned long sent = 0, refused = 0;
 	size_t n, i, n_marks = 0, next_mark = 0;
 	struct item *v;
 	FILE *in;
 	int fd, opt, prio = 0, cpu = -1;
 
+	if (!marks) {
+		fprintf(stderr, "canpace: out of memory\n");
+		return 1;
+	}
 	while ((opt = getopt(argc, argv, "s:l:p:c:k:a:")) != -1) {
 		switch (opt) {
 		case 's':
@@ -205,8 +209,6 @@ int main(int argc, char **argv)
 			keep_us = strtoll(optarg, NULL, 10);
 			break;
 		case 'a':
-			if (n_marks == MAX_MARKS)
-				goto usage;
 			/* in order of time: insertion into the sorted list */
 			{
 				long long m = (long long)(strtod(optarg, NULL) * 1e6);

@@ -47,6 +47,9 @@ def run_live(path, truth, meta):
 	import can  # noqa: F401
 	import livebus
 	run = livebus.LiveRun(path).start()
+	# the reference of outputs_at_sample_time() is the trace's own truth
+	# model (its pins and truth), as in the live suite
+	run.meta, run.truth = meta, truth
 	db_out = compare.Outputs()
 	seen = [0]
 	o_tip, o_st = [], []
