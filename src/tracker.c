@@ -126,7 +126,7 @@ static int seed(struct bkd_tracker *t, const double dv[BKD_NDV])
 	memset(t->sum, 0, sizeof(t->sum));
 	t->singular = false;
 	t->seeded = true;
-	t->trig_valid = false;
+	t->start_valid = false;
 	/* a re-seeded state owes nothing to the one that was lost: neither
 	 * the warm start of the SVD nor the history */
 	smallest_sv_forget(&t->sv);
@@ -191,6 +191,17 @@ static int reseed(struct bkd_tracker *t, const double length[BKD_NDV], double *s
 	return 0;
 }
 
+/* J, dC/ddv and the LU of J at the state the step leaves, from its
+ * trigonometry: every next step starts with them, and tracker_rates()
+ * uses them in between. A factor that fails (a zero pivot) is left to the
+ * next step to find again. */
+static void tracker_keep_start(struct bkd_tracker *t)
+{
+	linkage_jacobian_trig(&t->trig, t->start_j);
+	linkage_dc_ddv_trig(&t->trig, t->start_gdv);
+	t->start_lu = lu_factor(&t->lu, t->start_j) == 0;
+}
+
 /* One step of the algorithm, then the checks of the new state: its |C|
  * and closure, from one trigonometry kept for the next step. -1: lost. */
 static int track(struct bkd_tracker *t, const double length[BKD_NDV], double *sigma,
@@ -206,15 +217,15 @@ static int track(struct bkd_tracker *t, const double length[BKD_NDV], double *si
 		out->residual = isfinite(out->residual) ? out->residual : 0.0;
 		out->sigma = isfinite(*sigma) ? *sigma : 0.0;
 		t->seeded = false;
-		t->trig_valid = false;
+		t->start_valid = false;
 		return -1;
 	}
 	return 0;
 }
 
 /* Wrap the angles; |C| anew only if one moved by a turn (or on a re-seed,
- * where none was taken): otherwise it is the one just checked, and so is
- * the trigonometry the next step starts from. */
+ * where none was taken): otherwise it is the one just checked, and its
+ * trigonometry is where the next step starts. */
 static void wrap_state(struct bkd_tracker *t, struct bkd_estimate *out)
 {
 	bool wrapped = false;
@@ -228,7 +239,9 @@ static void wrap_state(struct bkd_tracker *t, struct bkd_estimate *out)
 	}
 	if (wrapped || reseeded)
 		out->residual = linkage_residual(&t->ref, t->th);
-	t->trig_valid = !wrapped && !reseeded;
+	t->start_valid = !wrapped && !reseeded;
+	if (t->start_valid)
+		tracker_keep_start(t);
 }
 
 /* Does the pose explain the lengths on the true geometry to within
@@ -312,26 +325,34 @@ void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], str
 
 int tracker_rates(const struct bkd_tracker *t, const double dlen[BKD_NDV], double rate[3])
 {
-	double j[N * N], b[BKD_NC * BKD_NDV], x[BKD_NC];
+	double j[N * N], gdv[BKD_NC * BKD_NDV], x[BKD_NC];
+	const double *g = gdv;
+	const struct bkd_lu *f = &t->lu;
 	struct bkd_lu lu;
 	struct bkd_trig tr;
 
 	rate[0] = rate[1] = rate[2] = 0.0;
 	if (!t->seeded)
 		return -1;
-	/* the step's own trigonometry of (ref, th) when it kept it */
-	if (t->trig_valid)
-		tr = t->trig;
-	else
+	if (t->start_valid) {
+		/* the next step's start: J, dC/ddv and its LU already */
+		if (!t->start_lu)
+			return -1;
+		g = t->start_gdv;
+	} else {
 		linkage_trig(&t->ref, t->th, &tr);
-	linkage_jacobian_trig(&tr, j);
-	linkage_dc_ddv_trig(&tr, b);
+		linkage_jacobian_trig(&tr, j);
+		linkage_dc_ddv_trig(&tr, gdv);
+		if (lu_factor(&lu, j))
+			return -1;
+		f = &lu;
+	}
 	for (int i = 0; i < BKD_NC; i++) {
 		x[i] = 0.0;
 		for (int k = 0; k < BKD_NDV; k++)
-			x[i] -= b[i + BKD_NC * k] * dlen[k];
+			x[i] -= g[i + BKD_NC * k] * dlen[k];
 	}
-	if (lu_factor(&lu, j) || lu_solve(&lu, 'N', x))
+	if (lu_solve(f, 'N', x))
 		return -1;
 	linkage_angle_rates(x, rate);
 	return 0;

@@ -8,6 +8,7 @@
 #define BUCKETD_TRACKER_IMPL_H
 
 #include <stdbool.h>
+#include <string.h>
 
 #include "bucketd/linkage.h"
 #include "bucketd/tracker.h"
@@ -31,15 +32,27 @@ struct bkd_tracker_algorithm {
 	int (*step)(struct bkd_tracker *t, const double dv[BKD_NDV], double *sigma);
 };
 
-/* The trigonometry of the state the step starts from: the one the last
- * step's closing check computed, if (ref, th) have not moved since. */
-static inline void tracker_start_trig(struct bkd_tracker *t, struct bkd_trig *tr)
+/*
+ * The state the step starts from: the trigonometry, J and dC/ddv (j, gdv)
+ * of (ref, th), those tracker_keep_start() kept if (ref, th) have not
+ * moved since. Returns whether t->lu holds the LU of j.
+ */
+static inline bool tracker_start(struct bkd_tracker *t, struct bkd_trig *tr, double j[N * N],
+				 double gdv[BKD_NC * BKD_NDV])
 {
-	if (t->trig_valid)
+	bool have_lu = t->start_valid && t->start_lu;
+
+	if (t->start_valid) {
 		*tr = t->trig;
-	else
+		memcpy(j, t->start_j, sizeof(t->start_j));
+		memcpy(gdv, t->start_gdv, sizeof(t->start_gdv));
+	} else {
 		linkage_trig(&t->ref, t->th, tr);
-	t->trig_valid = false;
+		linkage_jacobian_trig(tr, j);
+		linkage_dc_ddv_trig(tr, gdv);
+	}
+	t->start_valid = false;
+	return have_lu;
 }
 
 /*

@@ -42,11 +42,10 @@ int tracker_newton(struct bkd_tracker *t, const struct bkd_trig *tr, const doubl
 
 int tracker_step_newton(struct bkd_tracker *t, const double dv[BKD_NDV], double *sigma)
 {
-	double j[N * N], ddv[BKD_NDV];
+	double j[N * N], gdv[BKD_NC * BKD_NDV], ddv[BKD_NDV];
 	struct bkd_trig tr;
+	bool have_lu = tracker_start(t, &tr, j, gdv);
 
-	tracker_start_trig(t, &tr);
-	linkage_jacobian_trig(&tr, j);
 	/* sigma only for the output, when asked for: Algorithm 1 does not
 	 * use it, but keeps the warm start of smallest_sv_warm() the same way */
 	if (!t->need_sigma)
@@ -55,5 +54,5 @@ int tracker_step_newton(struct bkd_tracker *t, const double dv[BKD_NDV], double 
 		return -1;
 	for (int k = 0; k < BKD_NDV; k++)
 		ddv[k] = dv[k] - t->ref.dv[k];
-	return tracker_newton(t, &tr, j, false, NULL, ddv);
+	return tracker_newton(t, &tr, j, have_lu, gdv, ddv);
 }

@@ -107,24 +107,24 @@ static bool sv_can_wait(const struct bkd_tracker *t, const struct step *s, doubl
 static int predict(struct bkd_tracker *t, const double dv[BKD_NDV], struct step *s,
 		   double *sigma)
 {
+	bool have_lu;
+
 	for (int k = 0; k < BKD_NDV; k++)
 		s->ddv[k] = dv[k] + t->sum[BKD_DEF_DV + k] - t->ref.dv[k];
 	/* the trigonometry of this state once, for J, dsigma and the Newton
 	 * step; each dC/dp once, for the dagger derivatives
 	 * (linkage_dsigma_total()), eq. 12 and the Newton step */
-	tracker_start_trig(t, &s->tr);
-	linkage_jacobian_trig(&s->tr, s->j);
-	linkage_dc_ddv_trig(&s->tr, s->g + BKD_NC * BKD_DEF_DV);
+	have_lu = tracker_start(t, &s->tr, s->j, s->g + BKD_NC * BKD_DEF_DV);
 	if (sv_can_wait(t, s, &s->sigma_e)) {
 		*sigma = t->sigma_last;
-		return lu_factor(&t->lu, s->j);
+		return have_lu ? 0 : lu_factor(&t->lu, s->j);
 	}
 	if (tracker_sigma(t, s->j, true, sigma, s->u, s->v))
 		return -1;
 	linkage_dsigma_trig(&s->tr, s->u, s->v, s->ds_th, s->ds + BKD_DEF_DV,
 			    s->ds + BKD_DEF_DC, s->ds + BKD_DEF_PHI);
 	memcpy(s->w, s->ds_th, sizeof(s->w));
-	if (lu_factor(&t->lu, s->j) || lu_solve(&t->lu, 'T', s->w))
+	if ((!have_lu && lu_factor(&t->lu, s->j)) || lu_solve(&t->lu, 'T', s->w))
 		return -1;
 	linkage_dsigma_total_block(s->g + BKD_NC * BKD_DEF_DV, BKD_NDV, s->w,
 				   s->ds + BKD_DEF_DV, s->tot + BKD_DEF_DV);

@@ -44,10 +44,16 @@ struct bkd_tracker {
 	bool seeded;               /* false: next step assembles exactly */
 	struct bkd_params ref;
 	double th[BKD_NTH];
-	/* linkage_trig() of (ref, th) as the last step left them, kept so
-	 * the next step need not recompute it; false when either changed */
-	bool trig_valid;
+	/* The state the next step starts from, as the last step left it
+	 * (tracker_keep_start()): linkage_trig() of (ref, th), J and dC/ddv
+	 * there, and, if start_lu, the LU of J in lu. Kept so the next step
+	 * and tracker_rates() need not recompute them; start_valid is false
+	 * when (ref, th) changed since. */
+	bool start_valid;
+	bool start_lu;
 	struct bkd_trig trig;
+	double start_j[BKD_NC * BKD_NTH];
+	double start_gdv[BKD_NC * BKD_NDV];
 
 	/* cumulative perturbation of Algorithm 3, laid out as BKD_DEF_* */
 	double sum[BKD_NDEF];
@@ -70,7 +76,8 @@ struct bkd_tracker {
 	double sv_j[BKD_NC * BKD_NTH];
 
 	/* LAPACK workspaces, sized in tracker_init(): sigma, u, v of J, and
-	 * the LU of J shared by the solves of one step */
+	 * the LU of J shared by the solves of one step (between steps: of
+	 * start_j, when start_lu) */
 	struct bkd_smallest_sv sv;
 	struct bkd_lu lu;
 };
