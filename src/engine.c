@@ -162,35 +162,36 @@ static int stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t
 	const struct bkd_stroke_hist *h = &e->hist[c];
 	const int newest = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
 	const uint64_t t0 = h->t_us[newest];
-	uint64_t span = e->rate_window_us;
+	uint64_t span = e->rate_window_us, oldest = t0;
+	double x[BKD_TRACKER_HIST], y[BKD_TRACKER_HIST];
 	double mx = 0.0, my = 0.0, sxx = 0.0, sxy = 0.0;
 	int n = 0;
 
 	if (RATE_MIN_SAMPLES * e->cyl[c].period_us > span)
 		span = RATE_MIN_SAMPLES * e->cyl[c].period_us;
-	while (n < h->n && t0 - h->t_us[(newest - n + BKD_TRACKER_HIST) % BKD_TRACKER_HIST] <= span)
-		n++;
+	/* newest first: time (s, before t0) and stroke relative to the newest */
+	for (int slot = newest; n < h->n && t0 - h->t_us[slot] <= span; n++) {
+		oldest = h->t_us[slot];
+		x[n] = -(double)(t0 - oldest) * 1e-6;
+		y[n] = h->v[slot] - h->v[newest];
+		slot = slot ? slot - 1 : BKD_TRACKER_HIST - 1;
+	}
 	/* the fit must cover its span (to within the sensor's overdue
 	 * allowance): a line through the first few samples after a start or
 	 * a dropout is mostly noise */
-	if (n < RATE_MIN_SAMPLES ||
-	    t0 - h->t_us[(newest - n + 1 + BKD_TRACKER_HIST) % BKD_TRACKER_HIST] +
-	    BKD_OVERDUE_PERIODS * e->cyl[c].period_us < span)
+	if (n < RATE_MIN_SAMPLES || t0 - oldest + BKD_OVERDUE_PERIODS * e->cyl[c].period_us < span)
 		return -1;
 	for (int i = 0; i < n; i++) {
-		int slot = (newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST;
-
-		mx += -(double)(t0 - h->t_us[slot]) * 1e-6;
-		my += h->v[slot] - h->v[newest];
+		mx += x[i];
+		my += y[i];
 	}
 	mx /= n;
 	my /= n;
 	for (int i = 0; i < n; i++) {
-		int slot = (newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST;
-		double dx = -(double)(t0 - h->t_us[slot]) * 1e-6 - mx;
+		double dx = x[i] - mx;
 
 		sxx += dx * dx;
-		sxy += dx * (h->v[slot] - h->v[newest] - my);
+		sxy += dx * (y[i] - my);
 	}
 	if (!(sxx > 0.0))
 		return -1;
