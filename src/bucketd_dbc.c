@@ -2056,3 +2056,188 @@ bool bucketd_dbc_bucket_rates_counter_is_in_phys_range(double value)
 {
     return ((value >= 0.0) && (value <= 15.0));
 }
+
+int bucketd_dbc_bus_health_pack(
+    uint8_t *dst_p,
+    const struct bucketd_dbc_bus_health_t *src_p,
+    size_t size)
+{
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    memset(&dst_p[0], 0, 8);
+
+    dst_p[0] |= pack_left_shift_u16(src_p->tx_dropped, 0u, 0xffu);
+    dst_p[1] |= pack_right_shift_u16(src_p->tx_dropped, 8u, 0xffu);
+    dst_p[2] |= pack_left_shift_u16(src_p->late_unsent, 0u, 0xffu);
+    dst_p[3] |= pack_right_shift_u16(src_p->late_unsent, 8u, 0xffu);
+    dst_p[4] |= pack_left_shift_u16(src_p->rx_dropped, 0u, 0xffu);
+    dst_p[5] |= pack_right_shift_u16(src_p->rx_dropped, 8u, 0xffu);
+    dst_p[6] |= pack_left_shift_u8(src_p->bus_trouble, 0u, 0x01u);
+    dst_p[6] |= pack_left_shift_u8(src_p->clock_steps, 4u, 0xf0u);
+    dst_p[7] |= pack_right_shift_u8(src_p->clock_steps, 4u, 0x0fu);
+    dst_p[7] |= pack_left_shift_u8(src_p->counter, 4u, 0xf0u);
+
+    return (8);
+}
+
+int bucketd_dbc_bus_health_unpack(
+    struct bucketd_dbc_bus_health_t *dst_p,
+    const uint8_t *src_p,
+    size_t size)
+{
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    dst_p->tx_dropped = unpack_right_shift_u16(src_p[0], 0u, 0xffu);
+    dst_p->tx_dropped |= unpack_left_shift_u16(src_p[1], 8u, 0xffu);
+    dst_p->late_unsent = unpack_right_shift_u16(src_p[2], 0u, 0xffu);
+    dst_p->late_unsent |= unpack_left_shift_u16(src_p[3], 8u, 0xffu);
+    dst_p->rx_dropped = unpack_right_shift_u16(src_p[4], 0u, 0xffu);
+    dst_p->rx_dropped |= unpack_left_shift_u16(src_p[5], 8u, 0xffu);
+    dst_p->bus_trouble = unpack_right_shift_u8(src_p[6], 0u, 0x01u);
+    dst_p->clock_steps = unpack_right_shift_u8(src_p[6], 4u, 0xf0u);
+    dst_p->clock_steps |= unpack_left_shift_u8(src_p[7], 4u, 0x0fu);
+    dst_p->counter = unpack_right_shift_u8(src_p[7], 4u, 0xf0u);
+
+    return (0);
+}
+
+int bucketd_dbc_bus_health_init(struct bucketd_dbc_bus_health_t *msg_p)
+{
+    if (msg_p == NULL) return -1;
+
+    memset(msg_p, 0, sizeof(struct bucketd_dbc_bus_health_t));
+
+    return 0;
+}
+
+uint16_t bucketd_dbc_bus_health_tx_dropped_encode(double value)
+{
+    return (uint16_t)(cantools_unsigned_from_double(round(value)));
+}
+
+double bucketd_dbc_bus_health_tx_dropped_decode(uint16_t value)
+{
+    return ((double)value);
+}
+
+bool bucketd_dbc_bus_health_tx_dropped_is_in_range(uint16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool bucketd_dbc_bus_health_tx_dropped_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 65535.0));
+}
+
+uint16_t bucketd_dbc_bus_health_late_unsent_encode(double value)
+{
+    return (uint16_t)(cantools_unsigned_from_double(round(value)));
+}
+
+double bucketd_dbc_bus_health_late_unsent_decode(uint16_t value)
+{
+    return ((double)value);
+}
+
+bool bucketd_dbc_bus_health_late_unsent_is_in_range(uint16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool bucketd_dbc_bus_health_late_unsent_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 65535.0));
+}
+
+uint16_t bucketd_dbc_bus_health_rx_dropped_encode(double value)
+{
+    return (uint16_t)(cantools_unsigned_from_double(round(value)));
+}
+
+double bucketd_dbc_bus_health_rx_dropped_decode(uint16_t value)
+{
+    return ((double)value);
+}
+
+bool bucketd_dbc_bus_health_rx_dropped_is_in_range(uint16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool bucketd_dbc_bus_health_rx_dropped_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 65535.0));
+}
+
+uint8_t bucketd_dbc_bus_health_bus_trouble_encode(double value)
+{
+    return (uint8_t)(cantools_unsigned_from_double(round(value)));
+}
+
+double bucketd_dbc_bus_health_bus_trouble_decode(uint8_t value)
+{
+    return ((double)value);
+}
+
+bool bucketd_dbc_bus_health_bus_trouble_is_in_range(uint8_t value)
+{
+    return (value <= 1u);
+}
+
+bool bucketd_dbc_bus_health_bus_trouble_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 1.0));
+}
+
+uint8_t bucketd_dbc_bus_health_clock_steps_encode(double value)
+{
+    return (uint8_t)(cantools_unsigned_from_double(round(value)));
+}
+
+double bucketd_dbc_bus_health_clock_steps_decode(uint8_t value)
+{
+    return ((double)value);
+}
+
+bool bucketd_dbc_bus_health_clock_steps_is_in_range(uint8_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool bucketd_dbc_bus_health_clock_steps_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 255.0));
+}
+
+uint8_t bucketd_dbc_bus_health_counter_encode(double value)
+{
+    return (uint8_t)(cantools_unsigned_from_double(round(value)));
+}
+
+double bucketd_dbc_bus_health_counter_decode(uint8_t value)
+{
+    return ((double)value);
+}
+
+bool bucketd_dbc_bus_health_counter_is_in_range(uint8_t value)
+{
+    return (value <= 15u);
+}
+
+bool bucketd_dbc_bus_health_counter_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 15.0));
+}

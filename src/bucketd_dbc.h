@@ -55,6 +55,7 @@ extern "C" {
 #define BUCKETD_DBC_BUCKET_TIP3_D_FRAME_ID (0x18ff23b0u)
 #define BUCKETD_DBC_TRACKER_COUNTERS_FRAME_ID (0x18ff24b0u)
 #define BUCKETD_DBC_BUCKET_RATES_FRAME_ID (0x18ff25b0u)
+#define BUCKETD_DBC_BUS_HEALTH_FRAME_ID (0x18ff26b0u)
 
 /* Frame lengths in bytes. */
 #define BUCKETD_DBC_BOOM_CYLINDER_LENGTH (8u)
@@ -67,6 +68,7 @@ extern "C" {
 #define BUCKETD_DBC_BUCKET_TIP3_D_LENGTH (8u)
 #define BUCKETD_DBC_TRACKER_COUNTERS_LENGTH (8u)
 #define BUCKETD_DBC_BUCKET_RATES_LENGTH (8u)
+#define BUCKETD_DBC_BUS_HEALTH_LENGTH (8u)
 
 /* Extended or standard frame types. */
 #define BUCKETD_DBC_BOOM_CYLINDER_IS_EXTENDED (1)
@@ -79,6 +81,7 @@ extern "C" {
 #define BUCKETD_DBC_BUCKET_TIP3_D_IS_EXTENDED (1)
 #define BUCKETD_DBC_TRACKER_COUNTERS_IS_EXTENDED (1)
 #define BUCKETD_DBC_BUCKET_RATES_IS_EXTENDED (1)
+#define BUCKETD_DBC_BUS_HEALTH_IS_EXTENDED (1)
 
 /* Frame cycle times in milliseconds. */
 #define BUCKETD_DBC_BOOM_CYLINDER_CYCLE_TIME_MS (5u)
@@ -91,6 +94,7 @@ extern "C" {
 #define BUCKETD_DBC_BUCKET_TIP3_D_CYCLE_TIME_MS (5u)
 #define BUCKETD_DBC_TRACKER_COUNTERS_CYCLE_TIME_MS (50u)
 #define BUCKETD_DBC_BUCKET_RATES_CYCLE_TIME_MS (5u)
+#define BUCKETD_DBC_BUS_HEALTH_CYCLE_TIME_MS (50u)
 
 /* Signal choices. */
 #define BUCKETD_DBC_BOOM_CYLINDER_SENSOR_STATUS_HEALTHY_CHOICE (0u)
@@ -125,6 +129,9 @@ extern "C" {
 #define BUCKETD_DBC_BUCKET_RATES_VALID_INVALID_CHOICE (0u)
 #define BUCKETD_DBC_BUCKET_RATES_VALID_VALID_CHOICE (1u)
 
+#define BUCKETD_DBC_BUS_HEALTH_BUS_TROUBLE_NONE_CHOICE (0u)
+#define BUCKETD_DBC_BUS_HEALTH_BUS_TROUBLE_TROUBLE_CHOICE (1u)
+
 /* Frame Names. */
 #define BUCKETD_DBC_BOOM_CYLINDER_NAME "BoomCylinder"
 #define BUCKETD_DBC_STICK_CYLINDER_NAME "StickCylinder"
@@ -136,6 +143,7 @@ extern "C" {
 #define BUCKETD_DBC_BUCKET_TIP3_D_NAME "BucketTip3D"
 #define BUCKETD_DBC_TRACKER_COUNTERS_NAME "TrackerCounters"
 #define BUCKETD_DBC_BUCKET_RATES_NAME "BucketRates"
+#define BUCKETD_DBC_BUS_HEALTH_NAME "BusHealth"
 
 /* Signal Names. */
 #define BUCKETD_DBC_BOOM_CYLINDER_STROKE_NAME "Stroke"
@@ -200,6 +208,12 @@ extern "C" {
 #define BUCKETD_DBC_BUCKET_RATES_STALE_NAME "Stale"
 #define BUCKETD_DBC_BUCKET_RATES_SAMPLE_AGE_NAME "SampleAge"
 #define BUCKETD_DBC_BUCKET_RATES_COUNTER_NAME "Counter"
+#define BUCKETD_DBC_BUS_HEALTH_TX_DROPPED_NAME "TxDropped"
+#define BUCKETD_DBC_BUS_HEALTH_LATE_UNSENT_NAME "LateUnsent"
+#define BUCKETD_DBC_BUS_HEALTH_RX_DROPPED_NAME "RxDropped"
+#define BUCKETD_DBC_BUS_HEALTH_BUS_TROUBLE_NAME "BusTrouble"
+#define BUCKETD_DBC_BUS_HEALTH_CLOCK_STEPS_NAME "ClockSteps"
+#define BUCKETD_DBC_BUS_HEALTH_COUNTER_NAME "Counter"
 
 /**
  * Signals in message BoomCylinder.
@@ -838,6 +852,69 @@ struct bucketd_dbc_bucket_rates_t {
      * Offset: 0
      */
     uint8_t sample_age;
+
+    /**
+     * Rolling counter: tick index mod 16.
+     *
+     * Range: 0..15 (0..15 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t counter;
+};
+
+/**
+ * Signals in message BusHealth.
+ *
+ * The bus's health as bucketd sees it, counted since start, each modulo 65536 (ClockSteps modulo 256), sent with TrackerStatus at status_rate_hz. Source address = configured source_address. Replay has no bus: there the counters and BusTrouble stay 0.
+ *
+ * All signal values are as on the CAN bus.
+ */
+struct bucketd_dbc_bus_health_t {
+    /**
+     * Output frames the kernel refused to queue (ENOBUFS, EAGAIN: a bus without ACK, bus off, a full transmit queue) or lost with the interface.
+     *
+     * Range: 0..65535 (0..65535 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint16_t tx_dropped;
+
+    /**
+     * Output frames not sent because their tick was served too late (more than 1 s after its time).
+     *
+     * Range: 0..65535 (0..65535 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint16_t late_unsent;
+
+    /**
+     * Frames the kernel dropped on receive before bucketd could read them (SO_RXQ_OVFL).
+     *
+     * Range: 0..65535 (0..65535 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint16_t rx_dropped;
+
+    /**
+     * 1 = since the previous BusHealth frame an output was refused or not sent, a received frame was dropped, or a CAN error frame arrived. Outputs of that time may be missing; the few frames the socket had queued (its send buffer, 4 KiB) go out when the bus returns, late. 0 = none of these.
+     *
+     * Range: 0..1 (0..1 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t bus_trouble;
+
+    /**
+     * Steps of the system clock (CLOCK_REALTIME set forwards or back) bucketd has seen; each restarts the tick grid and invalidates the stored samples.
+     *
+     * Range: 0..255 (0..255 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t clock_steps;
 
     /**
      * Rolling counter: tick index mod 16.
@@ -3698,6 +3775,283 @@ bool bucketd_dbc_bucket_rates_counter_is_in_range(uint8_t value);
  * @return true if in range, false otherwise.
  */
 bool bucketd_dbc_bucket_rates_counter_is_in_phys_range(double value);
+
+/**
+ * Pack message BusHealth.
+ *
+ * @param[out] dst_p Buffer to pack the message into.
+ * @param[in] src_p Data to pack.
+ * @param[in] size Size of dst_p.
+ *
+ * @return Size of packed data, or negative error code.
+ */
+int bucketd_dbc_bus_health_pack(
+    uint8_t *dst_p,
+    const struct bucketd_dbc_bus_health_t *src_p,
+    size_t size);
+
+/**
+ * Unpack message BusHealth.
+ *
+ * @param[out] dst_p Object to unpack the message into.
+ * @param[in] src_p Message to unpack.
+ * @param[in] size Size of src_p.
+ *
+ * @return zero(0) or negative error code.
+ */
+int bucketd_dbc_bus_health_unpack(
+    struct bucketd_dbc_bus_health_t *dst_p,
+    const uint8_t *src_p,
+    size_t size);
+
+/**
+ * Init message fields to default values from BusHealth.
+ *
+ * @param[in] msg_p Message to init.
+ *
+ * @return zero(0) on success or (-1) in case of nullptr argument.
+ */
+int bucketd_dbc_bus_health_init(struct bucketd_dbc_bus_health_t *msg_p);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint16_t bucketd_dbc_bus_health_tx_dropped_encode(double value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+double bucketd_dbc_bus_health_tx_dropped_decode(uint16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_tx_dropped_is_in_range(uint16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_tx_dropped_is_in_phys_range(double value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint16_t bucketd_dbc_bus_health_late_unsent_encode(double value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+double bucketd_dbc_bus_health_late_unsent_decode(uint16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_late_unsent_is_in_range(uint16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_late_unsent_is_in_phys_range(double value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint16_t bucketd_dbc_bus_health_rx_dropped_encode(double value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+double bucketd_dbc_bus_health_rx_dropped_decode(uint16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_rx_dropped_is_in_range(uint16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_rx_dropped_is_in_phys_range(double value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t bucketd_dbc_bus_health_bus_trouble_encode(double value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+double bucketd_dbc_bus_health_bus_trouble_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_bus_trouble_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_bus_trouble_is_in_phys_range(double value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t bucketd_dbc_bus_health_clock_steps_encode(double value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+double bucketd_dbc_bus_health_clock_steps_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_clock_steps_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_clock_steps_is_in_phys_range(double value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t bucketd_dbc_bus_health_counter_encode(double value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+double bucketd_dbc_bus_health_counter_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_counter_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_counter_is_in_phys_range(double value);
 
 
 #ifdef __cplusplus

@@ -355,6 +355,7 @@ static void accept_swing(struct bkd_engine *e, uint64_t t, double angle)
 
 void engine_clock_step(struct bkd_engine *e)
 {
+	e->counters.clock_steps++;
 	for (int c = 0; c < BKD_CYL_COUNT; c++) {
 		e->cyl[c].seen = false;
 		e->hist[c].n = 0;
@@ -676,6 +677,27 @@ static size_t put_positions(const struct bkd_engine *e, uint64_t t, const struct
 	return n;
 }
 
+/* BusHealth: the shell's tally, and whether it or the error frames grew
+ * since the last BusHealth frame. */
+static void put_bus_health(struct bkd_engine *e, uint8_t counter, struct bkd_frame *f)
+{
+	const struct bkd_bus_tally *b = &e->bus, *was = &e->bus_sent;
+	struct bkd_bus_health_msg m = {
+		.tx_dropped = (uint16_t)b->tx_dropped,
+		.late_unsent = (uint16_t)b->late_unsent,
+		.rx_dropped = (uint16_t)b->rx_dropped,
+		.trouble = b->tx_dropped != was->tx_dropped || b->late_unsent != was->late_unsent ||
+			   b->rx_dropped != was->rx_dropped ||
+			   e->counters.error_frames != e->error_frames_sent,
+		.clock_steps = mod256(e->counters.clock_steps),
+		.counter = counter,
+	};
+
+	frames_encode_bus_health(&m, e->cfg.source_address, f);
+	e->bus_sent = *b;
+	e->error_frames_sent = e->counters.error_frames;
+}
+
 static size_t put_status(struct bkd_engine *e, const struct bkd_estimate *est, bool valid,
 			 uint8_t stale, uint8_t counter, struct bkd_frame *out)
 {
@@ -705,8 +727,9 @@ static size_t put_status(struct bkd_engine *e, const struct bkd_estimate *est, b
 		cm.rejected[r] = mod256(c->rejected[r]);
 	frames_encode_status(&st, e->cfg.source_address, &out[0]);
 	frames_encode_counters(&cm, e->cfg.source_address, &out[1]);
+	put_bus_health(e, counter, &out[2]);
 	e->reseeded = false;
-	return 2;
+	return 3;
 }
 
 size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD_ENGINE_MAX_OUT])
@@ -770,6 +793,11 @@ size_t engine_filters(const struct bkd_engine *e, struct bkd_filter *out, size_t
 	if (n < max)
 		out[n++] = (struct bkd_filter){ e->swing_id, 0x1FFFFFFFu, true };
 	return n;
+}
+
+void engine_note_bus(struct bkd_engine *e, const struct bkd_bus_tally *b)
+{
+	e->bus = *b;
 }
 
 const struct bkd_counters *engine_counters(const struct bkd_engine *e)

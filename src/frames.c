@@ -43,6 +43,7 @@ static const struct {
 	[BKD_MSG_BUCKET_TIP_3D] = { BUCKETD_DBC_BUCKET_TIP3_D_NAME, BUCKETD_DBC_BUCKET_TIP3_D_FRAME_ID, true },
 	[BKD_MSG_TRACKER_COUNTERS] = { BUCKETD_DBC_TRACKER_COUNTERS_NAME, BUCKETD_DBC_TRACKER_COUNTERS_FRAME_ID, true },
 	[BKD_MSG_BUCKET_RATES] = { BUCKETD_DBC_BUCKET_RATES_NAME, BUCKETD_DBC_BUCKET_RATES_FRAME_ID, true },
+	[BKD_MSG_BUS_HEALTH] = { BUCKETD_DBC_BUS_HEALTH_NAME, BUCKETD_DBC_BUS_HEALTH_FRAME_ID, true },
 };
 
 static bool msg_ok(enum bkd_msg m)
@@ -315,6 +316,22 @@ int frames_encode_counters(const struct bkd_counters_msg *v, uint8_t sa, struct 
 	return 0;
 }
 
+int frames_encode_bus_health(const struct bkd_bus_health_msg *v, uint8_t sa, struct bkd_frame *f)
+{
+	struct bucketd_dbc_bus_health_t r = {
+		.tx_dropped = v->tx_dropped,
+		.late_unsent = v->late_unsent,
+		.rx_dropped = v->rx_dropped,
+		.bus_trouble = v->trouble,
+		.clock_steps = v->clock_steps,
+		.counter = v->counter & BKD_COUNTER_MASK,
+	};
+
+	frame_start(f, frames_id(BKD_MSG_BUS_HEALTH, sa));
+	bucketd_dbc_bus_health_pack(f->data, &r, sizeof(f->data));
+	return 0;
+}
+
 /* ------------------------------------------------------------ decode */
 
 #define BITS_FROM(r, b) do { \
@@ -405,7 +422,7 @@ static void decode_position(enum bkd_msg m, const struct bkd_frame *f, struct bk
 	}
 }
 
-/* TrackerStatus and TrackerCounters. */
+/* TrackerStatus, TrackerCounters and BusHealth. */
 static void decode_health(enum bkd_msg m, const struct bkd_frame *f, struct bkd_decoded *out)
 {
 	switch (m) {
@@ -440,6 +457,18 @@ static void decode_health(enum bkd_msg m, const struct bkd_frame *f, struct bkd_
 		c->error_frames = r.error_frames;
 		c->reseeds = r.reseeds;
 		c->counter = r.counter;
+		break;
+	}
+	case BKD_MSG_BUS_HEALTH: {
+		struct bucketd_dbc_bus_health_t r;
+		struct bkd_bus_health_msg *b = &out->u.bus;
+		bucketd_dbc_bus_health_unpack(&r, f->data, f->len);
+		b->tx_dropped = r.tx_dropped;
+		b->late_unsent = r.late_unsent;
+		b->rx_dropped = r.rx_dropped;
+		b->trouble = r.bus_trouble;
+		b->clock_steps = r.clock_steps;
+		b->counter = r.counter;
 		break;
 	}
 	default:
@@ -636,6 +665,14 @@ int frames_describe(const struct bkd_frame *f, char *buf, size_t len)
 		sigu(&l, "Reseeds", d.u.counters.reseeds);
 		sigu(&l, "Uncalibrated", d.u.counters.uncalibrated);
 		sigu(&l, "Counter", d.u.counters.counter);
+		break;
+	case BKD_MSG_BUS_HEALTH:
+		sigu(&l, "TxDropped", d.u.bus.tx_dropped);
+		sigu(&l, "LateUnsent", d.u.bus.late_unsent);
+		sigu(&l, "RxDropped", d.u.bus.rx_dropped);
+		sigu(&l, "BusTrouble", d.u.bus.trouble);
+		sigu(&l, "ClockSteps", d.u.bus.clock_steps);
+		sigu(&l, "Counter", d.u.bus.counter);
 		break;
 	default:
 		break;

@@ -109,6 +109,11 @@ static void op_tick(void *ctx, uint64_t k)
 	uint64_t now = mono_us();
 	size_t i, n;
 
+	engine_note_bus(l->engine, &(struct bkd_bus_tally){
+		.tx_dropped = l->bus.tx_dropped,
+		.late_unsent = l->late_unsent,
+		.rx_dropped = l->bus.rx_kernel_drops,
+	});
 	n = engine_on_tick(l->engine, k, out);
 	if (n && real_us() > engine_tick_time(l->engine, k) + MAX_SEND_LATE_US) {
 		l->late_unsent += n;

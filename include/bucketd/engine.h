@@ -36,7 +36,18 @@ struct bkd_counters {
 	uint32_t error_frames;   /* CAN error frames */
 	uint32_t reseeds;        /* exact-assembly re-seeds */
 	uint32_t fast_motion;    /* motions faster than max_speed confirmed as real */
+	uint32_t clock_steps;    /* steps of the clock (engine_clock_step()) */
 	uint32_t frames_out;     /* frames produced */
+};
+
+/* The bus's trouble as the shell counts it, each since start: outputs
+ * the kernel refused or that were lost with the interface, outputs of
+ * ticks served too late to send, frames the kernel dropped on receive.
+ * Replay has no bus and leaves them 0. */
+struct bkd_bus_tally {
+	uint64_t tx_dropped;
+	uint64_t late_unsent;
+	uint64_t rx_dropped;
 };
 
 #define BKD_ENGINE_MAX_OUT 8 /* most frames one tick can produce */
@@ -57,6 +68,9 @@ uint64_t engine_tick_time(const struct bkd_engine *e, uint64_t k);
  * clock, so none can be judged fresh or stale on the new one; forget them
  * (the outputs go invalid until each sensor has spoken again). */
 void engine_clock_step(struct bkd_engine *e);
+
+/* The shell's bus tally, for the next BusHealth frame (live only). */
+void engine_note_bus(struct bkd_engine *e, const struct bkd_bus_tally *b);
 
 /* Feed one received frame (any ID, error frames too). */
 void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf);

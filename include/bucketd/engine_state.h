@@ -53,7 +53,7 @@ struct bkd_engine {
 	/* tick grid: tick k at floor(k * 1e9 / rate_mhz) us */
 	uint64_t rate_mhz;           /* rate_hz in millihertz */
 	uint64_t output_every;       /* ticks between BucketAngles/BucketRates/BucketTip */
-	uint64_t status_every;       /* ticks between TrackerStatus/TrackerCounters */
+	uint64_t status_every;       /* ticks between TrackerStatus/TrackerCounters/BusHealth */
 	uint64_t stale_us;           /* stale_after_s */
 	uint64_t invalid_us;         /* invalid_after_s */
 
@@ -69,6 +69,11 @@ struct bkd_engine {
 	bool invalid;                /* outputs invalid, tracker reset */
 	bool reseeded;               /* a re-seed since the last TrackerStatus */
 	uint8_t stale_mask;          /* at the last tick, BKD_STALE_BIT()s (engine_stale_mask()) */
+
+	/* BusHealth: the shell's tally (engine_note_bus()), and it and the
+	 * error frames as the last BusHealth frame saw them */
+	struct bkd_bus_tally bus, bus_sent;
+	uint32_t error_frames_sent;
 
 	struct bkd_estimate last;    /* of the last tick (zeroed when invalid) */
 	struct bkd_counters counters;

@@ -37,6 +37,7 @@ enum bkd_msg {
 	BKD_MSG_BUCKET_TIP_3D,
 	BKD_MSG_TRACKER_COUNTERS,
 	BKD_MSG_BUCKET_RATES,
+	BKD_MSG_BUS_HEALTH,
 	BKD_MSG_COUNT
 };
 
@@ -157,6 +158,15 @@ struct bkd_counters_msg {
 	uint8_t counter;
 };
 
+/* BusHealth: the shell's counts of the bus's trouble, each mod 65536 on
+ * the bus (clock_steps mod 256), and whether any grew since the last. */
+struct bkd_bus_health_msg {
+	uint16_t tx_dropped, late_unsent, rx_dropped;
+	bool trouble;
+	uint8_t clock_steps;
+	uint8_t counter;
+};
+
 /* A decoded frame: msg says which member of u holds the values. */
 struct bkd_decoded {
 	enum bkd_msg msg;
@@ -169,6 +179,7 @@ struct bkd_decoded {
 		struct bkd_tip3d_msg tip3d;
 		struct bkd_status_msg status;
 		struct bkd_counters_msg counters;
+		struct bkd_bus_health_msg bus;
 	} u;
 };
 
@@ -189,6 +200,7 @@ int frames_encode_tip(const struct bkd_tip_msg *v, uint8_t sa, struct bkd_frame 
 int frames_encode_tip3d(const struct bkd_tip3d_msg *v, uint8_t sa, struct bkd_frame *f);
 int frames_encode_status(const struct bkd_status_msg *v, uint8_t sa, struct bkd_frame *f);
 int frames_encode_counters(const struct bkd_counters_msg *v, uint8_t sa, struct bkd_frame *f);
+int frames_encode_bus_health(const struct bkd_bus_health_msg *v, uint8_t sa, struct bkd_frame *f);
 
 /* ------------------------------------------------------------ decode */
 

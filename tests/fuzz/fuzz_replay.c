@@ -55,7 +55,7 @@ static void parse_out(const char *line, struct bkd_candump_line *cl)
 }
 
 /* Does frame id start a new tick after the n frames f of this stamp?
- * A tick writes its positions, then TrackerStatus and TrackerCounters: a
+ * A tick writes its positions, then TrackerStatus, TrackerCounters and BusHealth: a
  * message again, or a position after the status, is the next tick (the
  * grid restarted at the same time after a step back). */
 static bool starts_tick(const struct bkd_frame *f, size_t n, const struct bkd_frame *next)

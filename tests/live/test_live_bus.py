@@ -325,8 +325,9 @@ def test_txqueue_full(tx_queue):
 	8 s of trace: the kernel refuses most with ENOBUFS; bucketd keeps
 	ticking and tracking (the outputs that get through keep coming and are
 	valid), counts every refused frame (tx dropped, at least the queue's
-	own drop count; sent = recorded), warns once a minute at most, and
-	once the qdisc is gone every tick's outputs go out again."""
+	own drop count; sent = recorded) and says so in BusHealth, warns once
+	a minute at most, and once the qdisc is gone every tick's outputs go
+	out again."""
 	on, off, state = tx_queue
 
 	# Marked outside the fault: what the recording holds before the first
@@ -363,6 +364,14 @@ def test_txqueue_full(tx_queue):
 		for w, x, y, settle in (("before", 0, a, 0.0), ("during", a, z, 0.0), ("after", z, n, livebus.SETTLE))}
 	assert gaps["before"] == 0 and gaps["after"] == 0, f"position frames lost outside the fault: {gaps}"
 	assert gaps["during"] > 0, f"no position frame lost while the queue was full: {gaps}"
+	# And said so on the bus: BusHealth frames that got through during the
+	# fault carry BusTrouble, the last one, well after it, is clear and
+	# counts every refused frame.
+	bh = run.o.table("BusHealth")
+	assert len(bh["t"]) > 0, "no BusHealth recorded"
+	assert bh["BusTrouble"].max() == 1, "no BusHealth said BusTrouble while the queue was full"
+	assert bh["BusTrouble"][-1] == 0 and bh["TxDropped"][-1] == st.get("tx_dropped", 0) % 65536, \
+		f"last BusHealth: BusTrouble {bh['BusTrouble'][-1]}, TxDropped {bh['TxDropped'][-1]}; bucketd {st}"
 	# What the queue let through kept coming and kept tracking (the sensors'
 	# frames were not shaped).
 	quiet = r.longest_quiet(r.out_t)

@@ -29,7 +29,8 @@ DECODE = ROOT / "build" / "bucketd-decode"
 LIB = ROOT / "build" / "libbucketd.a"
 
 INPUTS = ["BoomCylinder", "StickCylinder", "BucketCylinder", "Swing"]
-OUTPUTS = ["BucketAngles", "BucketTip", "TrackerStatus", "BucketTip3D", "TrackerCounters", "BucketRates"]
+OUTPUTS = ["BucketAngles", "BucketTip", "TrackerStatus", "BucketTip3D", "TrackerCounters", "BucketRates",
+           "BusHealth"]
 # The outputs whose clamped value sets Saturated and clears Valid.
 CLAMP_INVALIDATES = ("BucketAngles", "BucketTip", "BucketTip3D", "BucketRates")
 
@@ -96,6 +97,8 @@ def test_dbc_names_ids_and_comments(db):
                              "ErrorFrames", "Reseeds", "Uncalibrated", "CanFd", "Counter"}, 0x18FF24B0),
         "BucketRates": ({"BoomRate", "StickRate", "BucketRate", "Valid", "Distorted", "Saturated", "Stale",
                          "SampleAge", "Counter"}, 0x18FF25B0),
+        "BusHealth": ({"TxDropped", "LateUnsent", "RxDropped", "BusTrouble", "ClockSteps", "Counter"},
+                      0x18FF26B0),
     }
     assert {m.name for m in db.messages} == set(want)
     for m in db.messages:
@@ -252,6 +255,10 @@ int main(void)
 				(unsigned char)v[5], (unsigned char)v[6], (unsigned char)v[7], v[8] != 0,
 				(unsigned char)v[9] };
 			rc = frames_encode_counters(&m, 0xB0, f);
+		} else if (!strcmp(name, "BusHealth")) {
+			struct bkd_bus_health_msg m = { (unsigned short)v[0], (unsigned short)v[1],
+				(unsigned short)v[2], v[3] != 0, (unsigned char)v[4], (unsigned char)v[5] };
+			rc = frames_encode_bus_health(&m, 0xB0, f);
 		}
 		candump_format_line(&sf, "can0", out, sizeof(out));
 		printf("%d %s\n", rc, out);
@@ -276,9 +283,10 @@ ORDER = {
                       "Reseeded", "StaleSensors", "Rejected", "Counter"],
     "TrackerCounters": ["BadDlc", "OutOfRange", "TooFast", "SensorFault", "CanFd", "UnknownId",
                         "ErrorFrames", "Reseeds", "Uncalibrated", "Counter"],
+    "BusHealth": ["TxDropped", "LateUnsent", "RxDropped", "BusTrouble", "ClockSteps", "Counter"],
 }
 FLAGS = {"Valid", "Distorted", "Saturated", "Stale", "Singular", "Unresolved", "Reseeded",
-         "TiltApplied"}
+         "TiltApplied", "BusTrouble"}
 # Values the C layer may clamp (the rest are integers taken as given).
 CLAMPED = {"Stroke", "SwingAngle", "BoomAngle", "StickAngle", "BucketAngle", "TipX", "TipY",
            "TipX3D", "TipY3D", "TipZ3D", "Sigma", "Residual", "Deformation",

@@ -259,7 +259,9 @@ static void test_before_all_seen_only_status(void **state)
 	d = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
 	assert_false(d.u.status.valid);
 	assert_int_equal(d.u.status.stale_sensors, BKD_STALE_BIT(BKD_CYL_BUCKET));
-	assert_int_equal(r->cap.n, count_msg(&r->cap, BKD_MSG_TRACKER_STATUS) * 2);
+	/* TrackerStatus, TrackerCounters and BusHealth, nothing else */
+	assert_int_equal(r->cap.n, count_msg(&r->cap, BKD_MSG_TRACKER_STATUS) * 3);
+	assert_int_equal(count_msg(&r->cap, BKD_MSG_BUS_HEALTH), count_msg(&r->cap, BKD_MSG_TRACKER_STATUS));
 	free(r);
 }
 
@@ -314,6 +316,56 @@ static void test_clock_step_forgets_samples(void **state)
 	free(r);
 }
 
+/* BusHealth: the shell's counts as given, mod 65536; BusTrouble in the
+ * first BusHealth after any of them or the error frames grew, and not in
+ * the one after that; clock steps counted by the engine itself. */
+static void test_bus_health(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_decoded b;
+	struct bkd_frame err = { .id = 0x20, .extended = false, .error = true, .len = 8 };
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 101 * MS, 0);
+	run_before(r, T0 + 102 * MS);
+	b = last_msg(&r->cap, BKD_MSG_BUS_HEALTH, NULL);
+	assert_false(b.u.bus.trouble);
+	assert_int_equal(b.u.bus.tx_dropped, 0);
+	assert_int_equal(b.u.bus.clock_steps, 0);
+
+	engine_note_bus(&r->e, &(struct bkd_bus_tally){ .tx_dropped = 65536 + 7, .late_unsent = 3,
+							.rx_dropped = 2 });
+	feed_steady(r, T0 + 106 * MS, T0 + 151 * MS, 0);
+	run_before(r, T0 + 152 * MS);
+	b = last_msg(&r->cap, BKD_MSG_BUS_HEALTH, NULL);
+	assert_true(b.u.bus.trouble);
+	assert_int_equal(b.u.bus.tx_dropped, 7);
+	assert_int_equal(b.u.bus.late_unsent, 3);
+	assert_int_equal(b.u.bus.rx_dropped, 2);
+	/* nothing new: the next one is clear, the counts stay */
+	feed_steady(r, T0 + 156 * MS, T0 + 201 * MS, 0);
+	run_before(r, T0 + 202 * MS);
+	b = last_msg(&r->cap, BKD_MSG_BUS_HEALTH, NULL);
+	assert_false(b.u.bus.trouble);
+	assert_int_equal(b.u.bus.tx_dropped, 7);
+	/* each count alone sets it, and so does an error frame */
+	engine_note_bus(&r->e, &(struct bkd_bus_tally){ .tx_dropped = 65536 + 7, .late_unsent = 3,
+							.rx_dropped = 3 });
+	run_before(r, T0 + 252 * MS);
+	assert_true(last_msg(&r->cap, BKD_MSG_BUS_HEALTH, NULL).u.bus.trouble);
+	run_before(r, T0 + 302 * MS);
+	assert_false(last_msg(&r->cap, BKD_MSG_BUS_HEALTH, NULL).u.bus.trouble);
+	feed_frame(r, T0 + 303 * MS, &err);
+	run_before(r, T0 + 352 * MS);
+	assert_true(last_msg(&r->cap, BKD_MSG_BUS_HEALTH, NULL).u.bus.trouble);
+	engine_clock_step(&r->e);
+	engine_clock_step(&r->e);
+	run_before(r, T0 + 402 * MS);
+	assert_int_equal(last_msg(&r->cap, BKD_MSG_BUS_HEALTH, NULL).u.bus.clock_steps, 2);
+	free(r);
+}
+
 static void test_decimation_and_counters_by_tick(void **state)
 {
 	struct rig *r = rig_new();
@@ -341,6 +393,8 @@ static void test_decimation_and_counters_by_tick(void **state)
 		case BKD_MSG_TRACKER_STATUS: counter = d.u.status.counter; status++;
 			assert_int_equal(r->cap.k[i] % 10, 0); break;
 		case BKD_MSG_TRACKER_COUNTERS: counter = d.u.counters.counter;
+			assert_int_equal(r->cap.k[i] % 10, 0); break;
+		case BKD_MSG_BUS_HEALTH: counter = d.u.bus.counter;
 			assert_int_equal(r->cap.k[i] % 10, 0); break;
 		default: fail_msg("unexpected %s", frames_name(m)); return;
 		}
@@ -1112,6 +1166,7 @@ int main(void)
 		cmocka_unit_test(test_valid_at_pin_pose),
 		cmocka_unit_test(test_clock_step_forgets_samples),
 		cmocka_unit_test(test_decimation_and_counters_by_tick),
+		cmocka_unit_test(test_bus_health),
 		cmocka_unit_test(test_source_address),
 		cmocka_unit_test(test_rejection_rules),
 		cmocka_unit_test(test_glitch_after_dropout_recovers),

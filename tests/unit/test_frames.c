@@ -321,6 +321,37 @@ static void test_counters(void **state)
 	}
 }
 
+static void test_bus_health(void **state)
+{
+	const uint16_t vals[] = { 0, 1, 32768, 65535 };
+
+	(void)state;
+	for (size_t i = 0; i < 4; i++) {
+		struct bkd_bus_health_msg v = {
+			vals[i], vals[(i + 1) % 4], vals[(i + 2) % 4], i % 2 == 1,
+			(uint8_t)(vals[(i + 3) % 4] & 0xFF), (uint8_t)(i + 14),
+		};
+		struct bkd_frame f;
+		struct bkd_decoded d;
+		char buf[256];
+
+		assert_int_equal(frames_encode_bus_health(&v, 0x44, &f), 0);
+		assert_int_equal(f.id, 0x18FF2644u);
+		d = decode_ok(&f, BKD_MSG_BUS_HEALTH);
+		assert_int_equal(d.u.bus.tx_dropped, v.tx_dropped);
+		assert_int_equal(d.u.bus.late_unsent, v.late_unsent);
+		assert_int_equal(d.u.bus.rx_dropped, v.rx_dropped);
+		assert_int_equal(d.u.bus.trouble, v.trouble);
+		assert_int_equal(d.u.bus.clock_steps, v.clock_steps);
+		assert_int_equal(d.u.bus.counter, v.counter & 0x0F);
+		if (i == 1) {
+			frames_describe(&f, buf, sizeof(buf));
+			assert_string_equal(buf, "BusHealth(TxDropped: 1, LateUnsent: 32768, RxDropped: 65535, "
+					    "BusTrouble: 1, ClockSteps: 0, Counter: 15)");
+		}
+	}
+}
+
 static void test_ids_and_lookup(void **state)
 {
 	(void)state;
@@ -463,6 +494,7 @@ int main(void)
 		cmocka_unit_test(test_tip3d),
 		cmocka_unit_test(test_status),
 		cmocka_unit_test(test_counters),
+		cmocka_unit_test(test_bus_health),
 		cmocka_unit_test(test_ids_and_lookup),
 		cmocka_unit_test(test_decode_refusals),
 		cmocka_unit_test(test_describe),

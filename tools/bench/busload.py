@@ -5,7 +5,7 @@
 
 Which frame goes out how often follows src/engine.c: BucketAngles, BucketRates and
 BucketTip every 1/output_rate_hz, BucketTip3D too while a swing sensor is
-fresh, TrackerStatus and TrackerCounters every 1/status_rate_hz. Rates come
+fresh, TrackerStatus, TrackerCounters and BusHealth every 1/status_rate_hz. Rates come
 from the [bus] section (defaults: src/config_defaults.c). Bits per frame are
 computed from each frame's DLC and identifier width: CAN 2.0 data frame
 overhead, and the worst case of bit stuffing (one stuff bit per four bits
@@ -27,7 +27,8 @@ DEFAULT_OUTPUT_HZ = 200.0
 DEFAULT_STATUS_HZ = 20.0
 
 OUTPUTS = (("BucketAngles", "output"), ("BucketRates", "output"), ("BucketTip", "output"),
-           ("TrackerStatus", "status"), ("TrackerCounters", "status"))
+           ("TrackerStatus", "status"), ("TrackerCounters", "status"),
+           ("BusHealth", "status"))
 OPTIONAL = (("BucketTip3D", "output"),)
 INPUTS = ("BoomCylinder", "StickCylinder", "BucketCylinder")
 

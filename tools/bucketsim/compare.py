@@ -10,7 +10,8 @@ import numpy as np
 
 from .trace import load_dbc
 
-OUTPUTS = ("BucketAngles", "BucketRates", "BucketTip", "TrackerStatus", "TrackerCounters", "BucketTip3D")
+OUTPUTS = ("BucketAngles", "BucketRates", "BucketTip", "TrackerStatus", "TrackerCounters", "BusHealth",
+           "BucketTip3D")
 
 
 def _wrap(a):
