@@ -14,6 +14,7 @@
 
 #include "bucketd/errmsg.h"
 #include "bucketd/candump.h"
+#include "bucketd/decimal.h"
 #include "bucketd/clock.h"
 
 #define SFF_MASK 0x000007FFu
@@ -314,35 +315,6 @@ static size_t put_hex(char *p, uint32_t v, int digits)
 	return (size_t)digits;
 }
 
-/* The two decimal digits of 0..99, v at dec_pairs[2 * v]. */
-#define DEC_ROW(d) #d "0" #d "1" #d "2" #d "3" #d "4" #d "5" #d "6" #d "7" #d "8" #d "9"
-static const char dec_pairs[] = DEC_ROW(0) DEC_ROW(1) DEC_ROW(2) DEC_ROW(3) DEC_ROW(4)
-	DEC_ROW(5) DEC_ROW(6) DEC_ROW(7) DEC_ROW(8) DEC_ROW(9);
-
-/* Decimal of v, at least min_digits wide with leading zeros; two digits
- * per division. */
-static size_t put_dec(char *p, uint64_t v, int min_digits)
-{
-	char tmp[20];
-	int n = 20;
-
-	while (v >= 100) {
-		n -= 2;
-		memcpy(tmp + n, dec_pairs + 2 * (v % 100), 2);
-		v /= 100;
-	}
-	if (v >= 10) {
-		n -= 2;
-		memcpy(tmp + n, dec_pairs + 2 * v, 2);
-	} else {
-		tmp[--n] = (char)('0' + v);
-	}
-	while (20 - n < min_digits)
-		tmp[--n] = '0';
-	memcpy(p, tmp + n, (size_t)(20 - n));
-	return (size_t)(20 - n);
-}
-
 size_t candump_put_frame(const struct bkd_frame *f, char *p)
 {
 	size_t n;
@@ -374,9 +346,9 @@ size_t candump_put_prefix(uint64_t t_us, const char *ifname, char *p)
 		ifname = "can0";
 	ilen = strnlen(ifname, BKD_IFNAME_MAX - 1);
 	p[n++] = '(';
-	n += put_dec(p + n, t_us / BKD_US_PER_S, 10);
+	n += bkd_put_dec(p + n, t_us / BKD_US_PER_S, 10);
 	p[n++] = '.';
-	n += put_dec(p + n, t_us % BKD_US_PER_S, 6);
+	n += bkd_put_dec(p + n, t_us % BKD_US_PER_S, 6);
 	p[n++] = ')';
 	p[n++] = ' ';
 	memcpy(p + n, ifname, ilen);

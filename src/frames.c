@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "bucketd/decimal.h"
 #include "bucketd/errmsg.h"
 #include "bucketd/frames.h"
 #include "bucketd_dbc.h"
@@ -530,17 +531,11 @@ static void put(struct line *l, const char *s)
 /* v in decimal, at least min_digits wide with leading zeros. */
 static void put_u64(struct line *l, uint64_t v, int min_digits)
 {
-	char tmp[20];
-	int n = 0;
+	char tmp[BKD_DEC_MAX];
+	size_t n = bkd_put_dec(tmp, v, min_digits);
 
-	do {
-		tmp[n++] = (char)('0' + v % 10);
-		v /= 10;
-	} while (v);
-	while (n < min_digits)
-		tmp[n++] = '0';
-	while (n)
-		put_ch(l, tmp[--n]);
+	for (size_t i = 0; i < n; i++)
+		put_ch(l, tmp[i]);
 }
 
 static void field(struct line *l, const char *name)
