@@ -367,7 +367,7 @@ def test_txqueue_full(tx_queue):
 	# And said so on the bus: BusHealth frames that got through during the
 	# fault carry BusTrouble, the last one, well after it, is clear and
 	# counts every refused frame.
-	bh = run.o.table("BusHealth")
+	bh = compare.Outputs.from_messages(outs, livebus.dbc()).table("BusHealth")
 	assert len(bh["t"]) > 0, "no BusHealth recorded"
 	assert bh["BusTrouble"].max() == 1, "no BusHealth said BusTrouble while the queue was full"
 	assert bh["BusTrouble"][-1] == 0 and bh["TxDropped"][-1] == st.get("tx_dropped", 0) % 65536, \
