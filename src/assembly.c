@@ -405,7 +405,7 @@ int assembly_solve_virtual(const struct bkd_linkage *m, const double dv[BKD_NDV]
  */
 static int inverse_cross(const struct bkd_linkage *m, double boom_angle, double stick_angle,
 			 double bucket_angle, double dv[BKD_NDV], double t[BKD_NTH],
-			 double cross[BKD_LOOP_COUNT])
+			 double cross[BKD_LOOP_COUNT], struct bkd_closure_pins *out)
 {
 	const struct bkd_params *p = &m->nominal;
 	const double *dc = p->dc, *ph = p->phi;
@@ -454,6 +454,8 @@ static int inverse_cross(const struct bkd_linkage *m, double boom_angle, double 
 	pins.d[0] = dx, pins.d[1] = dy, pins.k[0] = kx, pins.k[1] = ky;
 	pins.l[0] = lx, pins.l[1] = ly, pins.h[0] = hx, pins.h[1] = hy;
 	linkage_closure_cross_pins(&pins, cross);
+	if (out)
+		*out = pins;
 	return 0;
 }
 
@@ -463,7 +465,7 @@ int assembly_inverse(const struct bkd_linkage *m, double boom_angle,
 {
 	double t[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT];
 
-	if (inverse_cross(m, boom_angle, stick_angle, bucket_angle, ldv, t, cross))
+	if (inverse_cross(m, boom_angle, stick_angle, bucket_angle, ldv, t, cross, NULL))
 		return -1;
 	for (int l = 0; l < BKD_LOOP_COUNT; l++)
 		if ((cross[l] > 0.0 ? 1 : cross[l] < 0.0 ? -1 : 0) != m->sign[l])
@@ -474,12 +476,60 @@ int assembly_inverse(const struct bkd_linkage *m, double boom_angle,
 	return 0;
 }
 
+/*
+ * A cylinder of length L from a fixed pin to a pin x that turns about the
+ * pivot o with the angle: dL and d2L, its first and second derivatives
+ * in the angle (x' = R90 (x - o), x'' = -(x - o)).
+ */
+static void turning_length(const double fixed[2], const double o[2], const double x[2],
+			   double *dl, double *d2l)
+{
+	double ux = x[0] - fixed[0], uy = x[1] - fixed[1], rx = x[0] - o[0], ry = x[1] - o[1];
+	double len = hypot(ux, uy), du = ux * -ry + uy * rx;
+
+	*dl = du / len;
+	*d2l = (rx * rx + ry * ry - (ux * rx + uy * ry) - *dl * *dl) / len;
+}
+
+/* The step of the boom's second difference, rad. */
+#define BOOM_RATE_STEP 1e-4
+
+int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], double dv[BKD_NDV],
+			   double dl[BKD_NDV], double d2l[BKD_NDV])
+{
+	double t[BKD_NTH], tt[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT], d5, r[2];
+	struct bkd_closure_pins pins;
+	int outside = 0;
+
+	if (inverse_cross(m, q[0], q[1], q[2], ldv, t, cross, &pins))
+		return -1;
+	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+		if ((cross[l] > 0.0 ? 1 : cross[l] < 0.0 ? -1 : 0) != m->sign[l])
+			outside = 1;
+	if (!outside && dv)
+		memcpy(dv, ldv, sizeof(ldv));
+	/* the boom: dd5/dtheta1 of the four-bar's velocity loop, and its
+	 * central difference */
+	if (boom_loop_rate(m, &m->nominal, t[BKD_TH1], tt, &d5, &dl[BKD_D5]))
+		return -1;
+	for (int k = 0; k < 2; k++)
+		if (boom_loop_rate(m, &m->nominal, t[BKD_TH1] + (k ? -1 : 1) * BOOM_RATE_STEP, tt, &d5,
+				   &r[k]))
+			return -1;
+	d2l[BKD_D5] = (r[0] - r[1]) / (2.0 * BOOM_RATE_STEP);
+	/* the stick cylinder d-j, j turning about i; the bucket cylinder
+	 * h-l, l turning about k */
+	turning_length(pins.d, pins.i, pins.j, &dl[BKD_D10], &d2l[BKD_D10]);
+	turning_length(pins.h, pins.k, pins.l, &dl[BKD_D15], &d2l[BKD_D15]);
+	return outside;
+}
+
 double assembly_closure_margin(const struct bkd_linkage *m, const double q[3],
 			       double dv[BKD_NDV])
 {
 	double t[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT], g = INFINITY;
 
-	if (inverse_cross(m, q[0], q[1], q[2], ldv, t, cross))
+	if (inverse_cross(m, q[0], q[1], q[2], ldv, t, cross, NULL))
 		return -INFINITY;
 	for (int l = 0; l < BKD_LOOP_COUNT; l++)
 		g = fmin(g, m->sign[l] * cross[l]);

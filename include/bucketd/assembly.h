@@ -64,6 +64,18 @@ int assembly_inverse(const struct bkd_linkage *m, double boom_angle,
 		     double dv[BKD_NDV], double th[BKD_NTH]);
 
 /*
+ * How each cylinder's length changes with its own angle at the pose with
+ * angles q = (boom, stick, bucket), the other two held: the first and
+ * second derivatives dl, d2l (m/rad, m/rad^2; the boom's second by a
+ * difference of its first). Zero dl is a toggle. Returns 0 if q is a
+ * pose of the configured closure (dv, if not NULL: its lengths, as
+ * assembly_inverse() gives them), 1 if it is a pose of the other closure
+ * (dl, d2l only), -1 if it is no pose (as assembly_inverse()).
+ */
+int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], double dv[BKD_NDV],
+			   double dl[BKD_NDV], double d2l[BKD_NDV]);
+
+/*
  * How far the pose with angles q = (boom, stick, bucket) lies inside the
  * configured closure: the smallest of the loops' cross products, each
  * signed by its closure (linkage_closure_cross_trig(), m^2). > 0 exactly where

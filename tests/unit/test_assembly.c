@@ -284,6 +284,56 @@ static void test_closure_margin(void **state)
 	assert_true(in > 0 && out > 0 && inf > 0);
 }
 
+/*
+ * assembly_length_slopes() against central differences of
+ * assembly_inverse() (step 1e-4 rad: truncation ~1e-9 of the slopes, far
+ * below the tolerances) at random poses of the closure; the dv it gives
+ * are assembly_inverse()'s bit for bit, 0 is returned there and 1 at
+ * poses of the other closure.
+ */
+static void test_length_slopes(void **state)
+{
+	const double h = 1e-4;
+	struct trace_rng r;
+	int in = 0, other = 0;
+
+	(void)state;
+	trace_rng_seed(&r, 17);
+	for (int n = 0; n < 20000 && in < 500; n++) {
+		double q[3], dv[3], sdv[3], dl[3], d2l[3];
+		int rc;
+
+		for (int i = 0; i < 3; i++)
+			q[i] = (trace_rng_uniform(&r) - 0.5) * 2.0 * 3.14159;
+		rc = assembly_length_slopes(&m, q, sdv, dl, d2l);
+		if (assembly_inverse(&m, q[0], q[1], q[2], dv, NULL) != 0) {
+			other += rc == 1;
+			assert_true(rc != 0);
+			continue;
+		}
+		assert_int_equal(rc, 0);
+		assert_memory_equal(dv, sdv, sizeof(dv));
+		for (int c = 0; c < 3; c++) {
+			double qp[3], qm[3], lp[3], lm[3];
+
+			memcpy(qp, q, sizeof(qp));
+			memcpy(qm, q, sizeof(qm));
+			qp[c] += h;
+			qm[c] -= h;
+			/* the stencil must stay in the closure */
+			if (assembly_inverse(&m, qp[0], qp[1], qp[2], lp, NULL) != 0 ||
+			    assembly_inverse(&m, qm[0], qm[1], qm[2], lm, NULL) != 0)
+				break;
+			assert_close(dl[c], (lp[c] - lm[c]) / (2.0 * h), 1e-6);
+			assert_close(d2l[c], (lp[c] - 2.0 * dv[c] + lm[c]) / (h * h), 1e-3);
+		}
+		in++;
+	}
+	print_message("length slopes: %d poses of the closure, %d of the other\n", in, other);
+	assert_int_equal(in, 500);
+	assert_true(other > 0);
+}
+
 static void test_in_stroke(void **state)
 {
 	double dv[3] = { m.dv_min[0], m.dv_max[1], 0.5 * (m.dv_min[2] + m.dv_max[2]) };
@@ -308,6 +358,7 @@ int main(void)
 		cmocka_unit_test(test_refused),
 		cmocka_unit_test(test_solve_near),
 		cmocka_unit_test(test_solve_virtual),
+		cmocka_unit_test(test_length_slopes),
 		cmocka_unit_test(test_closure_margin),
 		cmocka_unit_test(test_in_stroke),
 	};
