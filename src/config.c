@@ -32,6 +32,10 @@
 /* A residual_limit above this (mm typed for m) would disable the
  * lost-tracking guard. */
 #define RESIDUAL_LIMIT_MAX 0.5
+/* [tracker] length_noise, m (a centimetre of noise is no length sensor),
+ * and motion_noise, rad^2/s^3 (well past what any cylinder drives) */
+#define LENGTH_NOISE_MAX 0.01
+#define MOTION_NOISE_MAX 1e6
 /* A max_speed above this (m/s of stroke) would disable the speed rule. */
 #define MAX_SPEED_MAX 10.0
 /* The largest end_stop_tolerance: a centimetre past an end stop is a
@@ -158,6 +162,10 @@ static const struct key keys[] = {
 	  { 0.0, RESIDUAL_LIMIT_MAX, true }, "m", NULL },
 	{ SEC_TRACKER, "smoothing_window", K_REAL, OFF(smoothing_window), false,
 	  { 0.0, 1.0, false }, "s", NULL },
+	{ SEC_TRACKER, "length_noise", K_REAL, OFF(length_noise), false,
+	  { 0.0, LENGTH_NOISE_MAX, true }, "m", NULL },
+	{ SEC_TRACKER, "motion_noise", K_REAL, OFF(motion_noise), false,
+	  { 0.0, MOTION_NOISE_MAX, false }, "rad^2/s^3", NULL },
 
 	{ SEC_SENSORS, "stale_after", K_REAL, OFF(stale_after_s), false, SECONDS, "s", NULL },
 	{ SEC_SENSORS, "invalid_after", K_REAL, OFF(invalid_after_s), false, SECONDS, "s", NULL },

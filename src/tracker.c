@@ -81,7 +81,8 @@ int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
 		return -1;
 	/* the smoother's span in samples; fewer than 3 is no smoothing */
 	window = (int)lround(cfg->smoothing_window * cfg->rate_hz);
-	undistort_init(&t->und, window < 1 ? 1 : window);
+	undistort_init(&t->und, window < 1 ? 1 : window, 1.0 / cfg->rate_hz, cfg->motion_noise,
+		       cfg->length_noise);
 	return 0;
 }
 

@@ -8,6 +8,9 @@
  * average away from it; instead each sample past the toggle enters the
  * history as its mirror image (assembly_solve_virtual()), and only the
  * smoothed pose is brought back into the configured closure (pull_into_closure()).
+ * The smoothing is a filter per angle that trusts each sample as much as
+ * the geometry says one sample fixes the angle there (resolution()), or,
+ * with the filter off, a straight line over the last window samples.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -16,10 +19,14 @@
 #include "bucketd/assembly.h"
 #include "bucketd/undistort.h"
 
-void undistort_init(struct bkd_undistort *u, int window)
+void undistort_init(struct bkd_undistort *u, int window, double dt, double accel_psd,
+		    double length_noise)
 {
 	memset(u, 0, sizeof(*u));
 	u->window = window;
+	u->dt = dt;
+	u->accel_psd = accel_psd;
+	u->length_noise = length_noise;
 }
 
 void undistort_forget(struct bkd_undistort *u)
@@ -27,20 +34,25 @@ void undistort_forget(struct bkd_undistort *u)
 	u->valid = false;
 	u->n = 0;
 	u->head = 0;
+	u->filtering = false;
 }
 
 void undistort_break(struct bkd_undistort *u)
 {
 	u->n = 0;
+	u->filtering = false;
+}
+
+static void pose_angles(const struct bkd_pose *p, double q[3])
+{
+	q[0] = p->boom_angle;
+	q[1] = p->stick_angle;
+	q[2] = p->bucket_angle;
 }
 
 static void hist_push(struct bkd_undistort *u, const struct bkd_pose *p)
 {
-	double *q = u->q[u->head];
-
-	q[0] = p->boom_angle;
-	q[1] = p->stick_angle;
-	q[2] = p->bucket_angle;
+	pose_angles(p, u->q[u->head]);
 	u->head = (u->head + 1) % BKD_TRACKER_HIST;
 	if (u->n < BKD_TRACKER_HIST)
 		u->n++;
@@ -50,6 +62,153 @@ void undistort_push_exact(struct bkd_undistort *u, const struct bkd_pose *pose)
 {
 	hist_push(u, pose);
 	u->valid = false;
+	u->filtering = false;
+}
+
+/*
+ * How well one sample fixes each angle where its cylinder's length has
+ * the slopes dl, d2l in it (assembly_length_slopes()): the change d of
+ * the angle whose change of length, |L' d + L'' d^2 / 2|, is the length
+ * noise sigma, squared, into var[c] (rad^2). Away from a toggle
+ * d = sigma / |L'|; at a toggle (L' = 0) d = sqrt(2 sigma / |L''|).
+ */
+static void resolution(const double dl[BKD_NDV], const double d2l[BKD_NDV], double sigma,
+		       double var[3])
+{
+	for (int c = 0; c < 3; c++) {
+		double d1 = fabs(dl[c]), d2 = fabs(d2l[c]);
+		/* the positive root of d2/2 d^2 + d1 d = sigma, in the form
+		 * that does not cancel where d2 is small */
+		double d = 2.0 * sigma / (d1 + sqrt(d1 * d1 + 2.0 * d2 * sigma));
+
+		var[c] = d * d;
+	}
+}
+
+/* The resolution at the pose q (resolution()) into u->var: 0, or -1 if
+ * q is no pose or the slopes are not finite. */
+static int resolution_at(struct bkd_undistort *u, const struct bkd_linkage *m, const double q[3])
+{
+	double dl[BKD_NDV], d2l[BKD_NDV], var[3];
+
+	if (assembly_length_slopes(m, q, NULL, dl, d2l) < 0)
+		return -1;
+	resolution(dl, d2l, u->length_noise, var);
+	for (int c = 0; c < 3; c++)
+		if (!isfinite(var[c]))
+			return -1;
+	memcpy(u->var, var, sizeof(var));
+	return 0;
+}
+
+/*
+ * Start the filter from the line through the newest window samples of
+ * the history, each with the variance var: its value and slope at the
+ * newest sample and their covariance. Fewer than 3 samples: the newest,
+ * with a rate of 0 and an uncertain one.
+ */
+static void filter_start(struct bkd_undistort *u, const double var[3])
+{
+	int n = u->n < u->window ? u->n : u->window;
+	int newest = (u->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
+	const double *q0 = u->q[newest];
+	double mx = 0.5 * (double)(n - 1), sxx = 0.0, my[3] = { 0 }, sxy[3] = { 0 };
+
+	u->filtering = true;
+	for (int c = 0; c < 3; c++) {
+		u->x[c][0] = q0[c];
+		u->x[c][1] = 0.0;
+		u->p[c][0] = var[c];
+		u->p[c][1] = 0.0;
+		u->p[c][2] = var[c] / (u->dt * u->dt);
+	}
+	if (n < 3)
+		return;
+	/* x = -i (mean -mx), y relative to the newest sample */
+	for (int i = 0; i < n; i++) {
+		const double *qi = u->q[(newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST];
+
+		for (int c = 0; c < 3; c++)
+			my[c] += linkage_wrap(qi[c] - q0[c]);
+	}
+	for (int i = 0; i < n; i++) {
+		const double *qi = u->q[(newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST];
+		double dx = mx - (double)i;
+
+		sxx += dx * dx;
+		for (int c = 0; c < 3; c++)
+			sxy[c] += dx * (linkage_wrap(qi[c] - q0[c]) - my[c] / n);
+	}
+	for (int c = 0; c < 3; c++) {
+		double b = sxy[c] / sxx;
+
+		u->x[c][0] = linkage_wrap(q0[c] + my[c] / n + b * mx);
+		u->x[c][1] = b / u->dt;
+		u->p[c][0] = var[c] * (1.0 / n + mx * mx / sxx);
+		u->p[c][1] = var[c] * mx / sxx / u->dt;
+		u->p[c][2] = var[c] / sxx / (u->dt * u->dt);
+	}
+}
+
+/*
+ * One sample of the filter, angle by angle: predict one sample on
+ * (constant rate, the rate driven by white angular acceleration of
+ * density accel_psd), then update with this sample's angle z, of
+ * variance var.
+ */
+static void filter_sample(struct bkd_undistort *u, const double z[3], const double var[3])
+{
+	double dt = u->dt, q = u->accel_psd;
+
+	for (int c = 0; c < 3; c++) {
+		double *x = u->x[c], *p = u->p[c], s, k0, k1, e;
+
+		x[0] = linkage_wrap(x[0] + dt * x[1]);
+		p[0] += dt * (2.0 * p[1] + dt * p[2]) + q * dt * dt * dt / 3.0;
+		p[1] += dt * p[2] + q * dt * dt / 2.0;
+		p[2] += q * dt;
+		s = p[0] + var[c];
+		k0 = p[0] / s;
+		k1 = p[1] / s;
+		e = linkage_wrap(z[c] - x[0]);
+		x[0] = linkage_wrap(x[0] + k0 * e);
+		x[1] += k1 * e;
+		p[2] -= k1 * p[1];
+		p[1] -= k0 * p[1];
+		p[0] -= k0 * p[0];
+	}
+}
+
+/* Is the filter on (motion_noise and length_noise both > 0)? */
+static bool filter_on(const struct bkd_undistort *u)
+{
+	return u->accel_psd > 0.0 && u->length_noise > 0.0;
+}
+
+/*
+ * The filtered angles q after this sample (ps, already in the history),
+ * with the resolution undistort_step() judged at the last output; a new
+ * start judges it at the newest pose of the history. false if there is
+ * no resolution: the caller falls back to the line (hist_smooth()).
+ */
+static bool filter_step(struct bkd_undistort *u, const struct bkd_linkage *m,
+			const struct bkd_pose *ps, double q[3])
+{
+	double z[3];
+
+	pose_angles(ps, z);
+	if (u->filtering) {
+		filter_sample(u, z, u->var);
+	} else {
+		int newest = (u->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
+
+		if (resolution_at(u, m, u->q[newest]) != 0)
+			return false;
+		filter_start(u, u->var);
+	}
+	for (int c = 0; c < 3; c++)
+		q[c] = u->x[c][0];
+	return true;
 }
 
 /*
@@ -129,13 +288,6 @@ static int mismatch_at(const struct bkd_linkage *m, const double q[3], const dou
 		return -1;
 	*mismatch = mismatch_of(ldv, dv);
 	return 0;
-}
-
-static void pose_angles(const struct bkd_pose *p, double q[3])
-{
-	q[0] = p->boom_angle;
-	q[1] = p->stick_angle;
-	q[2] = p->bucket_angle;
 }
 
 /* The pose at parameter x of the line inside + x dq (angles, into qx),
@@ -278,6 +430,31 @@ static int pull_target(const struct bkd_linkage *m, const struct bkd_pose *ps, i
 	return pull_into_closure(m, &lp, qs, qa);
 }
 
+/*
+ * mismatch_at() for the pose q the stage is about to report; while the
+ * filter runs, the same pass judges the next sample's resolution there
+ * (q moves by a sample's motion until then).
+ */
+static int lengths_at(struct bkd_undistort *u, const struct bkd_linkage *m, const double q[3],
+		      const double dv[BKD_NDV], double *mismatch)
+{
+	double ldv[BKD_NDV], dl[BKD_NDV], d2l[BKD_NDV], var[3];
+	int rc;
+
+	if (!u->filtering)
+		return mismatch_at(m, q, dv, mismatch);
+	rc = assembly_length_slopes(m, q, ldv, dl, d2l);
+	if (rc < 0)
+		return -1;
+	resolution(dl, d2l, u->length_noise, var);
+	if (isfinite(var[0]) && isfinite(var[1]) && isfinite(var[2]))
+		memcpy(u->var, var, sizeof(var));
+	if (rc > 0)
+		return -1;
+	*mismatch = mismatch_of(ldv, dv);
+	return 0;
+}
+
 int undistort_step(struct bkd_undistort *u, const struct bkd_linkage *m,
 		   const double dv[BKD_NDV], const double guess[BKD_NTH],
 		   const struct bkd_pose *last, double residual_limit, struct bkd_pose *pose)
@@ -290,14 +467,20 @@ int undistort_step(struct bkd_undistort *u, const struct bkd_linkage *m,
 	rc = sample(u, m, dv, guess, residual_limit, &ps, qc);
 	if (rc < 0)
 		return -1;
-	hist_smooth(u, q);
-	if (mismatch_at(m, q, dv, &mismatch) != 0) {
+	if (!(filter_on(u) && filter_step(u, m, &ps, q)))
+		hist_smooth(u, q);
+	if (lengths_at(u, m, q, dv, &mismatch) != 0) {
 		if (pull_target(m, &ps, rc > 0, qc, last, &qa) || pull_into_closure(m, &qa, q, &qp))
 			return -1;
 		/* the lengths of the pose the pull ends at, as assembly_inverse()
 		 * gives them */
 		memcpy(q, qp.q, sizeof(q));
 		mismatch = mismatch_of(qp.dv, dv);
+		/* the machine is in the closure: so is the filter's angle
+		 * (its rate stays, for the samples to turn) */
+		if (u->filtering)
+			for (int c = 0; c < 3; c++)
+				u->x[c][0] = q[c];
 	}
 	/* the pose reported must itself explain the lengths to within
 	 * residual_limit: smoothing and the pull add their own few mm */

@@ -165,6 +165,8 @@ struct bkd_config {
 	enum bkd_output_mode output;        /* key "output": deformed | undistorted */
 	double residual_limit;     /* |C| above which tracking is lost and re-seeded, m */
 	double smoothing_window;   /* s, span of the undistorted stage's smoother; 0 = none */
+	double length_noise;       /* m, one sigma of a measured cylinder length */
+	double motion_noise;       /* rad^2/s^3, the undistorted filter's angular acceleration; 0 = no filter */
 
 	/* [sensors] (optional section; defaults in config_defaults()) */
 	double stale_after_s;      /* newest sample older than this: sensor stale */

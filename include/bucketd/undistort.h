@@ -3,7 +3,8 @@
  * undistort.h - the undistorted output stage ([tracker] output =
  * undistorted, docs/model.md "The undistorted output"): while the
  * tracker's reference is deformed, the pose the TRUE geometry gives for
- * the measured lengths, smoothed over the last smoothing_window samples.
+ * the measured lengths, filtered over time (or smoothed over the last
+ * smoothing_window samples).
  *
  * Pure, fixed-size state (held inside struct bkd_tracker).
  */
@@ -28,10 +29,23 @@ struct bkd_undistort {
 	int n;                     /* samples in the ring */
 	int head;                  /* next slot */
 	double q[BKD_TRACKER_HIST][3];
+	/* the filter (undistort.c): per angle (boom, stick, bucket) the
+	 * angle and its rate, x = (q, dq/dt), and their covariance
+	 * p = (Pqq, Pqv, Pvv) */
+	double dt;                 /* s between samples, 1 / rate_hz */
+	double accel_psd;          /* rad^2/s^3: white angular acceleration */
+	double length_noise;       /* m: one sigma of a measured length */
+	bool filtering;            /* x and p hold a state */
+	double x[3][2], p[3][3];
+	double var[3];             /* rad^2: the next sample's variances (resolution) */
 };
 
-/* Empty stage that fits window samples (1..BKD_TRACKER_HIST). */
-void undistort_init(struct bkd_undistort *u, int window);
+/* Empty stage that starts its filter from a line through window samples
+ * (1..BKD_TRACKER_HIST), dt s apart; accel_psd (rad^2/s^3, > 0) and
+ * length_noise (m, > 0): the filter's motion and measurement noise;
+ * either 0: no filter, the line through the last window samples. */
+void undistort_init(struct bkd_undistort *u, int window, double dt, double accel_psd,
+		    double length_noise);
 
 /* Forget the history and the last solution (a re-seed, a reset). */
 void undistort_forget(struct bkd_undistort *u);

@@ -21,6 +21,9 @@ evaluation nor the tuning range. A plain mean over smoothing_window in
 place of the stage's line fit (src/undistort.c, hist_smooth) lags by half
 the window: on these members it gave 8 to 22 mm RMS on the moving ticks
 and 4 to 11 mm of lag, against at most 5.9 mm and 1.9 mm for the line fit.
+The limits stay those of the line fit (the family's figures before the
+stage's filter, [tracker] motion_noise, replaced it), so the filter may
+not lag more than the line did, beyond the margin.
 """
 
 import os

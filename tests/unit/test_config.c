@@ -322,6 +322,10 @@ static void test_optional_key_errors(void **state)
 		{ "smoothing_window = 1.001", "[tracker] smoothing_window: out of range" },
 		{ "smoothing_window = nan", "[tracker] smoothing_window: not finite" },
 		{ "smoothing_window = 80ms", "[tracker] smoothing_window: trailing garbage" },
+		{ "length_noise = 0", "[tracker] length_noise: out of range" },
+		{ "length_noise = 0.02", "[tracker] length_noise: out of range" },
+		{ "motion_noise = -1", "[tracker] motion_noise: out of range" },
+		{ "motion_noise = inf", "[tracker] motion_noise: not finite" },
 		{ "[sensors]\nstale_after = 0", "[sensors] stale_after: out of range" },
 		{ "[sensors]\nmax_speed = -1", "[sensors] max_speed: out of range" },
 		/* mm typed into metres: would disable the guard or the rule */
@@ -404,6 +408,9 @@ static void test_smoothing_window(void **state)
 	(void)state;
 	config_defaults(&cfg);
 	assert_true(cfg.smoothing_window == 0.08);
+	/* the filter's settings beside it: on by default */
+	assert_true(cfg.length_noise == 3e-4);
+	assert_true(cfg.motion_noise == 3.0);
 	for (size_t i = 0; i < sizeof(ok) / sizeof(ok[0]); i++) {
 		snprintf(extra, sizeof(extra), "smoothing_window = %.17g", ok[i]);
 		insert_after(text, sizeof(text), "newton_iterations = 1", extra);

@@ -716,63 +716,90 @@ static void test_init_refuses(void **state)
 }
 
 /*
- * [tracker] smoothing_window reaches the undistorted stage: with 0 (no
- * smoothing) every undistorted output on the toggle approach is the exact
- * per-sample pose of the true geometry wherever the sample assembles;
- * with the default 0.08 s the outputs there differ from it (the smoother
- * averages the noise), and with 0.5 s more than with 0.08 s.
+ * The largest difference of the undistorted bucket angle on the toggle
+ * approach from the exact per-sample pose of the true geometry (where the
+ * sample assembles), with smoothing_window and motion_noise as given.
  */
-static void test_smoothing_window(void **state)
+static double deviation_from_samples(double window, double motion_noise)
 {
-	const double window[] = { 0.0, 0.08, 0.5 };
 	static struct bkd_tracker t;
 	struct bkd_config cfg;
 	struct trace tr;
+	struct trace_rng r;
 	char err[BKD_ERR_MAX];
-	double dev[3] = { 0.0, 0.0, 0.0 };
-	int compared[3] = { 0, 0, 0 };
+	double dev = 0.0;
+	int compared = 0, n;
 
-	(void)state;
 	make_truth(&tr, 0.0, 1);
 	toggle_approach(&tr);
-	for (int w = 0; w < 3; w++) {
-		struct trace_rng r;
-		int n = (int)(tr.t_end * RATE_HZ);
+	n = (int)(tr.t_end * RATE_HZ);
+	config(&cfg, BKD_ALG_ROBUST, BKD_OUTPUT_UNDISTORTED);
+	cfg.smoothing_window = window;
+	cfg.motion_noise = motion_noise;
+	assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), 0);
+	trace_rng_seed(&r, 5);
+	for (int i = 0; i < n; i++) {
+		struct trace_sample s;
+		struct bkd_estimate e;
+		struct bkd_pose ps;
+		double th[BKD_NTH];
 
-		config(&cfg, BKD_ALG_ROBUST, BKD_OUTPUT_UNDISTORTED);
-		cfg.smoothing_window = window[w];
-		assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), 0);
-		trace_rng_seed(&r, 5);
-		for (int i = 0; i < n; i++) {
-			struct trace_sample s;
-			struct bkd_estimate e;
-			struct bkd_pose ps;
-			double th[BKD_NTH];
+		assert_int_equal(trace_sample_at(&tr.truth, tr.k, tr.n, i / RATE_HZ, NOISE_SD, QUANT,
+						 &r, &s), 0);
+		tracker_step(&t, s.dv, &e);
+		if (!(e.flags & BKD_EST_VALID) || !(e.deformation > 0.0) ||
+		    (e.flags & BKD_EST_UNRESOLVED))
+			continue;
+		if (assembly_solve(&t.model, s.dv, th))
+			continue;
+		{
+			struct bkd_params p = t.model.nominal;
 
-			assert_int_equal(trace_sample_at(&tr.truth, tr.k, tr.n, i / RATE_HZ,
-							 NOISE_SD, QUANT, &r, &s), 0);
-			tracker_step(&t, s.dv, &e);
-			if (!(e.flags & BKD_EST_VALID) || !(e.deformation > 0.0) ||
-			    (e.flags & BKD_EST_UNRESOLVED))
-				continue;
-			if (assembly_solve(&t.model, s.dv, th))
-				continue;
-			{
-				struct bkd_params p = t.model.nominal;
-
-				memcpy(p.dv, s.dv, sizeof(p.dv));
-				linkage_pose(&t.model, &p, th, &ps);
-			}
-			dev[w] = fmax(dev[w], fabs(linkage_wrap(e.bucket_angle - ps.bucket_angle)));
-			compared[w]++;
+			memcpy(p.dv, s.dv, sizeof(p.dv));
+			linkage_pose(&t.model, &p, th, &ps);
 		}
-		print_message("smoothing_window %.2f s: %d undistorted steps, max |bucket angle - "
-			      "per-sample pose| %.2e rad\n", window[w], compared[w], dev[w]);
-		assert_true(compared[w] > 20);
+		dev = fmax(dev, fabs(linkage_wrap(e.bucket_angle - ps.bucket_angle)));
+		compared++;
 	}
-	assert_true(dev[0] < 1e-9);
-	assert_true(dev[1] > 1e-4);
-	assert_true(dev[2] > dev[1]);
+	print_message("smoothing_window %.2f s, motion_noise %g: %d undistorted steps, max |bucket "
+		      "angle - per-sample pose| %.2e rad\n", window, motion_noise, compared, dev);
+	assert_true(compared > 20);
+	return dev;
+}
+
+/*
+ * [tracker] smoothing_window reaches the undistorted stage's line (the
+ * filter off, motion_noise = 0): with 0 (no smoothing) every undistorted
+ * output on the toggle approach is the exact per-sample pose; with 0.08 s
+ * the outputs there differ from it (the line averages the noise), and
+ * with 0.5 s more than with 0.08 s.
+ */
+static void test_smoothing_window(void **state)
+{
+	double d0, d1;
+
+	(void)state;
+	d0 = deviation_from_samples(0.0, 0.0);
+	d1 = deviation_from_samples(0.08, 0.0);
+	assert_true(d0 < 1e-9);
+	assert_true(d1 > 1e-4);
+	assert_true(deviation_from_samples(0.5, 0.0) > d1);
+}
+
+/*
+ * [tracker] motion_noise reaches the undistorted stage's filter: with
+ * the default the outputs differ from the per-sample poses, and the less
+ * the motion is allowed to change (a smaller motion_noise) the more the
+ * filter averages, so the further they are from them.
+ */
+static void test_motion_noise(void **state)
+{
+	double d;
+
+	(void)state;
+	d = deviation_from_samples(0.08, 3.0);
+	assert_true(d > 1e-4);
+	assert_true(deviation_from_samples(0.08, 0.03) > d);
 }
 
 /* Lengths driven past the bucket toggle, further than residual_limit from
@@ -852,6 +879,7 @@ int main(void)
 		cmocka_unit_test(test_deterministic),
 		cmocka_unit_test(test_sigma_waits),
 		cmocka_unit_test(test_smoothing_window),
+		cmocka_unit_test(test_motion_noise),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
