@@ -491,13 +491,13 @@ static void turning_length(const double fixed[2], const double o[2], const doubl
 	*d2l = (rx * rx + ry * ry - (ux * rx + uy * ry) - *dl * *dl) / len;
 }
 
-/* The step of the boom's second difference, rad. */
+/* The step of the boom's forward difference of L', rad. */
 #define BOOM_RATE_STEP 1e-4
 
 int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], double dv[BKD_NDV],
 			   double dl[BKD_NDV], double d2l[BKD_NDV])
 {
-	double t[BKD_NTH], tt[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT], d5, r[2];
+	double t[BKD_NTH], tt[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT], d5, r;
 	struct bkd_closure_pins pins;
 	int outside = 0;
 
@@ -509,14 +509,13 @@ int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], doubl
 	if (!outside && dv)
 		memcpy(dv, ldv, sizeof(ldv));
 	/* the boom: dd5/dtheta1 of the four-bar's velocity loop, and its
-	 * central difference */
-	if (boom_loop_rate(m, &m->nominal, t[BKD_TH1], tt, &d5, &dl[BKD_D5]))
+	 * forward difference (the boom's L'' matters only where its L' is
+	 * near 0, and a step's O(h) error is far below what resolution()
+	 * needs there) */
+	if (boom_loop_rate(m, &m->nominal, t[BKD_TH1], tt, &d5, &dl[BKD_D5]) ||
+	    boom_loop_rate(m, &m->nominal, t[BKD_TH1] + BOOM_RATE_STEP, tt, &d5, &r))
 		return -1;
-	for (int k = 0; k < 2; k++)
-		if (boom_loop_rate(m, &m->nominal, t[BKD_TH1] + (k ? -1 : 1) * BOOM_RATE_STEP, tt, &d5,
-				   &r[k]))
-			return -1;
-	d2l[BKD_D5] = (r[0] - r[1]) / (2.0 * BOOM_RATE_STEP);
+	d2l[BKD_D5] = (r - dl[BKD_D5]) / BOOM_RATE_STEP;
 	/* the stick cylinder d-j, j turning about i; the bucket cylinder
 	 * h-l, l turning about k */
 	turning_length(pins.d, pins.i, pins.j, &dl[BKD_D10], &d2l[BKD_D10]);
