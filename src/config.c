@@ -93,6 +93,8 @@ enum kind {
 	K_PATH,   /* char[BKD_PATH_MAX]; empty: unset */
 	K_LIST,   /* struct bkd_real_list, "v1, v2, ..." */
 	K_SCALE,  /* double, any value but 0 */
+	K_NAME64, /* uint64_t J1939 NAME, hex ("0x" optional) */
+	K_ARANGE, /* struct bkd_addr_range: "LO-HI" (each as K_ADDR) or "none" */
 };
 
 /* Range of a number: lo <= v (or lo < v when lo_open), v <= hi. */
@@ -174,6 +176,11 @@ static const struct key keys[] = {
 
 	{ SEC_BUS, "source_address", K_ADDR, OFF(source_address), false,
 	  { 0.0, BKD_SOURCE_ADDRESS_MAX, false }, NULL, NULL },
+	{ SEC_BUS, "name", K_NAME64, OFF(j1939_name), false, ANY, NULL, NULL },
+	{ SEC_BUS, "address_range", K_ARANGE, OFF(address_range), false,
+	  { 0.0, BKD_SOURCE_ADDRESS_MAX, false }, NULL, NULL },
+	{ SEC_BUS, "priority", K_INT, OFF(priority), false, { 0.0, BKD_PRIORITY_MAX, false },
+	  NULL, NULL },
 	{ SEC_BUS, "output_rate_hz", K_REAL, OFF(output_rate_hz), false, RATE, "Hz", NULL },
 	{ SEC_BUS, "status_rate_hz", K_REAL, OFF(status_rate_hz), false, RATE, "Hz", NULL },
 
@@ -316,8 +323,17 @@ static int check_key(const struct key *k, const struct bkd_config *cfg, const ch
 
 	if (k->kind == K_NAME)
 		return check_name(k, cfg, at, err, errlen);
-	if (k->kind == K_BOOL || k->kind == K_REF || k->kind == K_PATH)
+	if (k->kind == K_BOOL || k->kind == K_REF || k->kind == K_PATH || k->kind == K_NAME64)
 		return 0;
+	if (k->kind == K_ARANGE) {
+		const struct bkd_addr_range *a = (const void *)((const char *)cfg + k->off);
+
+		if (a->set && (a->lo > a->hi || !in_range(&k->r, a->hi)))
+			return bkd_fail(err, errlen, "%s[%s] %s: must be LO-HI with LO <= HI <= %g, "
+					"got %u-%u", at, section_name[k->sec], k->name, k->r.hi,
+					a->lo, a->hi);
+		return 0;
+	}
 	if (k->kind == K_LIST) {
 		const struct bkd_real_list *l = (const void *)((const char *)cfg + k->off);
 
@@ -370,21 +386,91 @@ static const char *set_pin(const char *v, double *xy)
 	return NULL;
 }
 
+/* strtol() in base 10, or in base 16 after "0x" when hex is allowed: J1939
+ * addresses read as decimal or, with 0x, as hex, as J1939 documents write
+ * them; a leading 0 is never octal ("010" is 10). *end == v: no number. */
+static long read_long(const char *v, bool hex, char **end)
+{
+	errno = 0;
+	if (hex && v[0] == '0' && (v[1] == 'x' || v[1] == 'X')) {
+		if (!isxdigit((unsigned char)v[2])) {
+			*end = (char *)v;
+			return 0;
+		}
+		return strtol(v + 2, end, 16);
+	}
+	return strtol(v, end, 10);
+}
+
+/* One address of a range, 0..255 (the exact bound is check_key()'s). */
+static const char *read_address(const char *v, char **end, uint8_t *out)
+{
+	long n = read_long(v, true, end);
+
+	if (*end == v)
+		return "expected 'LO-HI' or 'none'";
+	if (errno == ERANGE || n < 0 || n > 255)
+		return "out of range";
+	*out = (uint8_t)n;
+	return NULL;
+}
+
+/* "128-247", "0x80 - 0xF7" or "none". */
+static const char *set_range(const char *v, struct bkd_addr_range *out)
+{
+	struct bkd_addr_range a = { .set = true };
+	const char *why;
+	char *p;
+
+	if (strcmp(v, "none") == 0) {
+		*out = (struct bkd_addr_range){ .set = false };
+		return NULL;
+	}
+	if ((why = read_address(v, &p, &a.lo)))
+		return why;
+	while (is_space(*p))
+		p++;
+	if (*p++ != '-')
+		return "expected 'LO-HI' or 'none'";
+	while (is_space(*p))
+		p++;
+	if ((why = read_address(p, &p, &a.hi)))
+		return why;
+	while (is_space(*p))
+		p++;
+	if (*p != '\0')
+		return "trailing garbage after the range";
+	*out = a;
+	return NULL;
+}
+
+/* A 64-bit NAME: up to 16 hex digits, "0x" optional. */
+static const char *set_name64(const char *v, uint64_t *out)
+{
+	uint64_t n = 0;
+	int digits = 0;
+
+	if (v[0] == '0' && (v[1] == 'x' || v[1] == 'X'))
+		v += 2;
+	for (; isxdigit((unsigned char)*v); v++, digits++) {
+		int d = isdigit((unsigned char)*v) ? *v - '0' : tolower((unsigned char)*v) - 'a' + 10;
+
+		n = n << 4 | (uint64_t)d;
+	}
+	if (digits == 0 || *v != '\0')
+		return "expected the 64-bit NAME in hex (up to 16 digits)";
+	if (digits > 16)
+		return "more than 16 hex digits (64 bits)";
+	*out = n;
+	return NULL;
+}
+
 static const char *set_integer(const struct key *k, const char *v, void *field)
 {
 	char *end;
 	long n;
 
-	errno = 0;
-	/* Addresses read as decimal or, with 0x, as hex, as J1939 documents
-	 * write them; a leading 0 is never octal ("010" is 10). */
-	if (k->kind == K_ADDR && v[0] == '0' && (v[1] == 'x' || v[1] == 'X')) {
-		if (!isxdigit((unsigned char)v[2]))
-			return "not an integer";
-		n = strtol(v + 2, &end, 16);
-	} else {
-		n = strtol(v, &end, 10);
-	}
+	n = read_long(v, k->kind == K_ADDR, &end);
 	if (end == v)
 		return "not an integer";
 	while (is_space(*end))
@@ -493,6 +579,10 @@ static const char *set_key(const struct key *k, const char *v, struct bkd_config
 		return set_integer(k, v, base);
 	case K_BOOL:
 		return set_bool(v, (bool *)(void *)base);
+	case K_NAME64:
+		return set_name64(v, (uint64_t *)(void *)base);
+	case K_ARANGE:
+		return set_range(v, (struct bkd_addr_range *)(void *)base);
 	case K_ENUM: {
 		size_t n;
 		const char *const *names = k->names(&n);
@@ -952,6 +1042,10 @@ int config_check_keys(const struct bkd_config *cfg, char *err, size_t errlen)
 	if (!config_decimation(cfg->rate_hz, cfg->output_rate_hz))
 		return bkd_fail(err, errlen, "[bus] output_rate_hz: must divide [tracker] rate_hz "
 				"(%g Hz) by a whole number, got %g", cfg->rate_hz, cfg->output_rate_hz);
+	if (cfg->address_range.set && !(cfg->j1939_name >> 63))
+		return bkd_fail(err, errlen, "[bus] address_range: the NAME 0x%016llX is not arbitrary "
+				"address capable (bit 63): give a NAME with it, or no range",
+				(unsigned long long)cfg->j1939_name);
 	if (!config_decimation(cfg->rate_hz, cfg->status_rate_hz))
 		return bkd_fail(err, errlen, "[bus] status_rate_hz: must divide [tracker] rate_hz "
 				"(%g Hz) by a whole number, got %g", cfg->rate_hz, cfg->status_rate_hz);

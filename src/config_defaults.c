@@ -56,6 +56,9 @@ void config_defaults(struct bkd_config *cfg)
 	cfg->swing_max_speed = 1.0;
 
 	cfg->source_address = BKD_SOURCE_ADDRESS_DEFAULT;
+	cfg->j1939_name = j1939_name_default();
+	cfg->address_range = (struct bkd_addr_range){ .set = false };
+	cfg->priority = BKD_PRIORITY_DEFAULT;
 	cfg->output_rate_hz = 200.0;
 	cfg->status_rate_hz = 20.0;
 }

@@ -40,6 +40,9 @@ static const struct override_row {
 	{ "output-rate", "HZ", "bus", "output_rate_hz", false },
 	{ "status-rate", "HZ", "bus", "status_rate_hz", false },
 	{ "source-address", "0xNN", "bus", "source_address", true },
+	{ "j1939-name", "0xNAME", "bus", "name", false },
+	{ "address-range", "LO-HI|none", "bus", "address_range", false },
+	{ "priority", "0-7", "bus", "priority", false },
 };
 
 #define N_OVERRIDES (sizeof(overrides) / sizeof(overrides[0]))
@@ -250,6 +253,9 @@ int options_load_config(const struct bkd_options *o, struct bkd_config *cfg, con
 				BKD_DEFAULT_CONFIG);
 	if (config_load(path, cfg, err, errlen))
 		return -1;
+	if (o->program_version)
+		snprintf(cfg->software_version, sizeof(cfg->software_version), "%s",
+			 o->program_version);
 	if (machine_validate(cfg, why, sizeof(why)))
 		return bkd_fail(err, errlen, "%s: %s", path, why);
 	return options_apply(o, cfg, err, errlen) ? -2 : 0;

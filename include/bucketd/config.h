@@ -89,6 +89,20 @@ BKD_DECLARE_STRING_TABLE(bkd_output_mode, enum bkd_output_mode);
  * gives bucketd. */
 #define BKD_SOURCE_ADDRESS_MAX J1939_ADDR_MAX
 #define BKD_SOURCE_ADDRESS_DEFAULT 0xB0
+/* [bus] priority: the J1939 priority of bucketd's own messages (0 is the
+ * highest); 6, the DBC's, is J1939's default for proprietary messages. */
+#define BKD_PRIORITY_MAX 7
+#define BKD_PRIORITY_DEFAULT 6
+/* [bus] address_range: the addresses a NAME that is arbitrary address
+ * capable moves to when another ECU wins its address; none by default. */
+struct bkd_addr_range {
+	bool set;
+	uint8_t lo, hi;
+};
+/* Software identification (PGN 65242): the program's name, then its
+ * version, which the shell fills in (bkd_config.software_version). */
+#define BKD_SOFTWARE_ID "bucketd"
+#define BKD_VERSION_MAX 32
 
 /* Why the outputs of a configuration without "[machine] calibrated = yes"
  * are all Valid=0; logged at start and on each reload. */
@@ -176,12 +190,19 @@ struct bkd_config {
 	double swing_max_speed;    /* rad/s, the speed rule of the swing angle */
 
 	/* [bus] (optional section) */
-	uint8_t source_address;    /* J1939 source address of bucketd's outputs */
+	uint8_t source_address;    /* J1939 source address bucketd claims first */
+	uint64_t j1939_name;       /* key "name": the 64-bit J1939 NAME it claims with */
+	struct bkd_addr_range address_range; /* where it may move when it loses the address */
+	int priority;              /* J1939 priority of its own messages, 0..7 */
 	double output_rate_hz;     /* BucketAngles, BucketRates, BucketTip (and BucketTip3D) */
 	double status_rate_hz;     /* TrackerStatus */
 
 	/* [inputs] (optional section): without it bucketd's own frames */
 	struct bkd_inputs inputs;
+
+	/* Not a key: the program's version for the software identification
+	 * (options_load_config() copies bkd_options.version in). */
+	char software_version[BKD_VERSION_MAX];
 };
 
 /* Fill every field with its default: the reference machine's geometry,

@@ -48,6 +48,7 @@ struct bkd_options {
 	bool help;               /* --help */
 	bool version;            /* --version */
 	int verbosity;           /* +1 per -v, -1 per -q */
+	const char *program_version; /* the caller's; into the software identification */
 
 	/* Overrides in command-line order; a later one wins. */
 	size_t n_overrides;

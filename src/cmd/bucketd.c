@@ -68,8 +68,16 @@ static void print_summary(FILE *f, const struct bkd_config *c, const char *sourc
 		c->residual_limit);
 	fprintf(f, "sensors:       stale after %g s, invalid after %g s, max speed %g m/s\n",
 		c->stale_after_s, c->invalid_after_s, c->max_speed_mps);
-	fprintf(f, "bus:           source address 0x%02X, outputs %g Hz, status %g Hz\n",
-		c->source_address, c->output_rate_hz, c->status_rate_hz);
+	fprintf(f, "bus:           source address 0x%02X, outputs %g Hz, status %g Hz, "
+		   "priority %d\n",
+		c->source_address, c->output_rate_hz, c->status_rate_hz, c->priority);
+	fprintf(f, "J1939:         NAME 0x%016llX%s", (unsigned long long)c->j1939_name,
+		c->j1939_name >> 63 ? ", arbitrary address capable" : "");
+	if (c->address_range.set)
+		fprintf(f, ", address range 0x%02X-0x%02X\n", c->address_range.lo,
+			c->address_range.hi);
+	else
+		fprintf(f, ", no address range\n");
 	print_inputs(f, &c->inputs);
 }
 
@@ -157,6 +165,7 @@ int main(int argc, char **argv)
 		fprintf(stderr, "bucketd: %s\nTry 'bucketd --help'.\n", err);
 		return BKD_EXIT_USAGE;
 	}
+	o.program_version = BUCKETD_VERSION;
 	if (o.help) {
 		options_usage(stdout, "bucketd");
 		return BKD_EXIT_OK;

@@ -343,6 +343,18 @@ static void test_optional_key_errors(void **state)
 		{ "[bus]\nstatus_rate_hz = 0", "[bus] status_rate_hz: out of range" },
 		{ "[bus]\nstatus_rate_hz = 7", "[bus] status_rate_hz: must divide" },
 		{ "[bus]\nbitrate = 250000", "[bus] bitrate: unknown key" },
+		{ "[bus]\nname = 0xG0", "[bus] name: expected the 64-bit NAME in hex" },
+		{ "[bus]\nname = 0x", "[bus] name: expected the 64-bit NAME in hex" },
+		{ "[bus]\nname = 0x10000000000000000", "[bus] name: more than 16 hex digits" },
+		{ "[bus]\naddress_range = 128", "[bus] address_range: expected 'LO-HI' or 'none'" },
+		{ "[bus]\naddress_range = 200-100", "[bus] address_range: must be LO-HI with LO <= HI <= 253" },
+		{ "[bus]\naddress_range = 128-254", "[bus] address_range: must be LO-HI with LO <= HI <= 253" },
+		{ "[bus]\naddress_range = 128-300", "[bus] address_range: out of range" },
+		{ "[bus]\naddress_range = 128-247 x", "[bus] address_range: trailing garbage" },
+		{ "[bus]\nname = 0x3000FF0000000000\naddress_range = 128-247",
+		  "[bus] address_range: the NAME 0x3000FF0000000000 is not arbitrary address capable" },
+		{ "[bus]\npriority = 8", "[bus] priority: out of range: must be >= 0 and <= 7" },
+		{ "[bus]\npriority = -1", "[bus] priority: out of range" },
 	};
 
 	(void)state;
@@ -456,6 +468,21 @@ static void test_optional_round_trip(void **state)
 	assert_int_equal(cfg.source_address, 42);
 	assert_true(cfg.invalid_after_s == want.invalid_after_s);
 	assert_memory_equal(&cfg, &want, sizeof(cfg));
+
+	/* The J1939 keys: NAME in hex (0x optional), the range, the priority. */
+	insert_after(text, sizeof(text), "newton_iterations = 1",
+		     "[bus]\nname = a000ff00002a0007\naddress_range = 0x80 - 0x8F\npriority = 3");
+	assert_int_equal(config_parse(text, &cfg, err, sizeof(err)), 0);
+	assert_true(cfg.j1939_name == 0xA000FF00002A0007ull);
+	assert_true(cfg.address_range.set);
+	assert_int_equal(cfg.address_range.lo, 0x80);
+	assert_int_equal(cfg.address_range.hi, 0x8F);
+	assert_int_equal(cfg.priority, 3);
+	insert_after(text, sizeof(text), "newton_iterations = 1", "[bus]\naddress_range = none");
+	assert_int_equal(config_parse(text, &cfg, err, sizeof(err)), 0);
+	assert_false(cfg.address_range.set);
+	assert_true(cfg.j1939_name == 0xB000FF0000000000ull); /* the default */
+	assert_int_equal(cfg.priority, 6);
 
 	/* A leading zero is decimal, never octal; 0X is hex too. */
 	insert_after(text, sizeof(text), "newton_iterations = 1", "[bus]\nsource_address = 010");

@@ -322,7 +322,7 @@ static void test_help_lists_every_option(void **state)
 		"--interface", "--config", "--replay", "--stats", "--check-config", "--mlock",
 		"--algorithm", "--output ", "--sigma-threshold", "--alpha", "--beta",
 		"--rate", "--newton-iterations", "--output-rate", "--status-rate",
-		"--source-address", "--verbose", "--quiet", "--help", "--version",
+		"--source-address", "--j1939-name", "--address-range", "--priority", "--verbose", "--quiet", "--help", "--version",
 		"-i,", "-c,", "-v,", "-q,", "-h,",
 	};
 	char *buf = NULL;
