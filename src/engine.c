@@ -19,6 +19,7 @@
 #include "bucketd/engine.h"
 #include "bucketd/frames.h"
 #include "bucketd/inputs.h"
+#include "bucketd/j1939.h"
 
 /* Allowance on top of max_speed * dt for the speed rule, in the signal's
  * unit (m of stroke, rad of swing): sensor quantisation (0.01 mm) and
@@ -32,6 +33,28 @@
 /* The swing angle's speed rule compares angles modulo a turn, so a
  * single-turn sensor passing its wrap is not a jump. */
 #define TURN_RAD 6.283185307179586
+
+/* The address claim and the diagnostics of e->cfg: the NAME, the
+ * preferred address and the range; the software identification
+ * (BKD_SOFTWARE_ID, the version) and the ECU identification (serial
+ * number: the NAME in hex; location: the machine's name; type:
+ * BKD_SOFTWARE_ID). */
+static int j1939_init(struct bkd_engine *e, char *err, size_t errlen)
+{
+	const struct bkd_config *cfg = &e->cfg;
+	const char *soft[] = { BKD_SOFTWARE_ID, cfg->software_version };
+	char serial[2 * sizeof(uint64_t) + 1];
+	struct j1939_ecu_id ecu = { .serial_number = serial, .location = cfg->name,
+				    .type = BKD_SOFTWARE_ID };
+	const struct bkd_addr_range *r = &cfg->address_range;
+
+	snprintf(serial, sizeof(serial), "%016llX", (unsigned long long)cfg->j1939_name);
+	if (j1939_ac_init(&e->ac, cfg->j1939_name, cfg->source_address, r->set ? r->lo : 1,
+			  r->set ? r->hi : 0, err, errlen))
+		return -1;
+	return j1939_diag_init(&e->diag, soft, cfg->software_version[0] ? 2 : 1, &ecu, err,
+			       errlen);
+}
 
 int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, size_t errlen)
 {
@@ -62,7 +85,7 @@ int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, s
 
 	if (tracker_init(&e->tracker, cfg, err, errlen) < 0)
 		return -1;
-	return 0;
+	return j1939_init(e, err, errlen);
 }
 
 /* ------------------------------------------------------------ tick grid */
@@ -270,6 +293,8 @@ static void store(struct bkd_engine *e, struct bkd_sample *s, uint64_t t, double
 	s->t_us = t;
 	s->value = v;
 	s->fault = false;
+	s->out_of_range = false;
+	s->bad_frame = false;
 }
 
 /* A held frame the next one did not confirm: it disagreed with both its
@@ -335,6 +360,7 @@ static void accept_stroke(struct bkd_engine *e, int c, uint64_t t, double stroke
 
 	if (!inputs_stroke_in_range(stroke, e->cfg.stroke[c], tol)) {
 		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
+		e->cyl[c].out_of_range = true;
 		return;
 	}
 	speed_rule(e, &e->cyl[c], &rule, t, stroke);
@@ -348,6 +374,7 @@ static void accept_swing(struct bkd_engine *e, uint64_t t, double angle)
 
 	if (angle < e->cfg.swing_min || angle > e->cfg.swing_max) {
 		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
+		e->swing.out_of_range = true;
 		return;
 	}
 	speed_rule(e, &e->swing, &rule, t, angle);
@@ -369,6 +396,7 @@ static void on_cylinder(struct bkd_engine *e, int c, const struct bkd_stamped_fr
 	if (frames_decode(&sf->f, &d, NULL, 0) < 0) {
 		/* The id matched, so only the length can be wrong. */
 		e->counters.rejected[BKD_REJECT_BAD_DLC]++;
+		e->cyl[c].bad_frame = true;
 		return;
 	}
 	note_arrival(e, &e->cyl[c], sf->t_us);
@@ -386,6 +414,7 @@ static void on_swing(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 
 	if (frames_decode(&sf->f, &d, NULL, 0) < 0) {
 		e->counters.rejected[BKD_REJECT_BAD_DLC]++;
+		e->swing.bad_frame = true;
 		return;
 	}
 	note_arrival(e, &e->swing, sf->t_us);
@@ -447,6 +476,8 @@ static bool on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 			note_arrival(e, input_sample(e, i), sf->t_us);
 		if (why == BKD_REJECT_SENSOR_FAULT)
 			input_sample(e, i)->fault = true;
+		if (why == BKD_REJECT_BAD_DLC)
+			input_sample(e, i)->bad_frame = true;
 		if (why >= 0)
 			e->counters.rejected[why]++;
 		else
@@ -455,14 +486,69 @@ static bool on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 	return mine;
 }
 
+/* A claim's change for the shell (engine_take_j1939_note()). */
+static void keep_note(struct bkd_engine *e, const struct j1939_ac_note *n)
+{
+	if (n->event == J1939_AC_EV_NONE)
+		return;
+	e->note = *n;
+	e->note_new = true;
+}
+
+void engine_bus_reset(struct bkd_engine *e)
+{
+	j1939_ac_bus_reset(&e->ac);
+}
+
+bool engine_take_j1939_note(struct bkd_engine *e, struct j1939_ac_note *note)
+{
+	if (!e->note_new)
+		return false;
+	*note = e->note;
+	e->note_new = false;
+	return true;
+}
+
+const struct j1939_ac *engine_j1939_ac(const struct bkd_engine *e)
+{
+	return &e->ac;
+}
+
+/* Address claims and requests (J1939) are the claim procedure's and the
+ * diagnostics', not inputs: whether f was one. */
+static bool on_j1939(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
+{
+	struct j1939_ac_note note;
+	struct j1939_request r;
+	uint64_t name;
+	uint8_t sa;
+
+	if (sf->f.fd || sf->f.rtr)
+		return false;
+	j1939_ac_on_frame(&e->ac, sf->t_us, &sf->f, &note);
+	keep_note(e, &note);
+	if (j1939_claim_parse(&sf->f, &name, &sa))
+		return true;
+	if (!j1939_request_parse(&sf->f, j1939_ac_address(&e->ac), &r))
+		return false;
+	j1939_diag_on_request(&e->diag, &r);
+	return true;
+}
+
 void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 {
 	const struct bkd_frame *f = &sf->f;
 
 	if (f->error) {
 		e->counters.error_frames++;
+		/* the controller is back from bus-off: claim again, so that a
+		 * replay of the log re-claims where the live run did */
+		if (f->id & BKD_CAN_ERR_RESTARTED)
+			engine_bus_reset(e);
 		return;
 	}
+	if (on_j1939(e, sf))
+		return;
 	if (e->cfg.inputs.present) {
 		if (!on_mapped(e, sf))
 			e->counters.unknown_id++;
@@ -628,7 +714,7 @@ static void put_tip3d(const struct bkd_engine *e, uint64_t t, const struct bkd_e
  * stroke rates, valid with the positions; Distorted while the reference
  * is deformed (its Jacobian is not the machine's). */
 static void put_rates(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
-		      const struct bkd_out_bits *bits, struct bkd_frame *f)
+		      const struct bkd_out_bits *bits, uint8_t sa, struct bkd_frame *f)
 {
 	struct bkd_rates_msg r = { .bits = *bits };
 	double dlen[BKD_CYL_COUNT], rate[3], age = 0.0;
@@ -649,19 +735,18 @@ static void put_rates(const struct bkd_engine *e, uint64_t t, const struct bkd_e
 		r.bucket = rate[2];
 		r.sample_age = age;
 	}
-	frames_encode_rates(&r, e->cfg.source_address, f);
+	frames_encode_rates(&r, sa, f);
 }
 
 static size_t put_positions(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
-			    const struct bkd_out_bits *bits, struct bkd_frame *out)
+			    const struct bkd_out_bits *bits, uint8_t sa, struct bkd_frame *out)
 {
-	const uint8_t sa = e->cfg.source_address;
 	struct bkd_angles_msg a = { est->boom_angle, est->stick_angle, est->bucket_angle, *bits };
 	struct bkd_tip_msg tip = { est->tip_x, est->tip_y, *bits };
 	size_t n = 0;
 
 	frames_encode_angles(&a, sa, &out[n++]);
-	put_rates(e, t, est, bits, &out[n++]);
+	put_rates(e, t, est, bits, sa, &out[n++]);
 	frames_encode_tip(&tip, sa, &out[n++]);
 
 	/* The 3-D tip only while a swing sample is fresh: an old swing angle
@@ -677,7 +762,7 @@ static size_t put_positions(const struct bkd_engine *e, uint64_t t, const struct
 }
 
 static size_t put_status(struct bkd_engine *e, const struct bkd_estimate *est, bool valid,
-			 uint8_t stale, uint8_t counter, struct bkd_frame *out)
+			 uint8_t stale, uint8_t counter, uint8_t sa, struct bkd_frame *out)
 {
 	const struct bkd_counters *c = &e->counters;
 	struct bkd_status_msg st = {
@@ -703,10 +788,62 @@ static size_t put_status(struct bkd_engine *e, const struct bkd_estimate *est, b
 
 	for (int r = 0; r < BKD_REJECT_COUNT; r++)
 		cm.rejected[r] = mod256(c->rejected[r]);
-	frames_encode_status(&st, e->cfg.source_address, &out[0]);
-	frames_encode_counters(&cm, e->cfg.source_address, &out[1]);
+	frames_encode_status(&st, sa, &out[0]);
+	frames_encode_counters(&cm, sa, &out[1]);
 	e->reseeded = false;
 	return 2;
+}
+
+/* [bus] priority into a J1939 identifier. */
+static void set_priority(struct bkd_frame *f, int prio)
+{
+	struct j1939_id id;
+
+	j1939_id_unpack(f->id, &id);
+	id.priority = (uint8_t)prio;
+	f->id = j1939_id_pack(&id);
+}
+
+/* Whether sensor s (the cylinders, then the swing) is stale for its
+ * trouble code: no accepted sample for stale_after. A cylinder never
+ * heard counts once stale_after has passed since the first tick; the
+ * swing only once it has been heard (a machine may have none). */
+static bool dtc_stale(const struct bkd_engine *e, unsigned s, uint64_t t)
+{
+	const struct bkd_sample *x = s < BKD_CYL_COUNT ? &e->cyl[s] : &e->swing;
+
+	if (x->seen)
+		return is_stale(e, x, t);
+	return s < BKD_CYL_COUNT && t - e->first_tick_us > e->stale_us;
+}
+
+/* The trouble codes active at t (docs/j1939.md, "Trouble codes"): per
+ * sensor stale, out of range, sensor fault, bad frame; tracking lost
+ * (the tracker has no valid estimate while every cylinder is fresh);
+ * not calibrated. Returns how many went into out. */
+static size_t active_codes(const struct bkd_engine *e, uint64_t t, bool tracked, uint8_t stale,
+			   struct j1939_dtc out[J1939_DTC_MAX])
+{
+	bool on[J1939_SENSORS][J1939_FAULT_COUNT] = { { false } };
+	size_t n = 0;
+
+	_Static_assert(J1939_SENSORS == BKD_CYL_COUNT + 1, "the sensors are the cylinders and the swing");
+	for (unsigned s = 0; s < J1939_SENSORS; s++) {
+		const struct bkd_sample *x = s < BKD_CYL_COUNT ? &e->cyl[s] : &e->swing;
+
+		on[s][J1939_FAULT_STALE] = dtc_stale(e, s, t);
+		on[s][J1939_FAULT_OUT_OF_RANGE] = x->out_of_range;
+		on[s][J1939_FAULT_SENSOR] = x->fault;
+		on[s][J1939_FAULT_BAD_FRAME] = x->bad_frame;
+	}
+	on[0][J1939_FAULT_TRACKING_LOST] = !tracked && stale == 0;
+	on[0][J1939_FAULT_NOT_CALIBRATED] = !e->cfg.calibrated;
+	for (unsigned s = 0; s < J1939_SENSORS; s++)
+		for (int f = 0; f < J1939_FAULT_COUNT; f++)
+			if (on[s][f] && n < J1939_DTC_MAX &&
+			    j1939_fault_dtc((enum j1939_fault)f, s, &out[n]))
+				n++;
+	return n;
 }
 
 size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD_ENGINE_MAX_OUT])
@@ -714,20 +851,35 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	const uint64_t t = engine_tick_time(e, k);
 	const uint8_t counter = (uint8_t)(k & BKD_COUNTER_MASK);
 	struct bkd_estimate est;
-	bool all_seen, expired, valid;
-	uint8_t stale = stale_at(e, t, &expired, &all_seen);
-	size_t n = 0;
+	struct j1939_ac_note note;
+	struct j1939_dtc codes[J1939_DTC_MAX];
+	bool all_seen, expired, valid, tracked, may;
+	uint8_t stale, sa;
+	size_t n, own;
 
+	if (!e->ticked) {
+		e->ticked = true;
+		e->first_tick_us = t;
+	}
+	/* The claim goes first; nothing else leaves before it holds. */
+	n = j1939_ac_on_tick(&e->ac, t, out, &note);
+	keep_note(e, &note);
+	may = j1939_ac_may_send(&e->ac, t);
+	sa = j1939_ac_address(&e->ac);
+
+	stale = stale_at(e, t, &expired, &all_seen);
 	e->stale_mask = stale;
 	track(e, expired, k % e->status_every == 0, &est);
+	tracked = !expired && (est.flags & BKD_EST_VALID);
 	/* An uncalibrated configuration tracks as usual but never vouches
 	 * for its positions. */
-	valid = !expired && (est.flags & BKD_EST_VALID) && e->cfg.calibrated;
+	valid = tracked && e->cfg.calibrated;
 	if (!valid)
 		zero_invalid(&est, expired);
 	e->last = est;
 
-	if (all_seen && k % e->output_every == 0) {
+	own = n;
+	if (may && all_seen && k % e->output_every == 0) {
 		struct bkd_out_bits bits = {
 			.valid = valid,
 			.distorted = valid && (est.flags & BKD_EST_DISTORTED),
@@ -735,10 +887,15 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 			.counter = counter,
 		};
 
-		n += put_positions(e, t, &est, &bits, &out[n]);
+		n += put_positions(e, t, &est, &bits, sa, &out[n]);
 	}
-	if (k % e->status_every == 0)
-		n += put_status(e, &est, valid, stale, counter, &out[n]);
+	if (may && k % e->status_every == 0)
+		n += put_status(e, &est, valid, stale, counter, sa, &out[n]);
+	for (size_t i = own; i < n; i++)
+		set_priority(&out[i], e->cfg.priority);
+
+	j1939_diag_set_active(&e->diag, codes, active_codes(e, t, tracked, stale, codes));
+	n += j1939_diag_on_tick(&e->diag, t, may, sa, &out[n]);
 
 	e->counters.frames_out += (uint32_t)n;
 	return n;
@@ -755,20 +912,28 @@ uint32_t engine_rejected_total(const struct bkd_counters *c)
 
 /* ------------------------------------------------------------ queries */
 
+/* The PGN part of a J1939 identifier (EDP, DP, PF), any priority, source
+ * and, for these PDU1 PGNs, destination. */
+#define J1939_PF_FILTER_MASK 0x03FF0000u
+
 size_t engine_filters(const struct bkd_engine *e, struct bkd_filter *out, size_t max)
 {
+	static const uint32_t j1939_pgns[] = { J1939_PGN_ADDRESS_CLAIM, J1939_PGN_REQUEST };
 	size_t n = 0;
 
 	if (e->cfg.inputs.present) {
 		for (int i = 0; i < BKD_INPUT_COUNT && n < max; i++)
 			if (e->cfg.inputs.in[i].ref[0])
 				out[n++] = inputs_filter(&e->cfg.inputs.in[i]);
-		return n;
+	} else {
+		for (int c = 0; c < BKD_CYL_COUNT && n < max; c++)
+			out[n++] = (struct bkd_filter){ e->in_id[c], 0x1FFFFFFFu, true };
+		if (n < max)
+			out[n++] = (struct bkd_filter){ e->swing_id, 0x1FFFFFFFu, true };
 	}
-	for (int c = 0; c < BKD_CYL_COUNT && n < max; c++)
-		out[n++] = (struct bkd_filter){ e->in_id[c], 0x1FFFFFFFu, true };
-	if (n < max)
-		out[n++] = (struct bkd_filter){ e->swing_id, 0x1FFFFFFFu, true };
+	/* then address claims and requests from anyone, to anyone */
+	for (size_t i = 0; i < sizeof(j1939_pgns) / sizeof(j1939_pgns[0]) && n < max; i++)
+		out[n++] = (struct bkd_filter){ j1939_pgns[i] << 8, J1939_PF_FILTER_MASK, true };
 	return n;
 }
 

@@ -27,6 +27,8 @@ BKD_DEFINE_STRING_TABLE(bkd_reject_signal, enum bkd_reject, reject_signal_table)
 
 /* J1939: the source address is the low byte of the identifier. */
 #define SA_MASK 0xFFu
+/* ... and the priority bits 26-28 its top (J1939-21). */
+#define PRIORITY_MASK (7u << 26)
 
 static const struct {
 	const char *name;
@@ -69,12 +71,17 @@ bool frames_is_output(enum bkd_msg m)
 	return msg_ok(m) && msgs[m].output;
 }
 
+/* An output is its PGN: any source address ([bus] source_address or the
+ * address claimed) and any priority ([bus] priority). */
+#define OUT_ANY_MASK (SA_MASK | PRIORITY_MASK)
+
 enum bkd_msg frames_lookup(uint32_t id, bool extended)
 {
 	if (!extended)
 		return BKD_MSG_NONE;
 	for (int m = 0; m < BKD_MSG_COUNT; m++) {
-		if (msgs[m].output ? (id & ~SA_MASK) == (msgs[m].id & ~SA_MASK) : id == msgs[m].id)
+		if (msgs[m].output ? (id & ~OUT_ANY_MASK) == (msgs[m].id & ~OUT_ANY_MASK)
+				   : id == msgs[m].id)
 			return (enum bkd_msg)m;
 	}
 	return BKD_MSG_NONE;

@@ -5,6 +5,7 @@
  */
 #include "bucketd/j1939.h"
 
+#include <stdio.h>
 #include <string.h>
 
 #include "bucketd/errmsg.h"
@@ -408,6 +409,37 @@ const char *j1939_ac_event_name(enum j1939_ac_event e)
 	case J1939_AC_EV_CANNOT_CLAIM: return "address lost, cannot claim";
 	}
 	return "?";
+}
+
+bool j1939_ac_note_text(const struct j1939_ac_note *n, char *buf, size_t len)
+{
+	const unsigned long long rival = (unsigned long long)n->rival;
+
+	switch (n->event) {
+	case J1939_AC_EV_NONE:
+		snprintf(buf, len, "%s", "");
+		return false;
+	case J1939_AC_EV_CLAIM:
+		snprintf(buf, len, "J1939 claiming address 0x%02X", n->address);
+		return false;
+	case J1939_AC_EV_HELD:
+		snprintf(buf, len, "J1939 address 0x%02X held", n->address);
+		return false;
+	case J1939_AC_EV_DEFENDED:
+		snprintf(buf, len, "J1939 address 0x%02X defended against NAME 0x%016llX",
+			 n->address, rival);
+		return false;
+	case J1939_AC_EV_MOVED:
+		snprintf(buf, len, "J1939 address 0x%02X lost to NAME 0x%016llX; claiming 0x%02X",
+			 n->lost_address, rival, n->address);
+		return true;
+	case J1939_AC_EV_CANNOT_CLAIM:
+		snprintf(buf, len, "J1939 address 0x%02X lost to NAME 0x%016llX; cannot claim an "
+			 "address: outputs stopped", n->lost_address, rival);
+		return true;
+	}
+	snprintf(buf, len, "%s", "J1939 ?");
+	return false;
 }
 
 /* ------------------------------------------------------------ transport (BAM) */

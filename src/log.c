@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "bucketd/clock.h"
+#include "bucketd/j1939.h"
 #include "bucketd/log.h"
 
 static int log_level = BKD_LOG_INFO;
@@ -151,4 +152,13 @@ void log_ratelimited(struct bkd_ratelimit *rl, uint64_t now_us, int prio, const 
 	va_start(ap, fmt);
 	log_vline(prio, suffix, fmt, ap);
 	va_end(ap);
+}
+
+void log_j1939_note(const struct j1939_ac_note *n)
+{
+	char line[160];
+	bool lost = j1939_ac_note_text(n, line, sizeof(line));
+
+	if (line[0])
+		log_msg(lost ? BKD_LOG_WARNING : BKD_LOG_NOTICE, "%s", line);
 }

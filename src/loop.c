@@ -67,6 +67,7 @@ struct live {
 	struct bkd_ratelimit catchup_rl;
 	uint64_t logged_gaps;
 	uint64_t logged_steps;
+	uint64_t reopens_seen;      /* bus.reopens the engine has been told of */
 };
 
 static uint64_t mono_us(void)
@@ -95,11 +96,27 @@ static uint64_t op_index_at_or_after(void *ctx, uint64_t t_us)
 	return engine_tick_index_at_or_after(l->engine, t_us);
 }
 
+static void status_line(const struct live *l, char *buf, size_t len);
+
+/* The address claim's changes: to the log, and to STATUS= at once. */
+static void report_note(struct live *l)
+{
+	struct j1939_ac_note note;
+	char status[STATUS_MAX];
+
+	if (!engine_take_j1939_note(l->engine, &note))
+		return;
+	log_j1939_note(&note);
+	status_line(l, status, sizeof(status));
+	notify_status(&l->notify, mono_us(), status);
+}
+
 static void op_feed(void *ctx, const struct bkd_stamped_frame *sf)
 {
 	struct live *l = ctx;
 
 	engine_on_frame(l->engine, sf);
+	report_note(l);
 }
 
 static void op_tick(void *ctx, uint64_t k)
@@ -110,6 +127,7 @@ static void op_tick(void *ctx, uint64_t k)
 	size_t i, n;
 
 	n = engine_on_tick(l->engine, k, out);
+	report_note(l);
 	if (n && real_us() > engine_tick_time(l->engine, k) + MAX_SEND_LATE_US) {
 		l->late_unsent += n;
 		return;
@@ -149,6 +167,7 @@ static void status_line(const struct live *l, char *buf, size_t len)
 	const struct bkd_estimate *est = engine_last_estimate(l->engine);
 	const struct bkd_counters *c = engine_counters(l->engine);
 	uint8_t stale = engine_stale_mask(l->engine);
+	const struct j1939_ac *ac = engine_j1939_ac(l->engine);
 	char stale_txt[32] = "none";
 	size_t used = 0;
 
@@ -161,9 +180,10 @@ static void status_line(const struct live *l, char *buf, size_t len)
 	 * kernel dropped on receive (SO_RXQ_OVFL), CAN FD frames, log lines
 	 * a stalled journal cost. */
 	snprintf(buf, len,
-		 "%s %s; sigma %.3f%s%s; stale %s; in %u, out %llu, rejected %lu, unknown %u, "
+		 "J1939 0x%02X %s; %s %s; sigma %.3f%s%s; stale %s; in %u, out %llu, rejected %lu, unknown %u, "
 		 "error frames %u, reseeds %u; tx dropped %llu, late unsent %llu, "
 		 "kernel rx drops %llu, fd %llu; clock steps %llu; log dropped %llu",
+		 j1939_ac_address(ac), j1939_ac_state_name(ac->state),
 		 l->bus.ifname, canbus_is_open(&l->bus) ? "up" : "down", est->sigma,
 		 (est->flags & BKD_EST_SINGULAR) ? ", singular" : "",
 		 (est->flags & BKD_EST_VALID) ? ", valid" : ", INVALID", stale_txt, c->frames_in,
@@ -498,8 +518,15 @@ int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const ch
 		uint64_t now = mono_us();
 		int n;
 
-		if (canbus_service(&l->bus, now) && add_fd(l->ep, l->bus.fd) < 0)
-			log_warn("epoll: %s", strerror(errno));
+		if (canbus_service(&l->bus, now)) {
+			if (add_fd(l->ep, l->bus.fd) < 0)
+				log_warn("epoll: %s", strerror(errno));
+			/* the interface is back: claim the address again */
+			if (l->bus.reopens != l->reopens_seen) {
+				l->reopens_seen = l->bus.reopens;
+				engine_bus_reset(l->engine);
+			}
+		}
 		if (arm_timer(l))
 			goto out;
 		if (!ready) {

@@ -100,12 +100,22 @@ static uint64_t op_index_at_or_after(void *ctx, uint64_t t_us)
 	return index_at_or_after(ctx, t_us);
 }
 
+/* The address claim's changes go to the log as live (loop.c). */
+static void log_note(struct replay *r)
+{
+	struct j1939_ac_note note;
+
+	if (engine_take_j1939_note(r->e, &note))
+		log_j1939_note(&note);
+}
+
 static void op_feed(void *ctx, const struct bkd_stamped_frame *sf)
 {
 	struct replay *r = ctx;
 
 	engine_on_frame(r->e, sf);
 	r->st->frames_in++;
+	log_note(r);
 }
 
 static void op_tick(void *ctx, uint64_t k)
@@ -118,6 +128,7 @@ static void op_tick(void *ctx, uint64_t k)
 
 	n = engine_on_tick(r->e, k, out);
 	r->st->ticks++;
+	log_note(r);
 	if (w->write_errno || n == 0)
 		return;
 	if (sizeof(w->buf) - w->len < TICK_TEXT_MAX && !flush_writer(w, r->st))

@@ -19,6 +19,10 @@ struct bkd_frame {
 	uint8_t data[8];
 };
 
+/* The error class of an error frame that reports the controller restarted
+ * after bus-off (linux/can/error.h CAN_ERR_RESTARTED): the bus is back. */
+#define BKD_CAN_ERR_RESTARTED 0x100u
+
 /* A frame with its time: microseconds since the Unix epoch (the socket's
  * receive timestamp live, the log's timestamp in replay). */
 struct bkd_stamped_frame {

@@ -17,6 +17,7 @@
 #ifndef BUCKETD_ENGINE_H
 #define BUCKETD_ENGINE_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -39,7 +40,10 @@ struct bkd_counters {
 	uint32_t frames_out;     /* frames produced */
 };
 
-#define BKD_ENGINE_MAX_OUT 8 /* most frames one tick can produce */
+/* Most frames one tick can produce: bucketd's own messages, then the
+ * address claim and the diagnostics (j1939.h). */
+#define BKD_ENGINE_OWN_OUT 8
+#define BKD_ENGINE_MAX_OUT (BKD_ENGINE_OWN_OUT + J1939_AC_OUT_MAX + J1939_DIAG_OUT_MAX)
 
 /* A sample older than this many of its sensor's measured periods is
  * overdue and the outputs say Stale (never later than stale_after). */
@@ -58,11 +62,28 @@ uint64_t engine_tick_time(const struct bkd_engine *e, uint64_t k);
  * (the outputs go invalid until each sensor has spoken again). */
 void engine_clock_step(struct bkd_engine *e);
 
-/* Feed one received frame (any ID, error frames too). */
+/* Feed one received frame (any ID, error frames too). Address claims and
+ * requests (J1939) go to the claim procedure and the diagnostics; an
+ * error frame saying the controller restarted is a bus reset. */
 void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf);
 
-/* Run tick k: one tracker step, then the frames due at this tick into
- * out[0..n), n returned (n <= BKD_ENGINE_MAX_OUT). */
+/* The bus came back (bus-off recovered, the interface reopened): the
+ * address is claimed again at the next tick (j1939_ac_bus_reset()). */
+void engine_bus_reset(struct bkd_engine *e);
+
+/* The address claim's latest change since the last call (true), for the
+ * log and STATUS=; false when nothing changed. */
+bool engine_take_j1939_note(struct bkd_engine *e, struct j1939_ac_note *note);
+
+/* The claim procedure's state and address, for the status line. */
+const struct j1939_ac *engine_j1939_ac(const struct bkd_engine *e);
+
+/* Run tick k: the address claim's frame first (the first tick claims),
+ * then, while the address is held, one tracker step's frames due at this
+ * tick from the held address, then the diagnostics (DM1 while a fault is
+ * active, answers to requests), into out[0..n), n returned (n <=
+ * BKD_ENGINE_MAX_OUT). The tracker steps whether or not its frames may
+ * go out. */
 size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD_ENGINE_MAX_OUT]);
 
 /* The input identifiers and masks for kernel filters (CAN_EFF_FLAG etc.

@@ -13,6 +13,7 @@
 #include <stdint.h>
 
 #include "bucketd/config.h"
+#include "bucketd/j1939.h"
 #include "bucketd/tracker.h"
 
 /* The newest accepted sample of one input, and what the engine knows of
@@ -24,6 +25,8 @@ struct bkd_sample {
 	double rate;        /* per s: the speed of a confirmed fast motion the
 			     * speed rule extrapolates along, 0 otherwise */
 	bool fault;         /* SensorStatus != 0 since the last accepted sample */
+	bool out_of_range;  /* its latest frame was refused as out of range, ... */
+	bool bad_frame;     /* ... or for its length: both until one is accepted */
 
 	/* A frame that failed the speed rule, held until the next frame
 	 * tells real motion (it agrees) from a glitch (it does not). */
@@ -72,6 +75,15 @@ struct bkd_engine {
 
 	struct bkd_estimate last;    /* of the last tick (zeroed when invalid) */
 	struct bkd_counters counters;
+
+	/* J1939 (docs/j1939.md): the address claim, the diagnostics, and
+	 * the claim's last change for the shell to log. */
+	struct j1939_ac ac;
+	struct j1939_diag diag;
+	struct j1939_ac_note note;
+	bool note_new;               /* note not yet taken (engine_take_j1939_note()) */
+	bool ticked;                 /* a tick has run: first_tick_us is valid */
+	uint64_t first_tick_us;
 };
 
 #endif

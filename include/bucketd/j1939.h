@@ -224,6 +224,10 @@ bool j1939_ac_may_send(const struct j1939_ac *st, uint64_t t_us);
 /* "claiming", "held", ... for the log. */
 const char *j1939_ac_state_name(enum j1939_ac_state s);
 const char *j1939_ac_event_name(enum j1939_ac_event e);
+/* The note as a log line, e.g. "J1939 address 0xB0 lost to NAME
+ * 0x...; claiming 0x80" (empty for J1939_AC_EV_NONE); true when it says
+ * the address was lost (a warning, not a notice). */
+bool j1939_ac_note_text(const struct j1939_ac_note *n, char *buf, size_t len);
 
 /* The Address Claimed frame of name from sa (sa = J1939_ADDR_NULL: Cannot
  * Claim). */

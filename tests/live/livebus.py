@@ -28,7 +28,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 
-from bucketsim import candump, compare, trace
+from bucketsim import candump, compare, j1939, trace
 from bucketsim.foreign import InputMap
 from bucketsim.geometry import Geometry, Machine, load_machine
 
@@ -264,6 +264,13 @@ def is_output(db_outputs, m):
 		and (m.arbitration_id & 0xFF) == 0xB0
 
 
+def is_own_j1939(m):
+	"""bucketd's address claim and diagnostics (from 0xB0, or Cannot
+	Claim from the null address): neither an input nor a counted output."""
+	return j1939.is_service(m.arbitration_id, m.is_extended_id) and \
+		j1939.sa(m.arbitration_id) in (0xB0, j1939.ADDR_NULL)
+
+
 class LiveRun:
 	"""One bucketd process and one played trace."""
 
@@ -392,8 +399,14 @@ class LiveRun:
 		outs = compare.Outputs(dbc())
 		ins, out = [], []
 		for m in self.rec.msgs:
+			if is_own_j1939(m):
+				continue
 			(out if is_output(outs, m) else ins).append(m)
 		return ins, out
+
+	def own_j1939(self):
+		"""bucketd's J1939 service frames as recorded (can.Message)."""
+		return [m for m in self.rec.msgs if is_own_j1939(m)]
 
 	def write_inputs(self, path):
 		"""The recorded inputs as a candump -l log (kernel timestamps), for

@@ -21,7 +21,7 @@ import livebus
 import traces
 from livebus import LiveRun, sample_tip_errors
 
-from bucketsim import compare, trace
+from bucketsim import compare, j1939, trace
 from bucketsim.geometry import Geometry, load_machine
 
 # Tip error limits (m), against the truth at the samples each tick used
@@ -444,6 +444,10 @@ def live_replay_diff(run, tmp_path):
 		# The replay stamps each output with its tick time: the same
 		# (kernel) clock as the live ticks recovered from the counters.
 		k = (int(m.group(1)) * 1000000 + int(m.group(2))) // 5000
+		# the address claim and DM1 carry no counter to find their live
+		# tick by: test_live_j1939.py compares them
+		if j1939.is_service(int(m.group(3), 16)):
+			continue
 		rep.setdefault(k, []).append((int(m.group(3), 16), bytes.fromhex(m.group(4))))
 	_, out = run.split()
 	assert len(out) == len(run.out_ticks)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import cantools
 
-from bucketsim import candump
+from bucketsim import candump, j1939
 
 ROOT = Path(__file__).resolve().parents[2]
 BUCKETD = ROOT / os.environ.get("BUILD", "build") / "bucketd"
@@ -40,6 +40,8 @@ def replay(config):
     for line in r.stdout.splitlines():
         fr = candump.parse_line(line)
         assert fr and fr.line() == line, line
+        if j1939.is_service(fr.ident, fr.extended):
+            continue  # the address claim, DM1: test_j1939_replay.py
         msg = db.get_message_by_frame_id(fr.ident)
         out.append((msg.name, db.decode_message(fr.ident, fr.data, decode_choices=False)))
     return out, r.stderr

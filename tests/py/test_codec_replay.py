@@ -15,7 +15,7 @@ from pathlib import Path
 import cantools
 import pytest
 
-from bucketsim import candump
+from bucketsim import candump, j1939
 from bucketsim.geometry import load_machine
 from test_codec import parse_described
 
@@ -83,6 +83,8 @@ def replay(db, tmp_path_factory):
         fr = candump.parse_line(line)
         assert fr and fr.extended and fr.comment is None and fr.line() == line, \
             f"not a candump -l line: {line!r}"
+        if j1939.is_service(fr.ident, fr.extended):
+            continue  # the address claim, DM1: test_j1939_replay.py
         msg = db.get_message_by_frame_id(fr.ident)
         outputs.append((fr.t_us, msg.name, db.decode_message(fr.ident, fr.data, decode_choices=False)))
     assert outputs
@@ -178,7 +180,9 @@ def test_bucketd_decode_reads_what_cantools_reads(replay, tmp_path):
     log.write_text(text)
     r = subprocess.run([str(DECODE), str(log)], capture_output=True, text=True)
     assert r.returncode == 0 and r.stderr == ""
-    lines = r.stdout.splitlines()
+    # bucketd-decode passes the J1939 service frames through raw
+    lines = [ln for ln in r.stdout.splitlines()
+             if not j1939.is_service(candump.parse_line(ln).ident)]
     assert len(lines) == len(outputs)
     for line, (t, name, want) in zip(lines, outputs):
         fr = candump.parse_line(line)

@@ -26,7 +26,7 @@ import cantools
 import numpy as np
 import pytest
 
-from bucketsim import candump
+from bucketsim import candump, j1939
 
 ROOT = Path(__file__).resolve().parents[2]
 BUCKETD = ROOT / os.environ.get("BUILD", "build") / "bucketd"
@@ -65,6 +65,9 @@ class Run:
         for line in out_lines:
             fr = candump.parse_line(line)
             assert fr, f"not a candump -l line: {line!r}"
+            if j1939.is_service(fr.ident, fr.extended):
+                self.frames.setdefault("J1939", []).append((fr.t, fr.ident, fr.data))
+                continue
             msg = db.get_message_by_frame_id(fr.ident)
             sig = msg.decode(fr.data, decode_choices=False)
             self.frames.setdefault(msg.name, []).append((fr.t, sig))

@@ -25,12 +25,16 @@
 #define T0 1700000000000000ull /* a tick time at 200 Hz */
 #define MS 1000ull
 
-/* Frames the engine produced, with the tick that produced them. */
+/* Frames the engine produced, with the tick that produced them: bucketd's
+ * own messages in f, the J1939 ones (claims, DM1, ...) in j. */
 #define CAP_MAX 8192
 struct capture {
 	size_t n;
 	uint64_t k[CAP_MAX];
 	struct bkd_frame f[CAP_MAX];
+	size_t nj;
+	uint64_t jk[CAP_MAX];
+	struct bkd_frame j[CAP_MAX];
 };
 
 struct rig {
@@ -57,6 +61,7 @@ static void rig_init_cfg(struct rig *r, uint64_t t_start)
 	r->pin_stroke[BKD_CYL_STICK] = dist(r->cfg.pin[BKD_PIN_D], r->cfg.pin[BKD_PIN_J]) - r->cfg.retracted[BKD_CYL_STICK];
 	r->pin_stroke[BKD_CYL_BUCKET] = dist(r->cfg.pin[BKD_PIN_H], r->cfg.pin[BKD_PIN_L]) - r->cfg.retracted[BKD_CYL_BUCKET];
 	r->cap.n = 0;
+	r->cap.nj = 0;
 }
 
 static struct rig *rig_new(void)
@@ -67,6 +72,10 @@ static struct rig *rig_new(void)
 	config_defaults(&r->cfg);
 	/* The built-in geometry is the simulated reference machine exactly. */
 	r->cfg.calibrated = true;
+	/* An address below 128 may send as soon as it is claimed (J1939-81):
+	 * the outputs start at the first tick, as these tests expect; the
+	 * 250 ms wait of 0xB0 is test_j1939_claim_first's. */
+	r->cfg.source_address = 0x2B;
 	return r;
 }
 
@@ -79,9 +88,17 @@ static void run_before(struct rig *r, uint64_t t)
 
 		assert_true(n <= BKD_ENGINE_MAX_OUT);
 		for (size_t i = 0; i < n; i++) {
-			assert_true(r->cap.n < CAP_MAX);
-			r->cap.k[r->cap.n] = r->k;
-			r->cap.f[r->cap.n++] = out[i];
+			struct capture *c = &r->cap;
+
+			if (frames_lookup(out[i].id, out[i].extended) == BKD_MSG_NONE) {
+				assert_true(c->nj < CAP_MAX);
+				c->jk[c->nj] = r->k;
+				c->j[c->nj++] = out[i];
+				continue;
+			}
+			assert_true(c->n < CAP_MAX);
+			c->k[c->n] = r->k;
+			c->f[c->n++] = out[i];
 		}
 		r->k++;
 	}
@@ -183,10 +200,18 @@ static void test_filters(void **state)
 	(void)state;
 	rig_init_cfg(r, T0);
 	n = engine_filters(&r->e, fl, 8);
-	assert_int_equal(n, 4);
-	for (size_t i = 0; i < n; i++) {
+	assert_int_equal(n, 6);
+	for (size_t i = 0; i < 4; i++) {
 		assert_int_equal(fl[i].id, want[i]);
 		assert_int_equal(fl[i].mask, 0x1FFFFFFF);
+		assert_true(fl[i].extended);
+	}
+	/* address claims (PGN 0xEE00) and requests (0xEA00): any priority,
+	 * destination and source */
+	assert_int_equal(fl[4].id, 0x00EE0000);
+	assert_int_equal(fl[5].id, 0x00EA0000);
+	for (size_t i = 4; i < 6; i++) {
+		assert_int_equal(fl[i].mask, 0x03FF0000);
 		assert_true(fl[i].extended);
 	}
 	assert_int_equal(engine_filters(&r->e, fl, 2), 2);
@@ -346,14 +371,17 @@ static void test_decimation_and_counters_by_tick(void **state)
 		}
 		/* the rolling counter is the tick index, not a frame count */
 		assert_int_equal(counter, r->cap.k[i] & 0x0F);
-		assert_int_equal(r->cap.f[i].id & 0xFF, 0xB0);
+		assert_int_equal(r->cap.f[i].id & 0xFF, 0x2B);
 	}
 	/* ticks T0+5ms .. T0+400ms: 80 ticks, angles on the 40 even ones
 	 * (the first tick, at T0, came before any frame) */
 	assert_int_equal(angles, 40);
 	assert_int_equal(rates, angles); /* BucketRates goes out with BucketAngles */
 	assert_int_equal(status, 9); /* ticks 0, 10, ..., 80 */
-	assert_int_equal(engine_counters(&r->e)->frames_out, r->cap.n);
+	/* and the address claim, the first frame of all */
+	assert_int_equal(r->cap.nj, 1);
+	assert_int_equal(r->cap.jk[0], r->cap.k[0]);
+	assert_int_equal(engine_counters(&r->e)->frames_out, r->cap.n + r->cap.nj);
 	free(r);
 }
 
@@ -1102,6 +1130,268 @@ static void test_late_start_agrees(void **state)
 	free(b);
 }
 
+
+/* ------------------------------------------------------------ J1939 */
+
+#define CLAIM_ID(sa) (0x18EEFF00u | (sa))
+#define DM1_ID(sa) (0x18FECA00u | (sa))
+
+/* J1939 frames captured with identifier id, from index from on. */
+static size_t count_j(const struct capture *c, uint32_t id, size_t from)
+{
+	size_t n = 0;
+
+	for (size_t i = from; i < c->nj; i++)
+		n += c->j[i].id == id;
+	return n;
+}
+
+static uint64_t name_of(const struct bkd_frame *f)
+{
+	return j1939_name_from_bytes(f->data);
+}
+
+/* Another ECU's claim of sa for name, at t. */
+static void rival_claim(struct rig *r, uint64_t t, uint64_t name, uint8_t sa)
+{
+	struct bkd_frame f;
+
+	j1939_claim_frame(name, sa, &f);
+	feed_frame(r, t, &f);
+}
+
+/* The claim is the first frame out, with the configured NAME; nothing
+ * else leaves for the 250 ms an address of 128-247 waits; then every
+ * output is from it. */
+static void test_j1939_claim_first(void **state)
+{
+	struct rig *r = rig_new();
+	uint64_t k_first;
+
+	(void)state;
+	r->cfg.source_address = 0xB0;
+	r->cfg.j1939_name = 0xB000FF00002A0001ull;
+	rig_init_cfg(r, T0);
+	k_first = r->k;
+	feed_steady(r, T0 + 1 * MS, T0 + 500 * MS, 0);
+	run_before(r, T0 + 501 * MS);
+	assert_true(r->cap.nj >= 1);
+	assert_int_equal(r->cap.j[0].id, CLAIM_ID(0xB0));
+	assert_int_equal(r->cap.jk[0], k_first);
+	assert_true(name_of(&r->cap.j[0]) == r->cfg.j1939_name);
+	assert_int_equal(count_j(&r->cap, CLAIM_ID(0xB0), 0), 1); /* and no other */
+	assert_true(r->cap.n > 0);
+	assert_true(engine_tick_time(&r->e, r->cap.k[0]) >= engine_tick_time(&r->e, k_first) + 250 * MS);
+	for (size_t i = 0; i < r->cap.n; i++)
+		assert_int_equal(r->cap.f[i].id & 0xFF, 0xB0);
+	free(r);
+}
+
+/* A higher-priority NAME (lower number) claims our address: from that
+ * frame on nothing leaves from it; with a range, bucketd claims the first
+ * free address of it (not the one a third ECU holds) and sends from
+ * there after its wait; without one, Cannot Claim from 254 and silence. */
+static void test_j1939_yield(void **state)
+{
+	for (int with_range = 0; with_range < 2; with_range++) {
+		struct rig *r = rig_new();
+		struct j1939_ac_note note;
+		size_t jn, on;
+
+		(void)state;
+		r->cfg.source_address = 0x2B;
+		if (with_range)
+			r->cfg.address_range = (struct bkd_addr_range){ true, 0x80, 0x83 };
+		rig_init_cfg(r, T0);
+		rival_claim(r, T0 + 1 * MS, 0x0000010000000005ull, 0x80); /* a third ECU on 0x80 */
+		feed_steady(r, T0 + 1 * MS, T0 + 100 * MS, 0);
+		run_before(r, T0 + 101 * MS);
+		assert_true(r->cap.n > 0);
+		while (engine_take_j1939_note(&r->e, &note))
+			;
+		rival_claim(r, T0 + 102 * MS, 0x0000010000000001ull, 0x2B);
+		assert_true(engine_take_j1939_note(&r->e, &note));
+		assert_int_equal(note.event, with_range ? J1939_AC_EV_MOVED : J1939_AC_EV_CANNOT_CLAIM);
+		assert_int_equal(note.lost_address, 0x2B);
+		jn = r->cap.nj;
+		on = r->cap.n;
+		feed_steady(r, T0 + 105 * MS, T0 + 800 * MS, 0);
+		run_before(r, T0 + 801 * MS);
+		for (size_t i = on; i < r->cap.n; i++)
+			assert_int_not_equal(r->cap.f[i].id & 0xFF, 0x2B);
+		for (size_t i = jn; i < r->cap.nj; i++)
+			assert_int_not_equal(r->cap.j[i].id & 0xFF, 0x2B);
+		if (with_range) {
+			/* 0x80 is taken: 0x81, claimed at the next tick, outputs
+			 * 250 ms later */
+			assert_int_equal(r->cap.j[jn].id, CLAIM_ID(0x81));
+			assert_true(r->cap.n > on);
+			assert_int_equal(r->cap.f[on].id & 0xFF, 0x81);
+			assert_true(engine_tick_time(&r->e, r->cap.k[on]) >=
+				    engine_tick_time(&r->e, r->cap.jk[jn]) + 250 * MS);
+		} else {
+			assert_int_equal(r->cap.j[jn].id, CLAIM_ID(J1939_ADDR_NULL));
+			assert_int_equal(r->cap.n, on); /* outputs stopped */
+			assert_int_equal(r->cap.nj, jn + 1);
+		}
+		free(r);
+	}
+}
+
+/* A lower-priority NAME claims our address: bucketd claims it again at
+ * the next tick and goes on sending from it. */
+static void test_j1939_defend(void **state)
+{
+	struct rig *r = rig_new();
+	struct j1939_ac_note note;
+	size_t on;
+
+	(void)state;
+	r->cfg.j1939_name = 0x8000010000000001ull;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 50 * MS, 0);
+	run_before(r, T0 + 51 * MS);
+	while (engine_take_j1939_note(&r->e, &note))
+		;
+	rival_claim(r, T0 + 52 * MS, 0xB000FF0000000009ull, 0x2B);
+	assert_true(engine_take_j1939_note(&r->e, &note));
+	assert_int_equal(note.event, J1939_AC_EV_DEFENDED);
+	on = r->cap.n;
+	feed_steady(r, T0 + 55 * MS, T0 + 100 * MS, 0);
+	run_before(r, T0 + 101 * MS);
+	assert_int_equal(count_j(&r->cap, CLAIM_ID(0x2B), 0), 2);
+	assert_int_equal(r->cap.jk[1], engine_tick_index_at_or_after(&r->e, T0 + 52 * MS));
+	assert_true(r->cap.n > on);
+	assert_int_equal(r->cap.f[r->cap.n - 1].id & 0xFF, 0x2B);
+	free(r);
+}
+
+/* Requests: the address claim, the software identification (a BAM:
+ * TP.CM, then TP.DT), a NACK for a PGN bucketd does not send, asked of
+ * it alone. */
+static void test_j1939_requests(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_frame f;
+	size_t jn;
+
+	(void)state;
+	snprintf(r->cfg.software_version, sizeof(r->cfg.software_version), "%s", "1.2.3");
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 20 * MS, 0);
+	run_before(r, T0 + 21 * MS);
+	jn = r->cap.nj;
+	j1939_request_frame(J1939_PGN_ADDRESS_CLAIM, 0x10, J1939_ADDR_GLOBAL, &f);
+	feed_frame(r, T0 + 22 * MS, &f);
+	j1939_request_frame(J1939_PGN_SOFT_ID, 0x10, 0x2B, &f);
+	feed_frame(r, T0 + 23 * MS, &f);
+	j1939_request_frame(0xFEE5, 0x10, 0x2B, &f); /* engine hours: not ours */
+	feed_frame(r, T0 + 23 * MS, &f);
+	feed_steady(r, T0 + 24 * MS, T0 + 300 * MS, 0);
+	run_before(r, T0 + 301 * MS);
+	assert_int_equal(count_j(&r->cap, CLAIM_ID(0x2B), jn), 1);
+	/* "\x02bucketd*1.2.3*": 15 bytes, a BAM of 3 packets */
+	assert_int_equal(count_j(&r->cap, 0x1CECFF2Bu, jn), 1);
+	assert_int_equal(count_j(&r->cap, 0x1CEBFF2Bu, jn), 3);
+	for (size_t i = jn; i < r->cap.nj; i++) {
+		if (r->cap.j[i].id == 0x1CECFF2Bu) {
+			assert_int_equal(r->cap.j[i].data[0], J1939_TP_CTRL_BAM);
+			assert_int_equal(r->cap.j[i].data[1], 15);
+			assert_int_equal(r->cap.j[i].data[5] | r->cap.j[i].data[6] << 8, 0xFEDA);
+		}
+		if (r->cap.j[i].id == 0x1CEBFF2Bu && r->cap.j[i].data[0] == 1)
+			assert_memory_equal(r->cap.j[i].data + 1, "\x02" "bucket", 7);
+	}
+	assert_int_equal(count_j(&r->cap, 0x18E8FF2Bu, jn), 1); /* the NACK */
+	free(r);
+}
+
+/* DM1: a cylinder falls silent, its "abnormal update rate" code is sent
+ * at once with the amber lamp, every second while it lasts, and one DM1
+ * without codes reports it cleared; then none. */
+static void test_j1939_dm1(void **state)
+{
+	struct rig *r = rig_new();
+	const uint32_t spn = J1939_SPN_SENSOR_BASE + BKD_CYL_STICK;
+	uint64_t t_on = 0, t_off = 0;
+	size_t active = 0, cleared = 0;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 500 * MS, 0);
+	feed_steady(r, T0 + 501 * MS, T0 + 3000 * MS, 1u << BKD_CYL_STICK);
+	feed_steady(r, T0 + 3001 * MS, T0 + 6000 * MS, 0);
+	run_before(r, T0 + 6001 * MS);
+	for (size_t i = 0; i < r->cap.nj; i++) {
+		const struct bkd_frame *f = &r->cap.j[i];
+		uint64_t t = engine_tick_time(&r->e, r->cap.jk[i]);
+
+		if (f->id != DM1_ID(0x2B))
+			continue;
+		if (f->data[2] | f->data[3] | f->data[4]) {
+			assert_int_equal(f->data[0], 0x04);  /* amber lamp on */
+			assert_int_equal(f->data[2] | f->data[3] << 8 | (f->data[4] >> 5) << 16, spn);
+			assert_int_equal(f->data[4] & 0x1F, J1939_FMI_UPDATE_RATE);
+			assert_int_equal(f->data[5], 1);     /* first occurrence */
+			if (active++ == 0)
+				t_on = t;
+			else
+				assert_true(t - t_off == 1000 * MS); /* t_off: the last one */
+			t_off = t;
+		} else {
+			assert_int_equal(f->data[0], 0x00);  /* lamps off */
+			assert_true(t > T0 + 3000 * MS);
+			cleared++;
+		}
+	}
+	/* stale after 50 ms of silence: the first DM1 at the tick past it */
+	assert_true(t_on >= T0 + 550 * MS && t_on <= T0 + 555 * MS);
+	assert_int_equal(active, 3); /* 0.55, 1.55, 2.55 s */
+	assert_int_equal(cleared, 1);
+	free(r);
+}
+
+/* [bus] priority goes into every output's identifier. */
+static void test_j1939_priority(void **state)
+{
+	struct rig *r = rig_new();
+
+	(void)state;
+	r->cfg.priority = 3;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 60 * MS, 0);
+	run_before(r, T0 + 61 * MS);
+	assert_true(r->cap.n > 0);
+	for (size_t i = 0; i < r->cap.n; i++)
+		assert_int_equal(r->cap.f[i].id >> 26, 3);
+	free(r);
+}
+
+/* An error frame saying the controller restarted (bus-off recovered):
+ * the address is claimed again, and 0xB0 waits its 250 ms again. */
+static void test_j1939_bus_reset(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_frame err = { .id = BKD_CAN_ERR_RESTARTED, .error = true, .len = 8 };
+	size_t jn, on;
+
+	(void)state;
+	r->cfg.source_address = 0xB0;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 400 * MS, 0);
+	run_before(r, T0 + 401 * MS);
+	feed_frame(r, T0 + 402 * MS, &err);
+	jn = r->cap.nj;
+	on = r->cap.n;
+	feed_steady(r, T0 + 403 * MS, T0 + 800 * MS, 0);
+	run_before(r, T0 + 801 * MS);
+	assert_int_equal(r->cap.j[jn].id, CLAIM_ID(0xB0));
+	assert_true(r->cap.n > on);
+	assert_true(engine_tick_time(&r->e, r->cap.k[on]) >=
+		    engine_tick_time(&r->e, r->cap.jk[jn]) + 250 * MS);
+	free(r);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -1128,6 +1418,13 @@ int main(void)
 		cmocka_unit_test(test_determinism),
 		cmocka_unit_test(test_uncalibrated_never_valid),
 		cmocka_unit_test(test_late_start_agrees),
+		cmocka_unit_test(test_j1939_claim_first),
+		cmocka_unit_test(test_j1939_yield),
+		cmocka_unit_test(test_j1939_defend),
+		cmocka_unit_test(test_j1939_requests),
+		cmocka_unit_test(test_j1939_dm1),
+		cmocka_unit_test(test_j1939_priority),
+		cmocka_unit_test(test_j1939_bus_reset),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);

@@ -342,7 +342,9 @@ static void test_ids_and_lookup(void **state)
 	assert_int_equal(frames_lookup(0x18FF1081, true), BKD_MSG_BOOM_CYLINDER);
 	/* outputs by PGN, with any source address */
 	assert_int_equal(frames_lookup(0x18FF21FE, true), BKD_MSG_BUCKET_TIP);
-	assert_int_equal(frames_lookup(0x1CFF21B0, true), BKD_MSG_NONE); /* priority 7 */
+	/* ... and any priority ([bus] priority) */
+	assert_int_equal(frames_lookup(0x1CFF21B0, true), BKD_MSG_BUCKET_TIP);
+	assert_int_equal(frames_lookup(0x18FE21B0, true), BKD_MSG_NONE); /* another PGN */
 	assert_int_equal(frames_lookup(0x123, true), BKD_MSG_NONE);
 	assert_true(frames_is_output(BKD_MSG_BUCKET_TIP_3D));
 	assert_false(frames_is_output(BKD_MSG_SWING));

@@ -378,7 +378,9 @@ static void test_matching_and_filters(void **state)
 
 	assert_int_equal(engine_init(e, &cfg, err, sizeof(err)), 0);
 	n = engine_filters(e, fl, 16);
-	assert_int_equal(n, 3);
+	assert_int_equal(n, 5); /* the inputs', then the address claims' and requests' */
+	assert_int_equal(fl[3].id, 0x00EE0000);
+	assert_int_equal(fl[4].id, 0x00EA0000);
 	assert_int_equal(fl[0].id, 0x18FF0081);
 	assert_int_equal(fl[0].mask, 0x03FFFFFF);
 	assert_true(fl[0].extended);
@@ -412,6 +414,8 @@ static struct rig *rig_new(const char *inputs)
 
 	assert_non_null(r);
 	parse_ok(inputs, &r->cfg);
+	/* below 128: outputs from the first tick, no 250 ms claim wait */
+	r->cfg.source_address = 0x2B;
 	if (engine_init(&r->e, &r->cfg, err, sizeof(err)))
 		fail_msg("engine_init: %s", err);
 	r->k = engine_tick_index_at_or_after(&r->e, 1700000000000000ull);

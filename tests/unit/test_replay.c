@@ -149,7 +149,12 @@ static void test_good_lines(void **state)
 		k = engine_tick_index_at_or_after(&eng, cl.sf.t_us);
 		assert_int_equal(engine_tick_time(&eng, k), cl.sf.t_us); /* on the grid */
 		assert_true(k >= first_k && k < first_k + k_expected);
-		assert_true(frames_is_output(frames_lookup(cl.sf.f.id, cl.sf.f.extended)));
+		/* the address claim first, then outputs and diagnostics */
+		if (lines == 0)
+			assert_int_equal(cl.sf.f.id, 0x18EEFFB0);
+		else
+			assert_true(frames_is_output(frames_lookup(cl.sf.f.id, cl.sf.f.extended)) ||
+				    ((cl.sf.f.id >> 8) & 0x3FFFF) == 65226 /* DM1 */);
 		lines++;
 	}
 	assert_int_equal(lines, st.frames_out);
