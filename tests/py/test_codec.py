@@ -126,6 +126,30 @@ def test_dbc_names_ids_and_comments(db):
             assert s.minimum <= 0 <= s.maximum, f"{name}.{s.name}"
 
 
+def test_dbc_is_j1939_and_decodes_by_pgn(db):
+    """The J1939 attributes (ProtocolType "J1939", VFrameFormat J1939PG):
+    cantools sees every message as a J1939 parameter group, and with a
+    frame_id_mask of the PGN bits it decodes bucketd's outputs from any
+    source address it claimed and with any [bus] priority."""
+    assert db.dbc.attributes["ProtocolType"].value == "J1939"
+    for m in db.messages:
+        assert m.protocol == "j1939", m.name
+        assert m.dbc.attributes["VFrameFormat"].value == 3, m.name  # J1939PG
+    by_pgn = cantools.database.load_file(str(DBC), frame_id_mask=0x03FFFF00)
+    angles = db.get_message_by_name("BucketAngles")
+    data = angles.encode({"BoomAngle": 0.5, "StickAngle": -0.25, "BucketAngle": 1.0, "Valid": 1,
+                          "Distorted": 0, "Saturated": 0, "Stale": 0, "Counter": 3})
+    for prio, sa in ((6, 0xB0), (3, 0x80), (7, 0xF7)):
+        fid = (angles.frame_id & 0x03FFFF00) | prio << 26 | sa
+        m = by_pgn.get_message_by_frame_id(fid)
+        assert m.name == "BucketAngles"
+        got = m.decode(data)
+        assert got["BoomAngle"] == pytest.approx(0.5) and got["Counter"] == 3
+    # another PGN is not bucketd's
+    with pytest.raises(KeyError):
+        by_pgn.get_message_by_frame_id(0x18FECAB0)  # DM1
+
+
 # ------------------------------------------------------------------ cantools -> C
 
 def parse_described(text):
