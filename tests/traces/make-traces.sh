@@ -75,6 +75,33 @@ error_frames() {
 	'
 }
 
+# J1939 contention for bucketd's address 0xB0 (docs/bus.md, "J1939"): at
+# about 1 s another ECU claims 0x80; at about 2 s an ECU with a lower NAME
+# (0x0000010000000001, higher priority) claims 0xB0, and at about 3 s a
+# Request for Address Claim to global comes from 0x10.
+lower_name_claims() {
+	awk '
+	NR == 600  { print $1 " vcan0 18EEFF80#0500000000010000" }  # NAME ...05 on 0x80
+	NR == 1200 { print $1 " vcan0 18EEFFB0#0100000000010000" }  # NAME ...01 on 0xB0
+	NR == 1800 { print $1 " vcan0 18EAFF10#00EE00" }            # request: address claim
+	{ print }
+	'
+}
+
+# An ECU with a higher NAME (lower priority) claims 0xB0 at about 2 s:
+# bucketd defends it; then a Request for Address Claim to global, a
+# Request for the ECU identification to bucketd (a BAM), and a bus-off
+# recovery (error class CAN_ERR_RESTARTED): bucketd claims again.
+higher_name_claims() {
+	awk '
+	NR == 1200 { print $1 " vcan0 18EEFFB0#FEFFFFFFFFFFFFFF" }  # NAME 0xFFFF...FE
+	NR == 1800 { print $1 " vcan0 18EAFF10#00EE00" }            # request: address claim
+	NR == 2400 { print $1 " vcan0 18EAB010#C5FD00" }            # request: ECU identification
+	NR == 3000 { print $1 " vcan0 20000100#0000000000000000" }  # controller restarted
+	{ print }
+	'
+}
+
 trace normal "normal dig cycles on the reference machine, sigma well above sigma_t" "" "" \
 	--scenario normal --duration 10 --seed 1
 trace toggle "dig cycles through the bucket toggle (true sigma reaches 0 at about 15 s): the robust tracker deforms the reference, flags Singular/Distorted and stays finite" "" "" \
@@ -95,3 +122,9 @@ trace mh-j1939 "normal cycles from Temposonics MH J1939 sensors (dbc/sensors/tem
 	--dropout bucket:7:0.1
 trace e-canopen "normal cycles from Temposonics E-Series CANopen sensors (11-bit TPDO1, DLC 6, dbc/sensors/temposonics-e-canopen.dbc, mapped by e-canopen.ini's [inputs]), with short frames from the bucket and a stroke out of range on the stick" "" "" \
 	--scenario normal --duration 10 --seed 8 --bad-dlc bucket:4:0.2:4 --out-of-range stick:6:0.3:0.05
+trace claim-move "J1939: a lower NAME claims bucketd's 0xB0 at 2 s; with an address range bucketd moves to 0x81 (0x80 is claimed by a third ECU), sends from it after 250 ms and answers the request from there" lower_name_claims "--address-range 128-247" \
+	--scenario normal --duration 5 --seed 9
+trace claim-cannot "J1939: a lower NAME claims bucketd's 0xB0 at 2 s; without an address range bucketd sends Cannot Claim from 254, no more outputs, and answers the request with Cannot Claim" lower_name_claims "" \
+	--scenario normal --duration 5 --seed 9
+trace claim-defend "J1939: a higher NAME claims bucketd's 0xB0 at 2 s and bucketd defends it; a request for the address claim and one for the ECU identification answered; a bus-off recovery at 5 s claims again" higher_name_claims "" \
+	--scenario normal --duration 7 --seed 10
