@@ -39,6 +39,8 @@ TRACES = {
 	"clockstep": ["--scenario", "normal", "--duration", "24", "--seed", "110"],
 	# bucketd's outputs behind a one-frame queue and a shaper (test_live_bus.py)
 	"txqueue": ["--scenario", "normal", "--duration", "24", "--seed", "111"],
+	# the stick silent for 3 s at 4 s: DM1 appears and clears (test_live_j1939.py)
+	"j1939": ["--scenario", "normal", "--duration", "12", "--seed", "112", "--dropout", "stick:4:3"],
 	# the sensors' own J1939 frames (Temposonics MH), mapped by [inputs]
 	"mh-j1939": ["--scenario", "normal", "--duration", "24", "--seed", "109",
 		     "--sensor-fault", "boom:12:0.3:3"],
