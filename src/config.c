@@ -60,6 +60,7 @@ static const char *const input_table[] = { BKD_INPUT_LIST(INPUT_NAME_) };
 static const char *const match_table[] = {
 	[BKD_DBC_MATCH_ID] = "id",
 	[BKD_DBC_MATCH_PGN_SA] = "pgn_sa",
+	[BKD_DBC_MATCH_PGN] = "pgn",
 };
 static const char *const algorithm_table[] = {
 	[BKD_ALG_NEWTON] = "newton",
@@ -899,9 +900,11 @@ static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *d
 					  m->msg.name);
 		m->status = *st;
 	}
-	if (m->match == BKD_DBC_MATCH_PGN_SA && !m->msg.extended)
-		return input_fail(m, i, BKD_IKEY_MATCH, err, errlen,
-				  "pgn_sa needs a 29-bit identifier; %s has an 11-bit one", m->msg.name);
+	if (m->match != BKD_DBC_MATCH_ID && !m->msg.extended) {
+		snprintf(why, sizeof(why), "%s needs a 29-bit identifier; %s has an 11-bit one",
+			 bkd_dbc_match_to_string(m->match), m->msg.name);
+		return input_fail(m, i, BKD_IKEY_MATCH, err, errlen, "%s", why);
+	}
 	m->unit_scale = m->scale;
 	if (m->unit_scale == 0.0)
 		m->unit_scale = i < BKD_CYL_COUNT ? dbc_unit_metres(sig->unit) : unit_radians(sig->unit);

@@ -915,6 +915,8 @@ bool dbc_frame_matches(const struct bkd_dbc_message *m, enum bkd_dbc_match how,
 	if (how == BKD_DBC_MATCH_PGN_SA && m->extended)
 		return dbc_j1939_pgn(f->id) == dbc_j1939_pgn(m->id) &&
 		       dbc_j1939_sa(f->id) == dbc_j1939_sa(m->id);
+	if (how == BKD_DBC_MATCH_PGN && m->extended)
+		return dbc_j1939_pgn(f->id) == dbc_j1939_pgn(m->id);
 	return f->id == m->id;
 }
 

@@ -14,6 +14,7 @@
  * byte (a PDU1 destination address) in bits 8-15. */
 #define J1939_NO_PRIORITY_MASK 0x03FFFFFFu
 #define J1939_PS_MASK 0x0000FF00u
+#define J1939_SA_MASK 0x000000FFu
 #define J1939_PDU1_PF_LIMIT 240u
 #define EFF_MASK 0x1FFFFFFFu
 #define SFF_MASK 0x7FFu
@@ -85,10 +86,12 @@ struct bkd_filter inputs_filter(const struct bkd_input_map *m)
 {
 	struct bkd_filter f = { m->msg.id, m->msg.extended ? EFF_MASK : SFF_MASK, m->msg.extended };
 
-	if (m->match == BKD_DBC_MATCH_PGN_SA && m->msg.extended) {
+	if (m->match != BKD_DBC_MATCH_ID && m->msg.extended) {
 		f.mask = J1939_NO_PRIORITY_MASK;
 		if (((m->msg.id >> 16) & 0xFFu) < J1939_PDU1_PF_LIMIT)
 			f.mask &= ~J1939_PS_MASK;
+		if (m->match == BKD_DBC_MATCH_PGN)
+			f.mask &= ~J1939_SA_MASK;
 	}
 	return f;
 }

@@ -136,7 +136,7 @@ struct bkd_input_map {
 	struct bkd_real_list status_ok;     /* its healthy values; none given: { 0 } */
 	double zero;                        /* in the signal's unit, default 0 */
 	double scale;                       /* m or rad per unit; 0: from the unit */
-	enum bkd_dbc_match match;           /* id (default) | pgn_sa */
+	enum bkd_dbc_match match;           /* id (default) | pgn_sa | pgn */
 	int line[BKD_IKEY_COUNT];           /* where each key was set, 0: not set */
 
 	/* Copied from the DBC by config_resolve_inputs(): */

@@ -179,6 +179,9 @@ enum bkd_dbc_match {
 	BKD_DBC_MATCH_PGN_SA,   /* 29-bit only: same J1939 PGN and source
 	                         * address, priority (and, for PDU1, the
 	                         * destination address) ignored */
+	BKD_DBC_MATCH_PGN,      /* 29-bit only: same J1939 PGN from any source
+	                         * address: a sensor that claims its address
+	                         * dynamically (the only sender of the PGN) */
 };
 
 /* J1939 fields of a 29-bit identifier (J1939-21): priority bits 26-28,
@@ -189,7 +192,8 @@ uint8_t dbc_j1939_sa(uint32_t id);
 
 /* Whether f is a frame of message m under rule how: a data frame (not
  * error, not remote) whose identifier matches. BKD_DBC_MATCH_PGN_SA on
- * a message with an 11-bit identifier is the exact match. The frame's
+ * a message with an 11-bit identifier is the exact match, and so is
+ * BKD_DBC_MATCH_PGN. The frame's
  * length is not checked here: dbc_raw() refuses a frame too short for a
  * signal. */
 bool dbc_frame_matches(const struct bkd_dbc_message *m, enum bkd_dbc_match how,

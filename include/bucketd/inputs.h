@@ -52,7 +52,7 @@ int inputs_read_stroke(const struct bkd_config *cfg, enum bkd_cyl c, const struc
 
 /* The kernel filter that lets m's frames through: the exact identifier,
  * or for pgn_sa the PGN and source address (priority, and a PDU1
- * destination, masked out). */
+ * destination, masked out), for pgn the PGN alone. */
 struct bkd_filter inputs_filter(const struct bkd_input_map *m);
 
 #endif

@@ -44,7 +44,8 @@ static void print_inputs(FILE *f, const struct bkd_inputs *in)
 			continue;
 		fprintf(f, "  %-6s       %s, id 0x%0*X%s, (reading - %g) x %g%s%s\n",
 			bkd_input_to_string((enum bkd_input)i), m->ref, m->msg.extended ? 8 : 3,
-			(unsigned)m->msg.id, m->match == BKD_DBC_MATCH_PGN_SA ? " by PGN+SA" : "",
+			(unsigned)m->msg.id, m->match == BKD_DBC_MATCH_PGN_SA ? " by PGN+SA" :
+			m->match == BKD_DBC_MATCH_PGN ? " by PGN, any address" : "",
 			m->zero, m->unit_scale, m->has_status ? ", health " : "",
 			m->has_status ? m->status_ref : "");
 	}

@@ -413,6 +413,12 @@ static void test_matching(void **state)
 	assert_false(dbc_frame_matches(&pdu2, BKD_DBC_MATCH_PGN_SA, &f));
 	f = frame(0x18FF0202, true);                            /* another PGN */
 	assert_false(dbc_frame_matches(&pdu2, BKD_DBC_MATCH_PGN_SA, &f));
+	/* pgn: any source address (a sensor that claimed another) */
+	f = frame(0x0CFF0187, true);
+	assert_true(dbc_frame_matches(&pdu2, BKD_DBC_MATCH_PGN, &f));
+	assert_false(dbc_frame_matches(&pdu2, BKD_DBC_MATCH_PGN_SA, &f));
+	f = frame(0x18FF0287, true);                            /* another PGN */
+	assert_false(dbc_frame_matches(&pdu2, BKD_DBC_MATCH_PGN, &f));
 	f = frame(0x1CEFFF02, true);                            /* PDU1, global DA */
 	assert_true(dbc_frame_matches(&pdu1, BKD_DBC_MATCH_PGN_SA, &f));
 	assert_false(dbc_frame_matches(&pdu1, BKD_DBC_MATCH_ID, &f));

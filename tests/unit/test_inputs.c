@@ -142,7 +142,7 @@ static void test_refusals(void **state)
 		{ "bucket_status = Bucket.Raw\nbucket_status_ok = 1,2,3,4,5,6,7,8,9\n", false, false,
 		  { "bucket_status_ok: more values than a list holds (8)" } },
 		{ "bucket_scale = 0\n", false, false, { "[inputs] bucket_scale: must not be 0" } },
-		{ "bucket_match = exact\n", false, false, { "bucket_match: expected 'id' or 'pgn_sa'" } },
+		{ "bucket_match = exact\n", false, false, { "bucket_match: expected 'id', 'pgn_sa' or 'pgn'" } },
 		{ "swing = Swing.Angle\npitch = Slope.Pitch\n", false, false,
 		  { "[inputs] pitch: pitch and roll go together: map roll too" } },
 		{ "pitch = Slope.Pitch\nroll = Slope.Roll\n", false, false,
@@ -154,6 +154,8 @@ static void test_refusals(void **state)
 		  { "[inputs] stick_status: must be a signal of Stick" } },
 		{ "bucket_match = pgn_sa\n", false, true,
 		  { "[inputs] bucket_match: pgn_sa needs a 29-bit identifier" } },
+		{ "bucket_match = pgn\n", false, true,
+		  { "[inputs] bucket_match: pgn needs a 29-bit identifier" } },
 		{ "swing = Bucket.Raw\n", false, true,
 		  { "[inputs] swing: unit 'counts' of Bucket.Raw is not an angle", "swing_scale" } },
 		{ "swing = Boom.Pos\n", false, true, { "unit 'mm' of Boom.Pos is not an angle" } },
@@ -388,6 +390,17 @@ static void test_matching_and_filters(void **state)
 	assert_int_equal(fl[2].id, 0x181);
 	assert_int_equal(fl[2].mask, 0x7FF);
 	assert_false(fl[2].extended);
+
+	/* pgn: the stick from whatever address it claimed */
+	parse_ok(BASE_INPUTS "stick_match = pgn\n", &cfg);
+	f.id = 0x0CFF0099;
+	assert_true(inputs_matches(&cfg.inputs.in[BKD_INPUT_STICK], &f));
+	f.id = 0x0CFF0199; /* another PGN */
+	assert_false(inputs_matches(&cfg.inputs.in[BKD_INPUT_STICK], &f));
+	assert_int_equal(engine_init(e, &cfg, err, sizeof(err)), 0);
+	n = engine_filters(e, fl, 16);
+	assert_int_equal(fl[1].id & 0x03FFFF00, 0x00FF0000);
+	assert_int_equal(fl[1].mask, 0x03FFFF00);
 	free(e);
 }
 
