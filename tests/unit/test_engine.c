@@ -385,18 +385,22 @@ static void test_decimation_and_counters_by_tick(void **state)
 	free(r);
 }
 
+/* Every output from [bus] source_address, with [bus] priority. */
 static void test_source_address(void **state)
 {
 	struct rig *r = rig_new();
 
 	(void)state;
 	r->cfg.source_address = 0x2A;
+	r->cfg.priority = 3;
 	rig_init_cfg(r, T0);
 	feed_steady(r, T0 + 1 * MS, T0 + 50 * MS, 0);
 	run_before(r, T0 + 51 * MS);
 	assert_true(r->cap.n > 0);
-	for (size_t i = 0; i < r->cap.n; i++)
+	for (size_t i = 0; i < r->cap.n; i++) {
 		assert_int_equal(r->cap.f[i].id & 0xFF, 0x2A);
+		assert_int_equal(r->cap.f[i].id >> 26, 3);
+	}
 	free(r);
 }
 
@@ -1351,22 +1355,6 @@ static void test_j1939_dm1(void **state)
 	free(r);
 }
 
-/* [bus] priority goes into every output's identifier. */
-static void test_j1939_priority(void **state)
-{
-	struct rig *r = rig_new();
-
-	(void)state;
-	r->cfg.priority = 3;
-	rig_init_cfg(r, T0);
-	feed_steady(r, T0 + 1 * MS, T0 + 60 * MS, 0);
-	run_before(r, T0 + 61 * MS);
-	assert_true(r->cap.n > 0);
-	for (size_t i = 0; i < r->cap.n; i++)
-		assert_int_equal(r->cap.f[i].id >> 26, 3);
-	free(r);
-}
-
 /* An error frame saying the controller restarted (bus-off recovered):
  * the address is claimed again, and 0xB0 waits its 250 ms again. */
 static void test_j1939_bus_reset(void **state)
@@ -1423,7 +1411,6 @@ int main(void)
 		cmocka_unit_test(test_j1939_defend),
 		cmocka_unit_test(test_j1939_requests),
 		cmocka_unit_test(test_j1939_dm1),
-		cmocka_unit_test(test_j1939_priority),
 		cmocka_unit_test(test_j1939_bus_reset),
 	};
 
