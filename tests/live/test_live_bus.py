@@ -353,6 +353,7 @@ def test_txqueue_full(tx_queue):
 	assert queue_drops > 0, f"the queue never filled: {state['stats']}"
 	assert st.get("tx_dropped", 0) >= queue_drops, f"bucketd counted {st.get('tx_dropped')} refused, the queue {queue_drops}"
 	_, outs = run.split()
+	outs += run.own_j1939()  # the address claim and DM1 are sent frames too
 	assert st.get("frames_out") == len(outs), f"bucketd counted {st.get('frames_out')} sent, {len(outs)} recorded"
 	# It kept ticking, and said so without flooding the log.
 	assert st.get("ticks", 0) >= MIN_PER_TICK * rate_hz() * run.seconds, f"{st.get('ticks')} ticks in {run.seconds:.1f} s"
