@@ -37,6 +37,25 @@ static inline void fuzz_check_estimate(const struct bkd_estimate *e, const char 
 			   v[i], (unsigned)e->flags);
 }
 
+/* One of the J1939 service frames the engine sends besides bucketd's
+ * messages (the address claim, DM1, the BAM transport, answers to
+ * requests; docs/j1939.md): not decoded by frames.c. */
+static inline bool fuzz_is_j1939(const struct bkd_frame *f)
+{
+	static const uint32_t pgns[] = { J1939_PGN_ADDRESS_CLAIM, J1939_PGN_TP_CM, J1939_PGN_TP_DT,
+					 J1939_PGN_ACK, J1939_PGN_DM1, J1939_PGN_DM2,
+					 J1939_PGN_SOFT_ID, J1939_PGN_ECU_ID };
+	struct j1939_id id;
+
+	if (!f->extended || frames_lookup(f->id, true) != BKD_MSG_NONE)
+		return false;
+	j1939_id_unpack(f->id, &id);
+	for (size_t i = 0; i < sizeof(pgns) / sizeof(pgns[0]); i++)
+		if (id.pgn == pgns[i])
+			return true;
+	return false;
+}
+
 /*
  * The value rules of one tick's outputs: Valid=0 implies zeroed values;
  * BucketAngles, BucketTip and TrackerStatus of one tick agree on Valid.
@@ -53,6 +72,8 @@ static inline int fuzz_check_output_values(uint64_t k, const struct bkd_frame *o
 		struct bkd_decoded d;
 		bool v;
 
+		if (fuzz_is_j1939(&out[i]))
+			continue;
 		FUZZ_CHECK(frames_decode(&out[i], &d, NULL, 0) == 0, "output id 0x%x undecodable",
 			   out[i].id);
 		switch (d.msg) {
@@ -105,8 +126,9 @@ static inline void fuzz_check_tick_outputs(const struct bkd_engine *e, uint64_t 
 				   (unsigned long long)(t - s->t_us));
 		}
 	}
-	FUZZ_CHECK(k % e->status_every != 0 || status, "status tick %llu without TrackerStatus",
-		   (unsigned long long)k);
+	/* (while the J1939 address is not bucketd's, nothing but claims) */
+	FUZZ_CHECK(k % e->status_every != 0 || status || !j1939_ac_may_send(&e->ac, t),
+		   "status tick %llu without TrackerStatus", (unsigned long long)k);
 }
 
 #endif

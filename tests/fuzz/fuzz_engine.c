@@ -86,6 +86,8 @@ static void check_tick(const struct bkd_frame *out, size_t n, uint64_t t, const 
 		FUZZ_CHECK(out[j].len <= 8 && !out[j].error && !out[j].rtr &&
 			   out[j].id <= (out[j].extended ? 0x1fffffffu : 0x7ffu),
 			   "malformed output frame id 0x%x len %u", out[j].id, out[j].len);
+		if (fuzz_is_j1939(&out[j]))
+			continue;
 		FUZZ_CHECK(frames_decode(&out[j], &d, NULL, 0) == 0, "undecodable output 0x%x", out[j].id);
 		if (d.msg == BKD_MSG_BUCKET_ANGLES || d.msg == BKD_MSG_BUCKET_TIP ||
 		    d.msg == BKD_MSG_BUCKET_TIP_3D) {
