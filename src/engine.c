@@ -523,7 +523,11 @@ static bool on_j1939(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 	uint64_t name;
 	uint8_t sa;
 
-	if (sf->f.fd || sf->f.rtr)
+	const uint32_t pf = (sf->f.id >> 16) & 0xFFu;
+
+	/* most frames are sensors': only these two PDU formats matter here */
+	if (!sf->f.extended || sf->f.fd || sf->f.rtr ||
+	    (pf != (J1939_PGN_ADDRESS_CLAIM >> 8) && pf != (J1939_PGN_REQUEST >> 8)))
 		return false;
 	j1939_ac_on_frame(&e->ac, sf->t_us, &sf->f, &note);
 	keep_note(e, &note);
@@ -817,33 +821,49 @@ static bool dtc_stale(const struct bkd_engine *e, unsigned s, uint64_t t)
 	return s < BKD_CYL_COUNT && t - e->first_tick_us > e->stale_us;
 }
 
-/* The trouble codes active at t (docs/j1939.md, "Trouble codes"): per
- * sensor stale, out of range, sensor fault, bad frame; tracking lost
- * (the tracker has no valid estimate while every cylinder is fresh);
- * not calibrated. Returns how many went into out. */
-static size_t active_codes(const struct bkd_engine *e, uint64_t t, bool tracked, uint8_t stale,
-			   struct j1939_dtc out[J1939_DTC_MAX])
-{
-	bool on[J1939_SENSORS][J1939_FAULT_COUNT] = { { false } };
-	size_t n = 0;
+/* The faults active at t (docs/j1939.md, "Trouble codes") as a mask, bit
+ * DTC_BIT(sensor, fault): per sensor (the cylinders, then the swing)
+ * stale, out of range, sensor fault, bad length; tracking lost (the
+ * tracker has no valid estimate while every cylinder is fresh) and not
+ * calibrated on sensor 0's row. */
+#define DTC_BIT(s, f) (1u << ((s) * J1939_FAULT_COUNT + (f)))
+_Static_assert(J1939_SENSORS * J1939_FAULT_COUNT <= 32, "the fault mask fits 32 bits");
+_Static_assert(J1939_SENSORS == BKD_CYL_COUNT + 1, "the sensors are the cylinders and the swing");
 
-	_Static_assert(J1939_SENSORS == BKD_CYL_COUNT + 1, "the sensors are the cylinders and the swing");
+static uint32_t active_faults(const struct bkd_engine *e, uint64_t t, bool tracked, uint8_t stale)
+{
+	uint32_t on = 0;
+
 	for (unsigned s = 0; s < J1939_SENSORS; s++) {
 		const struct bkd_sample *x = s < BKD_CYL_COUNT ? &e->cyl[s] : &e->swing;
 
-		on[s][J1939_FAULT_STALE] = dtc_stale(e, s, t);
-		on[s][J1939_FAULT_OUT_OF_RANGE] = x->out_of_range;
-		on[s][J1939_FAULT_SENSOR] = x->fault;
-		on[s][J1939_FAULT_BAD_FRAME] = x->bad_frame;
+		on |= dtc_stale(e, s, t) ? DTC_BIT(s, J1939_FAULT_STALE) : 0;
+		on |= x->out_of_range ? DTC_BIT(s, J1939_FAULT_OUT_OF_RANGE) : 0;
+		on |= x->fault ? DTC_BIT(s, J1939_FAULT_SENSOR) : 0;
+		on |= x->bad_frame ? DTC_BIT(s, J1939_FAULT_BAD_FRAME) : 0;
 	}
-	on[0][J1939_FAULT_TRACKING_LOST] = !tracked && stale == 0;
-	on[0][J1939_FAULT_NOT_CALIBRATED] = !e->cfg.calibrated;
+	on |= !tracked && stale == 0 ? DTC_BIT(0, J1939_FAULT_TRACKING_LOST) : 0;
+	on |= !e->cfg.calibrated ? DTC_BIT(0, J1939_FAULT_NOT_CALIBRATED) : 0;
+	return on;
+}
+
+/* The diagnostics learn the active set when it changes (the same set
+ * again changes nothing in them, and building it is most of the cost). */
+static void set_faults(struct bkd_engine *e, uint32_t on)
+{
+	struct j1939_dtc codes[J1939_DTC_MAX];
+	size_t n = 0;
+
+	if (e->ticked_faults && on == e->faults)
+		return;
+	e->faults = on;
+	e->ticked_faults = true;
 	for (unsigned s = 0; s < J1939_SENSORS; s++)
 		for (int f = 0; f < J1939_FAULT_COUNT; f++)
-			if (on[s][f] && n < J1939_DTC_MAX &&
-			    j1939_fault_dtc((enum j1939_fault)f, s, &out[n]))
+			if ((on & DTC_BIT(s, f)) && n < J1939_DTC_MAX &&
+			    j1939_fault_dtc((enum j1939_fault)f, s, &codes[n]))
 				n++;
-	return n;
+	j1939_diag_set_active(&e->diag, codes, n);
 }
 
 size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD_ENGINE_MAX_OUT])
@@ -852,7 +872,6 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	const uint8_t counter = (uint8_t)(k & BKD_COUNTER_MASK);
 	struct bkd_estimate est;
 	struct j1939_ac_note note;
-	struct j1939_dtc codes[J1939_DTC_MAX];
 	bool all_seen, expired, valid, tracked, may;
 	uint8_t stale, sa;
 	size_t n, own;
@@ -894,7 +913,7 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	for (size_t i = own; i < n; i++)
 		set_priority(&out[i], e->cfg.priority);
 
-	j1939_diag_set_active(&e->diag, codes, active_codes(e, t, tracked, stale, codes));
+	set_faults(e, active_faults(e, t, tracked, stale));
 	n += j1939_diag_on_tick(&e->diag, t, may, sa, &out[n]);
 
 	e->counters.frames_out += (uint32_t)n;

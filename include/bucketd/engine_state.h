@@ -84,6 +84,8 @@ struct bkd_engine {
 	bool note_new;               /* note not yet taken (engine_take_j1939_note()) */
 	bool ticked;                 /* a tick has run: first_tick_us is valid */
 	uint64_t first_tick_us;
+	bool ticked_faults;          /* faults holds the set the diagnostics have */
+	uint32_t faults;             /* the active faults, engine.c's DTC_BIT()s */
 };
 
 #endif
