@@ -228,6 +228,15 @@ def check_requests_and_dm1(msgs, log):
 	assert "J1939 address 0xB0 held" in log
 
 
+# bucketd's NAME when [bus] name is not given (docs/bus.md, "J1939")
+DEFAULT_NAME = 0xB000FF0000000000
+
+
+def _is_cannot_claim(m, name):
+	return m.is_extended_id and m.arbitration_id == 0x18EEFFFE and len(m.data) == 8 and \
+		int.from_bytes(bytes(m.data), "little") == name
+
+
 def _kernel_j1939():
 	"""Load can-j1939; the reason it is not there, else None."""
 	r = subprocess.run(["modprobe", "can-j1939"], capture_output=True, text=True)
@@ -288,7 +297,7 @@ def test_j1939acd_takes_the_address(tmp_path):
 		_wait_for(rec, _is_own_msg, "bucketd's outputs", [d])
 		acd = subprocess.Popen(["j1939acd", "-r", str(SA), f"{name:016x}", livebus.IFACE],
 				       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-		_wait_for(rec, lambda m: m.arbitration_id == 0x18EEFFFE, "bucketd's Cannot Claim", [d])
+		_wait_for(rec, lambda m: _is_cannot_claim(m, DEFAULT_NAME), "bucketd's Cannot Claim", [d])
 		time.sleep(1.5)
 	finally:
 		rc = d.stop()
@@ -301,7 +310,7 @@ def test_j1939acd_takes_the_address(tmp_path):
 	claims = _claims(msgs)
 	theirs = [i for i, _, n, sa in claims if n == name and sa == SA]
 	assert theirs, f"j1939acd did not claim 0xB0: {acd_out}"
-	cc = [i for i, m in enumerate(msgs) if m.arbitration_id == 0x18EEFFFE and i > theirs[0]]
+	cc = [i for i, m in enumerate(msgs) if _is_cannot_claim(m, DEFAULT_NAME) and i > theirs[0]]
 	assert cc
 	late = [m for m in msgs[cc[0]:] if j1939.sa(m.arbitration_id) == SA and
 		j1939.pgn(m.arbitration_id) != j1939.PGN_ADDRESS_CLAIM]
