@@ -487,11 +487,12 @@ static bool on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 }
 
 /* A claim's change for the shell (engine_take_j1939_note()). */
-static void keep_note(struct bkd_engine *e, const struct j1939_ac_note *n)
+static void keep_note(struct bkd_engine *e, const struct j1939_ac_note *n, uint64_t t_us)
 {
 	if (n->event == J1939_AC_EV_NONE)
 		return;
 	e->note = *n;
+	e->note_t_us = t_us;
 	e->note_new = true;
 }
 
@@ -500,11 +501,12 @@ void engine_bus_reset(struct bkd_engine *e)
 	j1939_ac_bus_reset(&e->ac);
 }
 
-bool engine_take_j1939_note(struct bkd_engine *e, struct j1939_ac_note *note)
+bool engine_take_j1939_note(struct bkd_engine *e, struct j1939_ac_note *note, uint64_t *t_us)
 {
 	if (!e->note_new)
 		return false;
 	*note = e->note;
+	*t_us = e->note_t_us;
 	e->note_new = false;
 	return true;
 }
@@ -530,7 +532,7 @@ static bool on_j1939(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 	    (pf != (J1939_PGN_ADDRESS_CLAIM >> 8) && pf != (J1939_PGN_REQUEST >> 8)))
 		return false;
 	j1939_ac_on_frame(&e->ac, sf->t_us, &sf->f, &note);
-	keep_note(e, &note);
+	keep_note(e, &note, sf->t_us);
 	if (j1939_claim_parse(&sf->f, &name, &sa))
 		return true;
 	if (!j1939_request_parse(&sf->f, j1939_ac_address(&e->ac), &r))
@@ -882,7 +884,7 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	}
 	/* The claim goes first; nothing else leaves before it holds. */
 	n = j1939_ac_on_tick(&e->ac, t, out, &note);
-	keep_note(e, &note);
+	keep_note(e, &note, t);
 	may = j1939_ac_may_send(&e->ac, t);
 	sa = j1939_ac_address(&e->ac);
 

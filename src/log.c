@@ -154,11 +154,11 @@ void log_ratelimited(struct bkd_ratelimit *rl, uint64_t now_us, int prio, const 
 	va_end(ap);
 }
 
-void log_j1939_note(const struct j1939_ac_note *n)
+void log_j1939_note(const struct j1939_ac_note *n, const char *when)
 {
 	char line[160];
 	bool lost = j1939_ac_note_text(n, line, sizeof(line));
 
 	if (line[0])
-		log_msg(lost ? BKD_LOG_WARNING : BKD_LOG_NOTICE, "%s", line);
+		log_msg(lost ? BKD_LOG_WARNING : BKD_LOG_NOTICE, "%s%s", when, line);
 }

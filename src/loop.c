@@ -103,10 +103,11 @@ static void report_note(struct live *l)
 {
 	struct j1939_ac_note note;
 	char status[STATUS_MAX];
+	uint64_t t_us;
 
-	if (!engine_take_j1939_note(l->engine, &note))
+	if (!engine_take_j1939_note(l->engine, &note, &t_us))
 		return;
-	log_j1939_note(&note);
+	log_j1939_note(&note, "");
 	status_line(l, status, sizeof(status));
 	notify_status(&l->notify, mono_us(), status);
 }

@@ -8,6 +8,7 @@
  * anything but the input) stays out of the output.
  */
 #include <errno.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "bucketd/candump.h"
@@ -100,13 +101,19 @@ static uint64_t op_index_at_or_after(void *ctx, uint64_t t_us)
 	return index_at_or_after(ctx, t_us);
 }
 
-/* The address claim's changes go to the log as live (loop.c). */
+/* The address claim's changes go to the log as live (loop.c), with the
+ * time of the frame or tick that made them. */
 static void log_note(struct replay *r)
 {
 	struct j1939_ac_note note;
+	char when[32];
+	uint64_t t_us;
 
-	if (engine_take_j1939_note(r->e, &note))
-		log_j1939_note(&note);
+	if (!engine_take_j1939_note(r->e, &note, &t_us))
+		return;
+	snprintf(when, sizeof(when), "at %llu.%06llu: ", (unsigned long long)(t_us / 1000000u),
+		 (unsigned long long)(t_us % 1000000u));
+	log_j1939_note(&note, when);
 }
 
 static void op_feed(void *ctx, const struct bkd_stamped_frame *sf)

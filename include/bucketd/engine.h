@@ -71,9 +71,10 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf);
  * address is claimed again at the next tick (j1939_ac_bus_reset()). */
 void engine_bus_reset(struct bkd_engine *e);
 
-/* The address claim's latest change since the last call (true), for the
- * log and STATUS=; false when nothing changed. */
-bool engine_take_j1939_note(struct bkd_engine *e, struct j1939_ac_note *note);
+/* The address claim's latest change since the last call (true) and the
+ * time of the frame or tick that made it, for the log and STATUS=; false
+ * when nothing changed. */
+bool engine_take_j1939_note(struct bkd_engine *e, struct j1939_ac_note *note, uint64_t *t_us);
 
 /* The claim procedure's state and address, for the status line. */
 const struct j1939_ac *engine_j1939_ac(const struct bkd_engine *e);

@@ -82,6 +82,7 @@ struct bkd_engine {
 	struct j1939_diag diag;
 	struct j1939_ac_note note;
 	bool note_new;               /* note not yet taken (engine_take_j1939_note()) */
+	uint64_t note_t_us;          /* the time of the frame or tick that made it */
 	bool ticked;                 /* a tick has run: first_tick_us is valid */
 	uint64_t first_tick_us;
 	bool ticked_faults;          /* faults holds the set the diagnostics have */

@@ -48,9 +48,11 @@ uint64_t log_dropped(void);
 void log_msg(int prio, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 struct j1939_ac_note;
-/* The address claim's change (j1939_ac_note_text()): a warning when the
- * address was lost, else a notice. */
-void log_j1939_note(const struct j1939_ac_note *n);
+/* The address claim's change (j1939_ac_note_text()), after the text
+ * "when" ("" live, where the journal stamps each line; the frame's or
+ * tick's time in replay): a warning when the address was lost, else a
+ * notice. */
+void log_j1939_note(const struct j1939_ac_note *n, const char *when);
 
 #define log_err(...) log_msg(BKD_LOG_ERR, __VA_ARGS__)
 #define log_warn(...) log_msg(BKD_LOG_WARNING, __VA_ARGS__)

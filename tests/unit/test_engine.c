@@ -1200,6 +1200,7 @@ static void test_j1939_yield(void **state)
 	for (int with_range = 0; with_range < 2; with_range++) {
 		struct rig *r = rig_new();
 		struct j1939_ac_note note;
+		uint64_t t_note;
 		size_t jn, on;
 
 		(void)state;
@@ -1211,10 +1212,11 @@ static void test_j1939_yield(void **state)
 		feed_steady(r, T0 + 1 * MS, T0 + 100 * MS, 0);
 		run_before(r, T0 + 101 * MS);
 		assert_true(r->cap.n > 0);
-		while (engine_take_j1939_note(&r->e, &note))
+		while (engine_take_j1939_note(&r->e, &note, &t_note))
 			;
 		rival_claim(r, T0 + 102 * MS, 0x0000010000000001ull, 0x2B);
-		assert_true(engine_take_j1939_note(&r->e, &note));
+		assert_true(engine_take_j1939_note(&r->e, &note, &t_note));
+		assert_true(t_note == T0 + 102 * MS); /* at the claim's time */
 		assert_int_equal(note.event, with_range ? J1939_AC_EV_MOVED : J1939_AC_EV_CANNOT_CLAIM);
 		assert_int_equal(note.lost_address, 0x2B);
 		jn = r->cap.nj;
@@ -1248,6 +1250,7 @@ static void test_j1939_defend(void **state)
 {
 	struct rig *r = rig_new();
 	struct j1939_ac_note note;
+	uint64_t t_note;
 	size_t on;
 
 	(void)state;
@@ -1255,10 +1258,10 @@ static void test_j1939_defend(void **state)
 	rig_init_cfg(r, T0);
 	feed_steady(r, T0 + 1 * MS, T0 + 50 * MS, 0);
 	run_before(r, T0 + 51 * MS);
-	while (engine_take_j1939_note(&r->e, &note))
+	while (engine_take_j1939_note(&r->e, &note, &t_note))
 		;
 	rival_claim(r, T0 + 52 * MS, 0xB000FF0000000009ull, 0x2B);
-	assert_true(engine_take_j1939_note(&r->e, &note));
+	assert_true(engine_take_j1939_note(&r->e, &note, &t_note));
 	assert_int_equal(note.event, J1939_AC_EV_DEFENDED);
 	on = r->cap.n;
 	feed_steady(r, T0 + 55 * MS, T0 + 100 * MS, 0);
