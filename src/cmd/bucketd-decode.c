@@ -7,7 +7,9 @@
  *
  *   (1700000000.123456) can0 18FF1081#A086010000000000 :: BoomCylinder(Stroke: 1.00000 m, SensorStatus: 0)
  *
- * Frames that are not bucketd's are shown raw, as the log line alone.
+ * J1939 network management and diagnostics (address claims, requests,
+ * one-frame DM1/DM2, the BAM transport, NACK) are named with their
+ * fields; frames that are not bucketd's are shown raw, as the line alone.
  * The live socket only ever receives: this tool never sends on the bus.
  */
 #include <errno.h>
@@ -24,6 +26,7 @@
 #include "bucketd/dbcfile.h"
 #include "bucketd/frames.h"
 #include "bucketd/inputs.h"
+#include "bucketd/j1939.h"
 #include "bucketd/log.h"
 
 #define PROG "bucketd-decode"
@@ -159,6 +162,45 @@ static int load_foreign(const struct opts *o)
 	return 0;
 }
 
+/* The J1939 frames bucketd sends and answers (docs/j1939.md), by their
+ * PGN; -1 for any other. */
+static int describe_j1939(const struct bkd_frame *f, char *buf, size_t len)
+{
+	const uint8_t *d = f->data;
+	struct j1939_request r;
+	struct j1939_id id;
+	uint64_t name;
+	uint8_t sa;
+
+	if (!f->extended || f->error || f->rtr || f->fd)
+		return -1;
+	if (j1939_claim_parse(f, &name, &sa)) {
+		if (sa == J1939_ADDR_NULL)
+			return snprintf(buf, len, "J1939 CannotClaim(NAME 0x%016llX)",
+					(unsigned long long)name);
+		return snprintf(buf, len, "J1939 AddressClaimed(NAME 0x%016llX, SA 0x%02X)",
+				(unsigned long long)name, sa);
+	}
+	j1939_id_unpack(f->id, &id);
+	if (j1939_request_parse(f, J1939_ADDR_NULL, &r))
+		return snprintf(buf, len, "J1939 Request(PGN %u, from 0x%02X to 0x%02X)",
+				(unsigned)r.pgn, r.requester, id.da);
+	if ((id.pgn == J1939_PGN_DM1 || id.pgn == J1939_PGN_DM2) && f->len == 8)
+		return snprintf(buf, len, "J1939 %s(lamps 0x%02X, SPN %u, FMI %u, OC %u)",
+				id.pgn == J1939_PGN_DM1 ? "DM1" : "DM2", d[0],
+				(unsigned)(d[2] | d[3] << 8 | (d[4] >> 5) << 16), d[4] & 0x1Fu,
+				d[5] & 0x7Fu);
+	if (id.pgn == J1939_PGN_TP_CM && f->len == 8 && d[0] == J1939_TP_CTRL_BAM)
+		return snprintf(buf, len, "J1939 TP.CM(BAM, %u bytes, %u packets, PGN %u)",
+				(unsigned)(d[1] | d[2] << 8), d[3], (unsigned)(d[5] | d[6] << 8 | d[7] << 16));
+	if (id.pgn == J1939_PGN_TP_DT && f->len == 8)
+		return snprintf(buf, len, "J1939 TP.DT(%u)", d[0]);
+	if (id.pgn == J1939_PGN_ACK && f->len == 8 && d[0] == 1)
+		return snprintf(buf, len, "J1939 NACK(PGN %u, to 0x%02X)",
+				(unsigned)(d[5] | d[6] << 8 | d[7] << 16), d[4]);
+	return -1;
+}
+
 /* Print one frame; returns false when it was left out. */
 static bool show(const struct opts *o, const struct bkd_stamped_frame *sf, const char *ifname)
 {
@@ -167,6 +209,8 @@ static bool show(const struct opts *o, const struct bkd_stamped_frame *sf, const
 	int n;
 
 	n = frames_describe(&sf->f, text, sizeof(text));
+	if (n < 0 && frames_lookup(sf->f.id, sf->f.extended) == BKD_MSG_NONE)
+		n = describe_j1939(&sf->f, text, sizeof(text));
 	if (n < 0 && !sf->f.error && (describe_mapped(&sf->f, mapped, sizeof(mapped)) == 0 ||
 				     describe_dbc(&sf->f, mapped, sizeof(mapped)) == 0)) {
 		memcpy(text, mapped, sizeof(text));
