@@ -214,6 +214,25 @@ def test_c_tool_shows_strangers_raw_and_flags_bad_dlc(tmp_path):
     assert ":3:" in err and "1 bad line" in err
 
 
+def test_c_tool_names_j1939_frames(tmp_path):
+    log = tmp_path / "j1939.log"
+    log.write_text("(1700000000.000000) can0 18EEFFB0#0000000000FF00B0\n"
+                   "(1700000000.000001) can0 18EEFFFE#0000000000FF00B0\n"
+                   "(1700000000.000002) can0 18EAB010#DAFE00\n"
+                   "(1700000000.000003) can0 18FECAB0#04FF01F0E901FFFF\n"
+                   "(1700000000.000004) can0 1CECFFB0#200F0003FFDAFE00\n"
+                   "(1700000000.000005) can0 1CEBFFB0#0102627563606574\n"
+                   "(1700000000.000006) can0 18EEFF80#00\n")
+    out, _ = run_decode(log)
+    assert out[0].endswith(":: J1939 AddressClaimed(NAME 0xB000FF0000000000, SA 0xB0)")
+    assert out[1].endswith(":: J1939 CannotClaim(NAME 0xB000FF0000000000)")
+    assert out[2].endswith(":: J1939 Request(PGN 65242, from 0x10 to 0xB0)")
+    assert out[3].endswith(":: J1939 DM1(lamps 0x04, SPN 520193, FMI 9, OC 1)")
+    assert out[4].endswith(":: J1939 TP.CM(BAM, 15 bytes, 3 packets, PGN 65242)")
+    assert out[5].endswith(":: J1939 TP.DT(1)")
+    assert out[6] == "(1700000000.000006) can0 18EEFF80#00"  # a claim is 8 bytes: raw
+
+
 # ------------------------------------------------------------------ C -> cantools
 
 # A little program that encodes with src/frames.c: one request per input
