@@ -387,6 +387,9 @@ void engine_clock_step(struct bkd_engine *e)
 		e->hist[c].n = 0;
 	}
 	e->swing.seen = false;
+	/* the sensors have stale_after on the new clock to speak again before
+	 * their silence is a trouble code */
+	e->ticked = false;
 }
 
 static void on_cylinder(struct bkd_engine *e, int c, const struct bkd_stamped_frame *sf)
@@ -812,15 +815,16 @@ static void set_priority(struct bkd_frame *f, int prio)
 
 /* Whether sensor s (the cylinders, then the swing) is stale for its
  * trouble code: no accepted sample for stale_after. A cylinder never
- * heard counts once stale_after has passed since the first tick; the
- * swing only once it has been heard (a machine may have none). */
+ * heard counts once stale_after has passed since the first tick (or the
+ * last clock step); the swing only once it has been heard (a machine may
+ * have none). */
 static bool dtc_stale(const struct bkd_engine *e, unsigned s, uint64_t t)
 {
 	const struct bkd_sample *x = s < BKD_CYL_COUNT ? &e->cyl[s] : &e->swing;
 
 	if (x->seen)
 		return is_stale(e, x, t);
-	return s < BKD_CYL_COUNT && t - e->first_tick_us > e->stale_us;
+	return s < BKD_CYL_COUNT && t > e->first_tick_us && t - e->first_tick_us > e->stale_us;
 }
 
 /* The faults active at t (docs/j1939.md, "Trouble codes") as a mask, bit
