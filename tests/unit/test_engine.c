@@ -1358,6 +1358,43 @@ static void test_j1939_dm1(void **state)
 	free(r);
 }
 
+/* A clock step forgets the samples but is no silence: sensors that go on
+ * speaking on the new clock, back or forward, raise no trouble code; one
+ * that stays silent does, stale_after after its last sample. */
+static void test_j1939_no_dm1_for_a_clock_step(void **state)
+{
+	static const int64_t step_ms[] = { -1000, 10000 };
+
+	(void)state;
+	for (size_t s = 0; s < 2; s++) {
+		struct rig *r = rig_new();
+		const uint64_t t1 = (uint64_t)((int64_t)T0 + step_ms[s] * (int64_t)MS);
+		size_t jn, with_codes = 0;
+
+		rig_init_cfg(r, T0);
+		feed_steady(r, T0 + 1 * MS, T0 + 300 * MS, 0);
+		run_before(r, T0 + 301 * MS);
+		engine_clock_step(&r->e);
+		r->k = engine_tick_index_at_or_after(&r->e, t1);
+		jn = r->cap.nj;
+		feed_steady(r, t1 + 1 * MS, t1 + 496 * MS, 0);  /* the boom's last at t1 + 496 ms */
+		feed_steady(r, t1 + 501 * MS, t1 + 700 * MS, 1u << BKD_CYL_BOOM);
+		run_before(r, t1 + 701 * MS);
+		for (size_t i = jn; i < r->cap.nj; i++) {
+			const struct bkd_frame *f = &r->cap.j[i];
+
+			if (f->id != DM1_ID(0x2B) || !(f->data[2] | f->data[3] | f->data[4]))
+				continue;
+			with_codes++;
+			assert_true(engine_tick_time(&r->e, r->cap.jk[i]) > t1 + 546 * MS);
+			assert_int_equal(f->data[2] | f->data[3] << 8 | (f->data[4] >> 5) << 16,
+					 J1939_SPN_SENSOR_BASE + BKD_CYL_BOOM);
+		}
+		assert_true(with_codes > 0); /* the boom's silence, once it is one */
+		free(r);
+	}
+}
+
 /* An error frame saying the controller restarted (bus-off recovered):
  * the address is claimed again, and 0xB0 waits its 250 ms again. */
 static void test_j1939_bus_reset(void **state)
@@ -1415,6 +1452,7 @@ int main(void)
 		cmocka_unit_test(test_j1939_requests),
 		cmocka_unit_test(test_j1939_dm1),
 		cmocka_unit_test(test_j1939_bus_reset),
+		cmocka_unit_test(test_j1939_no_dm1_for_a_clock_step),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
