@@ -77,7 +77,8 @@ class Daemon:
 		return rc
 
 	def log(self):
-		self.err.flush()
+		if not self.err.closed:
+			self.err.flush()
 		return open(self.log_path).read()
 
 
@@ -219,7 +220,10 @@ def check_requests_and_dm1(msgs, log):
 	g0, g1 = gaps[0]
 	dm1 = [(m.timestamp, bytes(m.data)) for m in msgs
 	       if m.arbitration_id == (0x18 << 24 | j1939.PGN_DM1 << 8 | SA)]
-	during = [(t, d) for t, d in dm1 if g0 < t <= g1 and (SPN_STICK, FMI_STALE, 1) in j1939.dm_codes(d)]
+	# (its occurrence count is the stick's how-many-th silence: a stalled
+	# guest can make an earlier one)
+	during = [(t, d) for t, d in dm1 if g0 < t <= g1 and
+		  any(c[:2] == (SPN_STICK, FMI_STALE) for c in j1939.dm_codes(d))]
 	assert during, f"no DM1 with the stick's code during its dropout: {dm1[:10]}"
 	assert all(d[0] & 0x0C == 0x04 for _, d in during), "amber lamp not on"
 	last_input = max(m.timestamp for m in msgs if not livebus.is_own_j1939(m) and not _is_own_msg(m))
@@ -250,6 +254,24 @@ def _kernel_j1939():
 	return None
 
 
+def _testj1939_messages(out):
+	"""testj1939 -r's output as {(source address, PGN): [payload, ...]}: a
+	line "SA PGN: b0 .. b7" per message, longer ones continued on lines
+	"OFFSET    b8 .." (offset: 5 hex digits)."""
+	import re
+	got, last = {}, None
+	for line in out.splitlines():
+		m = re.match(r"^([0-9a-f]{2}) ([0-9a-f]{5}):((?: [0-9a-f]{2})*)$", line)
+		if m:
+			last = got.setdefault((int(m.group(1), 16), int(m.group(2), 16)), [])
+			last.append(bytes.fromhex(m.group(3).replace(" ", "")))
+			continue
+		m = re.match(r"^([0-9a-f]{5}) {4}((?: [0-9a-f]{2})+)$", line)
+		if m and last is not None and int(m.group(1), 16) == len(last[-1]):
+			last[-1] += bytes.fromhex(m.group(2).replace(" ", ""))
+	return got
+
+
 def test_kernel_stack_receives_bam(tmp_path):
 	"""testj1939 on the kernel's J1939 stack (promiscuous, broadcast)
 	receives bucketd's software identification and its DM1 (three
@@ -270,12 +292,7 @@ def test_kernel_stack_receives_bam(tmp_path):
 		if spy.poll() is None:
 			spy.kill()
 	assert rc == 0, d.log()[-1000:]
-	got = {}
-	for line in out.splitlines():
-		head, _, data = line.partition(":")
-		parts = head.split()
-		if len(parts) == 2:
-			got.setdefault((int(parts[0], 16), int(parts[1], 16)), []).append(bytes.fromhex(data.replace(" ", "")))
+	got = _testj1939_messages(out)
 	soft = got.get((SA, j1939.PGN_SOFT_ID), [])
 	assert b"\x02bucketd*" + _version().encode() + b"*" in soft, f"testj1939 saw {sorted(got)}; stderr {err}"
 	dm1 = got.get((SA, j1939.PGN_DM1), [])
