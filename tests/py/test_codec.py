@@ -129,6 +129,30 @@ def test_dbc_names_ids_and_comments(db):
             assert s.minimum <= 0 <= s.maximum, f"{name}.{s.name}"
 
 
+def test_dbc_is_j1939_and_decodes_by_pgn(db):
+    """The J1939 attributes (ProtocolType "J1939", VFrameFormat J1939PG):
+    cantools sees every message as a J1939 parameter group, and with a
+    frame_id_mask of the PGN bits it decodes bucketd's outputs from any
+    source address it claimed and with any [bus] priority."""
+    assert db.dbc.attributes["ProtocolType"].value == "J1939"
+    for m in db.messages:
+        assert m.protocol == "j1939", m.name
+        assert m.dbc.attributes["VFrameFormat"].value == 3, m.name  # J1939PG
+    by_pgn = cantools.database.load_file(str(DBC), frame_id_mask=0x03FFFF00)
+    angles = db.get_message_by_name("BucketAngles")
+    data = angles.encode({"BoomAngle": 0.5, "StickAngle": -0.25, "BucketAngle": 1.0, "Valid": 1,
+                          "Distorted": 0, "Saturated": 0, "Stale": 0, "Counter": 3})
+    for prio, sa in ((6, 0xB0), (3, 0x80), (7, 0xF7)):
+        fid = (angles.frame_id & 0x03FFFF00) | prio << 26 | sa
+        m = by_pgn.get_message_by_frame_id(fid)
+        assert m.name == "BucketAngles"
+        got = m.decode(data)
+        assert got["BoomAngle"] == pytest.approx(0.5) and got["Counter"] == 3
+    # another PGN is not bucketd's
+    with pytest.raises(KeyError):
+        by_pgn.get_message_by_frame_id(0x18FECAB0)  # DM1
+
+
 # ------------------------------------------------------------------ cantools -> C
 
 def parse_described(text):
@@ -191,6 +215,25 @@ def test_c_tool_shows_strangers_raw_and_flags_bad_dlc(tmp_path):
     assert out[1].endswith(":: ! BoomCylinder: DLC 1, expected 8")
     assert "BucketAngles(" in out[2] and "Valid: 1" in out[2] and "Counter: 4)" in out[2]
     assert ":3:" in err and "1 bad line" in err
+
+
+def test_c_tool_names_j1939_frames(tmp_path):
+    log = tmp_path / "j1939.log"
+    log.write_text("(1700000000.000000) can0 18EEFFB0#0000000000FF00B0\n"
+                   "(1700000000.000001) can0 18EEFFFE#0000000000FF00B0\n"
+                   "(1700000000.000002) can0 18EAB010#DAFE00\n"
+                   "(1700000000.000003) can0 18FECAB0#04FF01F0E901FFFF\n"
+                   "(1700000000.000004) can0 1CECFFB0#200F0003FFDAFE00\n"
+                   "(1700000000.000005) can0 1CEBFFB0#0102627563606574\n"
+                   "(1700000000.000006) can0 18EEFF80#00\n")
+    out, _ = run_decode(log)
+    assert out[0].endswith(":: J1939 AddressClaimed(NAME 0xB000FF0000000000, SA 0xB0)")
+    assert out[1].endswith(":: J1939 CannotClaim(NAME 0xB000FF0000000000)")
+    assert out[2].endswith(":: J1939 Request(PGN 65242, from 0x10 to 0xB0)")
+    assert out[3].endswith(":: J1939 DM1(lamps 0x04, SPN 520193, FMI 9, OC 1)")
+    assert out[4].endswith(":: J1939 TP.CM(BAM, 15 bytes, 3 packets, PGN 65242)")
+    assert out[5].endswith(":: J1939 TP.DT(1)")
+    assert out[6] == "(1700000000.000006) can0 18EEFF80#00"  # a claim is 8 bytes: raw
 
 
 # ------------------------------------------------------------------ C -> cantools
