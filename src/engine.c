@@ -299,6 +299,25 @@ static void store(struct bkd_engine *e, struct bkd_sample *s, uint64_t t, double
 
 /* A held frame the next one did not confirm: it disagreed with both its
  * neighbours, a glitch. */
+/* Does (x_t, x) lie on the line from (a_t, a) to (b_t, b), a_t < x_t <
+ * b_t, to within SPEED_ALLOWANCE (modulo r->turn, if any)? */
+static bool on_line(const struct motion_limit *r, double a, uint64_t a_t, double b, uint64_t b_t,
+		    double x, uint64_t x_t)
+{
+	double d, f;
+
+	if (!(a_t < x_t && x_t < b_t))
+		return false;
+	f = (double)(x_t - a_t) / (double)(b_t - a_t);
+	d = b - a;
+	if (r->turn > 0.0)
+		d = remainder(d, r->turn);
+	d = x - (a + f * d);
+	if (r->turn > 0.0)
+		d = remainder(d, r->turn);
+	return fabs(d) <= SPEED_ALLOWANCE;
+}
+
 static void drop_held(struct bkd_engine *e, struct bkd_sample *s)
 {
 	if (s->held)
@@ -311,7 +330,9 @@ static void drop_held(struct bkd_engine *e, struct bkd_sample *s)
  * the rate of a confirmed fast motion, if any) is accepted. One that does
  * not is held; if the next frame agrees with the held one, moving as the
  * held one says, the motion is real: both are accepted and the event is
- * counted (fast_motion). A held frame the next one does not confirm is a
+ * counted (fast_motion). A held frame that lies on the line from the
+ * newest sample to the next frame (motion just past the limit) is
+ * accepted with it. A held frame the next one does not confirm is a
  * glitch, rejected as too fast. The rule compares with the newest sample
  * only while that sample is fresh: after a dropout the cylinder may really
  * have moved, and a rule against a stale sample would lock the sensor out
@@ -323,6 +344,15 @@ static void speed_rule(struct bkd_engine *e, struct bkd_sample *s, const struct 
 	const bool fresh = !is_stale(e, s, t);
 
 	if (!fresh || consistent(e, r, v, t, s->value, s->t_us, s->rate)) {
+		/* a held frame on the line from the newest sample to this one
+		 * (within SPEED_ALLOWANCE) was motion just past the limit that
+		 * this frame confirms, not a glitch */
+		if (fresh && s->held &&
+		    on_line(r, s->value, s->t_us, v, t, s->held_value, s->held_t_us)) {
+			s->held = false;
+			e->counters.frames_in++;
+			store(e, s, s->held_t_us, s->held_value);
+		}
 		drop_held(e, s);
 		/* still faster than the limit: follow it at its new rate */
 		s->rate = fresh && !consistent(e, r, v, t, s->value, s->t_us, 0.0) ?

@@ -727,6 +727,35 @@ static void test_rates_follow_strokes(void **state)
 
 /* A lone frame that disagrees with both neighbours is a glitch, also in
  * the middle of a fast motion; the motion goes on being tracked. */
+/* Motion just past max_speed for one frame, which the next frame confirms
+ * by lying on the line through it (within the 1 mm allowance), is motion,
+ * not a glitch: both are accepted and nothing is counted too fast. A
+ * frame off that line still is. */
+static void test_just_past_the_limit(void **state)
+{
+	struct rig *r = rig_new();
+	const double lim = r->cfg.max_speed_mps * 0.005; /* m per 5 ms frame */
+	double s0;
+	uint32_t in0;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	s0 = r->pin_stroke[BKD_CYL_BOOM];
+	feed_steady(r, T0 + 1 * MS, T0 + 101 * MS, 0);
+	in0 = engine_counters(&r->e)->frames_in;
+	/* 0.2 mm past the band after 5 ms, back inside it after 10 ms,
+	 * 0.8 mm off the line between */
+	feed(r, BKD_CYL_BOOM, T0 + 106 * MS, s0 + lim + 0.0012, 0);
+	feed(r, BKD_CYL_BOOM, T0 + 111 * MS, s0 + 2 * lim + 0.0008, 0);
+	assert_int_equal(engine_counters(&r->e)->rejected[BKD_REJECT_TOO_FAST], 0);
+	assert_int_equal(engine_counters(&r->e)->frames_in, in0 + 2);
+	/* a frame 3 mm off the line through its neighbours is a glitch */
+	feed(r, BKD_CYL_BOOM, T0 + 116 * MS, s0 + 3 * lim + 0.0040, 0);
+	feed(r, BKD_CYL_BOOM, T0 + 121 * MS, s0 + 4 * lim - 0.0005, 0);
+	assert_int_equal(engine_counters(&r->e)->rejected[BKD_REJECT_TOO_FAST], 1);
+	free(r);
+}
+
 static void test_glitch_in_fast_motion(void **state)
 {
 	struct rig *r = rig_new();
@@ -1489,6 +1518,7 @@ int main(void)
 		cmocka_unit_test(test_rejection_rules),
 		cmocka_unit_test(test_glitch_after_dropout_recovers),
 		cmocka_unit_test(test_fast_motion_tracked),
+		cmocka_unit_test(test_just_past_the_limit),
 		cmocka_unit_test(test_glitch_in_fast_motion),
 		cmocka_unit_test(test_rates_follow_strokes),
 		cmocka_unit_test(test_sensor_fault_flags_at_once),
