@@ -102,21 +102,56 @@ static int resolution_at(struct bkd_undistort *u, const struct bkd_linkage *m, c
 }
 
 /*
+ * Least-squares straight line through the newest n (>= 3) angles of the
+ * history, x = -i for the sample i before the newest: per angle its value
+ * at[c] at the newest sample (x = 0) and its slope[c] per sample. Returns
+ * the sum of squares of x about its mean, -(n - 1) / 2. Angles are taken
+ * relative to the newest one, so a wrap inside the window does no harm.
+ */
+static double hist_line(const struct bkd_undistort *u, int n, double at[3], double slope[3])
+{
+	int newest = (u->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
+	const double *q0 = u->q[newest];
+	double mx = -0.5 * (double)(n - 1), sxx = 0.0, my[3] = { 0 }, sxy[3] = { 0 };
+
+	for (int i = 0; i < n; i++) {
+		const double *qi = u->q[(newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST];
+
+		for (int c = 0; c < 3; c++)
+			my[c] += linkage_wrap(qi[c] - q0[c]);
+	}
+	for (int c = 0; c < 3; c++)
+		my[c] /= n;
+	for (int i = 0; i < n; i++) {
+		const double *qi = u->q[(newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST];
+		double dx = -(double)i - mx;
+
+		sxx += dx * dx;
+		for (int c = 0; c < 3; c++)
+			sxy[c] += dx * (linkage_wrap(qi[c] - q0[c]) - my[c]);
+	}
+	for (int c = 0; c < 3; c++) {
+		slope[c] = sxy[c] / sxx;
+		at[c] = linkage_wrap(q0[c] + my[c] - slope[c] * mx);
+	}
+	return sxx;
+}
+
+/*
  * Start the filter from the line through the newest window samples of
- * the history, each with the variance var: its value and slope at the
- * newest sample and their covariance. Fewer than 3 samples: the newest,
- * with a rate of 0 and an uncertain one.
+ * the history (hist_line()), each with the variance var: its value and
+ * slope at the newest sample and their covariance. Fewer than 3 samples:
+ * the newest, with a rate of 0 and an uncertain one.
  */
 static void filter_start(struct bkd_undistort *u, const double var[3])
 {
 	int n = u->n < u->window ? u->n : u->window;
 	int newest = (u->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
-	const double *q0 = u->q[newest];
-	double mx = 0.5 * (double)(n - 1), sxx = 0.0, my[3] = { 0 }, sxy[3] = { 0 };
+	double mx = 0.5 * (double)(n - 1), at[3], b[3], sxx;
 
 	u->filtering = true;
 	for (int c = 0; c < 3; c++) {
-		u->x[c][0] = q0[c];
+		u->x[c][0] = u->q[newest][c];
 		u->x[c][1] = 0.0;
 		u->p[c][0] = var[c];
 		u->p[c][1] = 0.0;
@@ -124,26 +159,10 @@ static void filter_start(struct bkd_undistort *u, const double var[3])
 	}
 	if (n < 3)
 		return;
-	/* x = -i (mean -mx), y relative to the newest sample */
-	for (int i = 0; i < n; i++) {
-		const double *qi = u->q[(newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST];
-
-		for (int c = 0; c < 3; c++)
-			my[c] += linkage_wrap(qi[c] - q0[c]);
-	}
-	for (int i = 0; i < n; i++) {
-		const double *qi = u->q[(newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST];
-		double dx = mx - (double)i;
-
-		sxx += dx * dx;
-		for (int c = 0; c < 3; c++)
-			sxy[c] += dx * (linkage_wrap(qi[c] - q0[c]) - my[c] / n);
-	}
+	sxx = hist_line(u, n, at, b);
 	for (int c = 0; c < 3; c++) {
-		double b = sxy[c] / sxx;
-
-		u->x[c][0] = linkage_wrap(q0[c] + my[c] / n + b * mx);
-		u->x[c][1] = b / u->dt;
+		u->x[c][0] = at[c];
+		u->x[c][1] = b[c] / u->dt;
 		u->p[c][0] = var[c] * (1.0 / n + mx * mx / sxx);
 		u->p[c][1] = var[c] * mx / sxx / u->dt;
 		u->p[c][2] = var[c] / sxx / (u->dt * u->dt);
@@ -212,43 +231,22 @@ static bool filter_step(struct bkd_undistort *u, const struct bkd_linkage *m,
 }
 
 /*
- * Least-squares straight line through the newest window angles, evaluated
- * at the newest sample: averages the noise without the lag of a plain mean
- * while the bucket moves at a steady rate. Fewer than 3 samples: the
+ * The least-squares line through the newest window angles at the newest
+ * sample (hist_line()): averages the noise without the lag of a plain
+ * mean while the bucket moves at a steady rate. Fewer than 3 samples: the
  * newest itself.
  */
 static void hist_smooth(const struct bkd_undistort *u, double q[3])
 {
 	int n = u->n < u->window ? u->n : u->window;
-	int newest = (u->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
+	double slope[3];
 
-	for (int c = 0; c < 3; c++) {
-		double q0 = u->q[newest][c], y[BKD_TRACKER_HIST];
-		double mx = 0.0, my = 0.0, sxx = 0.0, sxy = 0.0, b;
-
-		if (n < 3) {
-			q[c] = q0;
-			continue;
-		}
-		for (int i = 0; i < n; i++) {
-			int slot = (newest - i + BKD_TRACKER_HIST) % BKD_TRACKER_HIST;
-
-			y[i] = linkage_wrap(u->q[slot][c] - q0);
-			mx += -(double)i;
-			my += y[i];
-		}
-		mx /= n;
-		my /= n;
-		for (int i = 0; i < n; i++) {
-			double dx = -(double)i - mx;
-
-			sxx += dx * dx;
-			sxy += dx * (y[i] - my);
-		}
-		b = sxy / sxx;
-		/* the line at x = 0, the newest sample */
-		q[c] = linkage_wrap(q0 + my - b * mx);
+	if (n >= 3) {
+		hist_line(u, n, q, slope);
+		return;
 	}
+	for (int c = 0; c < 3; c++)
+		q[c] = u->q[(u->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST][c];
 }
 
 /* A pose (angles q) of the model's closure, with its closure margin
