@@ -27,9 +27,6 @@
  * two samples arrive close together. */
 #define SPEED_ALLOWANCE 0.001
 
-/* The weight of a new inter-arrival time in the smoothed period, 1/N. */
-#define PERIOD_SMOOTHING 8
-
 /* The swing angle's speed rule compares angles modulo a turn, so a
  * single-turn sensor passing its wrap is not a jump. */
 #define TURN_RAD 6.283185307179586
@@ -145,23 +142,32 @@ static bool is_overdue(const struct bkd_engine *e, const struct bkd_sample *s, u
 	return t > s->t_us && t - s->t_us > limit;
 }
 
-/* The sensor's period from the arrivals of its frames; a gap of stale_after
- * or more is a dropout, not a period, and frames that arrive bunched (less
- * than half a period apart: a loaded gateway, a USB adapter's batches) say
- * nothing about the sensor's rate, so neither moves the estimate. */
+/*
+ * The sensor's period from the arrivals of its frames: the mean interval
+ * over the last BKD_PERIOD_WINDOW of them. A gap of stale_after or more is
+ * a dropout, not a period: the window starts afresh (the period stands
+ * until two frames have come since). A stall and the bunched frames it
+ * then delivers (a loaded gateway, a USB adapter's batches) leave the
+ * mean as it was, where a smoothed interval would either shrink with the
+ * bunched intervals or, ignoring them, grow with the stall.
+ */
 static void note_arrival(const struct bkd_engine *e, struct bkd_sample *s, uint64_t t)
 {
-	if (s->arrival_us && t > s->arrival_us && t - s->arrival_us < e->stale_us) {
-		int64_t dt = (int64_t)(t - s->arrival_us);
+	int newest = (s->arrival_head + BKD_PERIOD_WINDOW - 1) % BKD_PERIOD_WINDOW;
+	uint64_t oldest;
 
-		if (s->period_us == 0)
-			s->period_us = (uint64_t)dt;
-		else if (2 * (uint64_t)dt >= s->period_us)
-			s->period_us = (uint64_t)((int64_t)s->period_us +
-						  (dt - (int64_t)s->period_us) / PERIOD_SMOOTHING);
-	}
-	if (t > s->arrival_us)
-		s->arrival_us = t;
+	if (s->arrivals && t <= s->arrival_us[newest])
+		return;
+	if (s->arrivals && t - s->arrival_us[newest] >= e->stale_us)
+		s->arrivals = 0;
+	s->arrival_us[s->arrival_head] = t;
+	s->arrival_head = (s->arrival_head + 1) % BKD_PERIOD_WINDOW;
+	if (s->arrivals < BKD_PERIOD_WINDOW)
+		s->arrivals++;
+	if (s->arrivals < 2)
+		return;
+	oldest = s->arrival_us[(s->arrival_head + BKD_PERIOD_WINDOW - s->arrivals) % BKD_PERIOD_WINDOW];
+	s->period_us = (t - oldest) / (uint64_t)(s->arrivals - 1);
 }
 
 static double gap_s(uint64_t t, uint64_t from)

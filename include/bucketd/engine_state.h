@@ -16,6 +16,12 @@
 #include "bucketd/j1939.h"
 #include "bucketd/tracker.h"
 
+/* Arrivals a sensor's period is measured over: at 200 Hz, 80 ms. A mean
+ * over a window, unlike a smoothed interval, is not moved by frames that
+ * a stall held back and then delivered bunched: their count and their
+ * span come back together. */
+#define BKD_PERIOD_WINDOW 16
+
 /* The newest accepted sample of one input, and what the engine knows of
  * the sensor beyond it. */
 struct bkd_sample {
@@ -34,9 +40,12 @@ struct bkd_sample {
 	uint64_t held_t_us;
 	double held_value;
 
-	/* The sensor's own period: a smoothed inter-arrival time of its
-	 * frames (0 until two have arrived), to flag a late sample. */
-	uint64_t arrival_us;
+	/* The sensor's own period, to flag a late sample: the mean interval
+	 * over its last BKD_PERIOD_WINDOW arrivals (0 until two have
+	 * arrived since it started or came back from a dropout). */
+	uint64_t arrival_us[BKD_PERIOD_WINDOW];
+	int arrivals;       /* held in arrival_us, newest at arrival_head - 1 */
+	int arrival_head;
 	uint64_t period_us;
 };
 

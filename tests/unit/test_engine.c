@@ -887,21 +887,54 @@ static void test_bunched_frames_keep_the_period(void **state)
 {
 	struct rig *r = rig_new();
 	struct bkd_decoded a;
+	const uint64_t burst = T0 + 141 * MS;
 
 	(void)state;
 	rig_init_cfg(r, T0);
 	feed_steady(r, T0 + 1 * MS, T0 + 101 * MS, 0);
-	/* a backlog of twelve samples of each cylinder, 50 us apart */
-	for (int i = 0; i < 12; i++)
+	/* a 40 ms stall, then the eight samples of each cylinder it held
+	 * back, delivered 50 us apart */
+	for (int i = 0; i < 8; i++)
 		for (int c = 0; c < BKD_CYL_COUNT; c++)
-			feed(r, c, T0 + 104 * MS + (uint64_t)i * 50u, r->pin_stroke[c], 0);
+			feed(r, c, burst + (uint64_t)i * 50u, r->pin_stroke[c], 0);
 	/* 7 ms after the burst: under two periods of 5 ms */
-	run_before(r, T0 + 112 * MS);
+	run_before(r, burst + 7 * MS);
 	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
 	assert_true(a.u.angles.bits.valid);
 	assert_false(a.u.angles.bits.stale);
-	/* and the period still flags a silent sensor at two periods */
-	run_before(r, T0 + 117 * MS);
+	/* and the period still flags a silent sensor at two periods: the
+	 * first tick more than 10 ms after the newest sample is at 155 ms */
+	run_before(r, burst + 15 * MS);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
+	assert_true(a.u.angles.bits.stale);
+	free(r);
+}
+
+/*
+ * Frames delivered in pairs 0.6 ms apart every 10.6 ms (a starved
+ * gateway): the sensor still sends every 5.3 ms, and a sample 11 ms old
+ * is overdue. A smoothed interval that skipped the bunched ones measured
+ * 10.6 ms and let samples go 21 ms old unflagged.
+ */
+static void test_paired_frames_measure_the_sensor(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_decoded a;
+	uint64_t t = T0 + 1 * MS;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	for (int i = 0; i < 20; i++, t += 10600u)
+		for (int j = 0; j < 2; j++)
+			for (int c = 0; c < BKD_CYL_COUNT; c++)
+				feed(r, c, t + (uint64_t)j * 600u, r->pin_stroke[c], 0);
+	t -= 10600u - 600u; /* the newest samples */
+	run_before(r, t + 4 * MS);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
+	assert_true(a.u.angles.bits.valid);
+	assert_false(a.u.angles.bits.stale);
+	/* the last tick before t + 16 ms is more than 11 ms after t */
+	run_before(r, t + 16 * MS);
 	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
 	assert_true(a.u.angles.bits.stale);
 	free(r);
@@ -1525,6 +1558,7 @@ int main(void)
 		cmocka_unit_test(test_swing_range_and_speed),
 		cmocka_unit_test(test_end_stop_tolerance),
 		cmocka_unit_test(test_bunched_frames_keep_the_period),
+		cmocka_unit_test(test_paired_frames_measure_the_sensor),
 		cmocka_unit_test(test_stale_invalid_recover),
 		cmocka_unit_test(test_unassemblable_gives_invalid_not_nan),
 		cmocka_unit_test(test_swing_3d),
