@@ -86,8 +86,9 @@ def run_live(path, truth, meta, stale_s):
 	run.o = o
 	e = livebus.sample_tip_errors(run)
 	# The frames the live suite judges by accuracy: fresh inputs, settled
-	# after a stall (livebus.judged); the others are the bus's doing.
-	e["judged"] = livebus.judged(e["t"] - meta["start"], e["age"], stale_s)
+	# after a stall, no late frame (livebus.judged); the others are the
+	# bus's doing.
+	e["judged"] = livebus.judged(e["t"] - meta["start"], e["age"], stale_s, e["replayed"])
 	tip = o.table("BucketTip")
 	ins, out = run.split()
 	lat = np.asarray(run.lateness) if len(run.lateness) else np.zeros(1)
@@ -210,7 +211,7 @@ def plot(o, e, age, truth, meta, png, sigma_t, stale_s, title):
 	j = e["judged"] if "judged" in e else np.ones(len(e["t"]), bool)
 	if (~j).any():
 		ax3.semilogy(e["t"][~j] - t0, np.maximum(e["err"][~j], 1e-5) * 1000, ".", color="0.75", ms=1.5,
-			     label="stale input or catching up after a stall (not judged)")
+			     label="stale input, catching up after a stall, or a late frame (not judged)")
 	ax3.semilogy(e["t"][j] - t0, np.maximum(e["err"][j], 1e-5) * 1000, ".", color="tab:blue", ms=1.5,
 		     label="judged (fresh inputs)")
 	ax3.legend(fontsize=7, loc="upper left")

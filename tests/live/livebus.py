@@ -230,7 +230,33 @@ def dbc():
 	return _DBC[0]
 
 
-def ticks_from_counters(arr, ctr, rate_hz, gap_s=SEGMENT_GAP_S):
+# How far back (s) a segment's anchor is searched against the replay
+# (ticks_from_counters, replay=): well past the lateness bucketd still
+# sends at (it drops the outputs of a tick served a second late).
+LATE_SEARCH_S = 2.0
+
+
+def _replay_shift(ks, frames, replay, most):
+	"""The m in 0..most for which the frames put on ticks ks - 16 m
+	equal the replay's frames of those ticks most often; 0 on a tie (the
+	causal anchor stands unless the replay says otherwise). A segment
+	that matches at m = 0 throughout is not searched further; the score
+	looks at up to 64 frames spread over the segment."""
+	pick = np.unique(np.linspace(0, len(ks) - 1, min(len(ks), 64)).astype(int))
+
+	def score(m):
+		return sum(frames[i] in replay.get(int(ks[i]) - 16 * m, ()) for i in pick)
+	best, best_m = score(0), 0
+	if best == len(pick):
+		return 0
+	for m in range(1, most + 1):
+		s = score(m)
+		if s > best:
+			best, best_m = s, m
+	return best_m
+
+
+def ticks_from_counters(arr, ctr, rate_hz, gap_s=SEGMENT_GAP_S, frames=None, replay=None):
 	"""Tick index of each output frame from its rolling counter (tick
 	index mod 16) and its arrival time (s), frames in arrival order.
 
@@ -243,7 +269,18 @@ def ticks_from_counters(arr, ctr, rate_hz, gap_s=SEGMENT_GAP_S):
 	the segment's quickest frame took less than 16 ticks (80 ms at
 	200 Hz). A burst after a stall is thus put on its own ticks however
 	late it came, and a real gap (link down for 2 s, outputs lost) starts
-	afresh from arrival times instead of miscounting the lost ticks."""
+	afresh from arrival times instead of miscounting the lost ticks.
+
+	On a starved guest every frame of a segment can be 16 ticks late or
+	more, and causality alone then puts the segment a multiple of 16
+	ticks too late. Given the frames ((identifier, data) per frame) and
+	the replay of the recorded inputs (replay: tick -> [(identifier,
+	data)], LiveRun.replay_outputs()), such a segment is moved back by the
+	multiple of 16 ticks at which its frames are the replay's frames of
+	the same ticks: bucketd computes a tick's outputs from the samples
+	stamped by then, live as in replay, so the content names the tick
+	that the counter can only name modulo 16. Only earlier ticks are
+	tried (a frame never precedes its tick), up to LATE_SEARCH_S."""
 	arr = np.asarray(arr, float)
 	ctr = np.asarray(ctr, np.int64)
 	k = np.zeros(len(arr), np.int64)
@@ -256,6 +293,9 @@ def ticks_from_counters(arr, ctr, rate_hz, gap_s=SEGMENT_GAP_S):
 		bound = int(np.min(k_arr[seg] - u))
 		first = bound - ((bound - int(ctr[seg[0]])) % 16)
 		k[seg] = first + u
+		if replay:
+			most = int(np.ceil(LATE_SEARCH_S * rate_hz / 16))
+			k[seg] -= 16 * _replay_shift(k[seg], [frames[i] for i in seg], replay, most)
 	return k
 
 
@@ -415,6 +455,32 @@ class LiveRun:
 		trace.write_frames(path, trace.frames_of(ins), "log", IFACE)
 		return path
 
+	def config_args(self):
+		"""The -c argument this run's bucketd was started with."""
+		return self.args if "-c" in self.args else ["-c", CONFIG]
+
+	def replay_outputs(self, rate_hz=200.0):
+		"""bucketd --replay of the recorded inputs, with this run's
+		configuration: tick index -> [(identifier, data)] of the frames
+		the replay sent at that tick, in order, the J1939 service frames left
+		out (they carry no counter). Computed once per run; {} when the
+		replay fails (the counters alone then place the outputs)."""
+		if getattr(self, "_replay", None) is not None:
+			return self._replay
+		self._replay = {}
+		inputs = self.write_inputs(trace.sidecar(self.trace_path, ".live-input.log"))
+		r = subprocess.run([BUCKETD, "--replay", inputs, *self.config_args()], capture_output=True, text=True)
+		self.replay_status = (r.returncode, r.stderr[-2000:])
+		if r.returncode != 0:
+			return self._replay
+		per_tick = round(1e6 / rate_hz)
+		for line in r.stdout.splitlines():
+			fr = candump.parse_line(line)
+			if fr is None or fr.error or j1939.is_service(fr.ident & 0x1FFFFFFF):
+				continue
+			self._replay.setdefault(fr.t_us // per_tick, []).append((fr.ident & 0x1FFFFFFF, bytes(fr.data)))
+		return self._replay
+
 	def matched_inputs(self):
 		"""(recorded message, trace message) for each delivered input: the
 		recorded inputs are the trace's frames in order (some lost while
@@ -471,7 +537,8 @@ class LiveRun:
 				     if len(data) == msg.length else None))
 		ctr = np.array([int(r["Counter"]) if r is not None else -1 for _, _, r in rows], np.int64)
 		arr = np.array([m.timestamp for m in out])
-		k = ticks_from_counters(arr, ctr, rate_hz)
+		k = ticks_from_counters(arr, ctr, rate_hz, frames=[(m.arbitration_id, bytes(m.data)) for m in out],
+					replay=self.replay_outputs(rate_hz))
 		ticks = np.floor(k * 1e6 / rate_hz) / 1e6
 		self.latency_ticks = np.floor(arr * rate_hz + 1e-6).astype(np.int64) - k
 		self.out_ticks = ticks
@@ -529,6 +596,7 @@ class LiveRun:
 		order = np.argsort(kt, kind="stable")
 		i_in = np.searchsorted(kt[order], ticks, side="right") - 1
 		off = off[order]
+		replay = self.replay_outputs(rate_hz)
 		for n, (m, (msg, data, row)) in enumerate(zip(out, rows)):
 			if i_in[n] < 0:
 				continue  # before the first input: nothing to compare
@@ -537,6 +605,12 @@ class LiveRun:
 			if row is None:
 				continue
 			row["age"] = float(age[n])
+			# 1 where the replay of the recorded inputs sent this frame at
+			# this tick, 0 where it sent another: then a frame reached
+			# bucketd only after its tick had run (a late frame), and
+			# which samples the tick had is not in the recording.
+			rk = replay.get(int(k[n]))
+			row["replayed"] = np.nan if rk is None else float((m.arbitration_id, data) in rk)
 			if msg.name in ("BucketTip", "BucketAngles"):
 				row.update({f: float(v[n]) for f, v in ref.items()})
 			o.rows[msg.name].append(row)
@@ -575,6 +649,8 @@ class LiveRun:
 		frames lost in the kernel, late wake-ups, ticks run, grid restarts,
 		clock steps, output frames the kernel refused (tx dropped)."""
 		import re
+		if getattr(self, "stats", None) is not None:
+			return self.stats  # what an emulated run says its daemon counted
 		if self.err is None:
 			return {}  # no daemon of ours ran (an emulated run)
 		try:
@@ -648,12 +724,16 @@ def after_stall(r, age, stale_s, settle=SETTLE):
 	return (r - last) < settle
 
 
-def judged(r, age, stale_s):
+def judged(r, age, stale_s, replayed=None):
 	"""The frames the live suite judges by accuracy: after SETTLE from
 	the start (r: seconds from the trace start), on fresh ticks, not
-	within SETTLE after a stall."""
+	within SETTLE after a stall, and (given their replayed column) not
+	where the tick lacked a late frame (the replay sent another frame)."""
 	r = np.asarray(r)
-	return (r >= SETTLE) & fresh(age, stale_s) & ~after_stall(r, age, stale_s)
+	ok = (r >= SETTLE) & fresh(age, stale_s) & ~after_stall(r, age, stale_s)
+	if replayed is not None:
+		ok &= np.asarray(replayed) != 0
+	return ok
 
 
 def sample_tip_errors(run):
@@ -665,10 +745,11 @@ def sample_tip_errors(run):
 	tip = run.o.table("BucketTip")
 	t = tip["t"]
 	if len(t) == 0:
-		return {k: t for k in ("t", "err", "x", "y", "valid", "distorted", "age", "sigma_true")}
+		return {k: t for k in ("t", "err", "x", "y", "valid", "distorted", "age", "replayed", "sigma_true")}
 	tr = run.truth
 	sel = (t >= tr["time"][0]) & (t <= tr["time"][-1]) & (tip["Valid"] == 1) & np.isfinite(tip["ref_x"])
 	return {"t": t[sel], "err": np.hypot(tip["TipX"][sel] - tip["ref_x"][sel], tip["TipY"][sel] - tip["ref_y"][sel]),
 		"x": tip["TipX"][sel], "y": tip["TipY"][sel],
 		"valid": tip["Valid"][sel], "distorted": tip["Distorted"][sel], "age": tip["age"][sel],
+		"replayed": tip["replayed"][sel],
 		"sigma_true": np.interp(t[sel], tr["time"], tr["sigma"])}

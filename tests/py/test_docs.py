@@ -460,3 +460,27 @@ def test_citation_check_can_fail(tmp_path):
 	for what in ("cites ALGORITHM.md", "cites ../shared/design/ENVIRONMENT.md", "outside the repository",
 		     "links notes/gone.md"):
 		assert any(what in p for p in problems), (what, problems)
+
+
+def live_limits_in_docs(text):
+	"""{row name: (tip RMS, max) in mm} of the live suite's table in
+	docs/testing.md, for the rows that state both."""
+	out = {}
+	for m in re.finditer(r"^\| ([^|]+?) \|[^\n]*?tip RMS <= ([\d.]+) mm, max <= ([\d.]+) mm", text, re.M):
+		out[m.group(1)] = (float(m.group(2)), float(m.group(3)))
+	return out
+
+
+def test_live_limits_as_documented():
+	"""docs/testing.md states the live suite's accuracy limits as
+	tests/live/test_live.py has them."""
+	import test_live as T
+	doc = live_limits_in_docs((ROOT / "docs" / "testing.md").read_text())
+	want = {"normal accuracy": (T.NORMAL_RMS, T.NORMAL_MAX), "bucket toggle": (T.TOGGLE_RMS, T.TOGGLE_MAX)}
+	for row, (rms, mx) in want.items():
+		assert row in doc, f"docs/testing.md has no '{row}' row with tip RMS and max limits"
+		assert doc[row] == pytest.approx((rms * 1000, mx * 1000)), \
+			f"docs/testing.md, {row}: tip RMS <= {doc[row][0]} mm, max <= {doc[row][1]} mm; " \
+			f"test_live.py: {rms * 1000:g} mm, {mx * 1000:g} mm"
+	assert live_limits_in_docs("| bucket toggle | x | tip RMS <= 15 mm, max <= 80 mm |") == \
+		{"bucket toggle": (15.0, 80.0)}

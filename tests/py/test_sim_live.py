@@ -13,7 +13,6 @@ outputs are made wrong.
 
 import json
 import os
-import pathlib
 import re
 import subprocess
 
@@ -32,7 +31,11 @@ class _Rec:
 		self.msgs = msgs
 
 
-def _emulate(name, tmp, seed=0, late_s=0.002, corrupt=None):
+def _emulate(name, tmp, seed=0, late_s=0.002, corrupt=None, out_late_s=0.0):
+	"""The run of trace `name` as a recording would show it: inputs
+	delivered up to late_s late, outputs sent out_late_s after their tick
+	(a starved daemon) and after a 60 ms stall every 1.5 s when
+	out_late_s is set."""
 	path = traces.ensure(name)
 	msgs = list(compare.read_log(path))
 	rng = np.random.default_rng(seed)
@@ -60,7 +63,11 @@ def _emulate(name, tmp, seed=0, late_s=0.002, corrupt=None):
 		mm = re.match(r"^\((\d+\.\d+)\) \S+ ([0-9A-F]+)#([0-9A-F]*)$", line)
 		tick = float(mm.group(1))
 		# bucketd sends a tick's frames in order, after the tick.
-		arrive = max(arrive, tick + 0.0007 + abs(rng.normal(0, 0.0015)))
+		sent = tick
+		if out_late_s:
+			stall = (tick - off) % 1.5
+			sent = tick + out_late_s + (0.06 - stall if stall < 0.06 else 0.0)
+		arrive = max(arrive, sent + 0.0007 + abs(rng.normal(0, 0.0015)))
 		ident, payload = int(mm.group(2), 16), bytes.fromhex(mm.group(3))
 		if corrupt and ((ident >> 8) & 0x1FFFF) == ((tip.frame_id >> 8) & 0x1FFFF):
 			payload = corrupt(tip, payload)
@@ -101,10 +108,30 @@ def test_tick_recovered_from_counter(normal):
 	np.testing.assert_allclose(np.diff(ticks), 0.005, atol=2e-6)
 
 
+def test_tick_recovered_when_every_frame_is_late(tmp):
+	"""A starved daemon: every output 100 ms (20 ticks) late, and a
+	stall every 1.5 s. The counter and causality alone put each segment
+	16 ticks too late (the ticks the emulation had would then fail the
+	verdicts); matched against the replay, every frame is on its tick."""
+	run = _emulate("normal", tmp, seed=3, out_late_s=0.1)
+	tid = compare.load_dbc().get_message_by_name("BucketTip").frame_id
+	ticks = run.out_ticks[run.out_ids == tid]
+	np.testing.assert_allclose(np.diff(ticks), 0.005, atol=2e-6)
+	T.test_normal_accuracy(run)
+	T.test_live_equals_replay(run)
+	_, out = run.split()
+	arr = np.array([m.timestamp for m in out])
+	ctr = np.array([int(compare.Outputs().by_pgn[(m.arbitration_id >> 8) & 0x1FFFF]
+			    .decode(bytes(m.data), decode_choices=False)["Counter"]) for m in out])
+	causal = livebus.ticks_from_counters(arr, ctr, 200.0)
+	want = np.floor(run.out_ticks * 200 + 0.5).astype(np.int64)
+	assert np.all((want - causal) % 16 == 0) and np.any(causal != want)
+
+
 def test_normal_verdicts(normal, tmp):
 	T.test_normal_accuracy(normal)
 	T.test_runs_unprivileged(normal)
-	T.test_live_equals_replay(normal, pathlib.Path(tmp))
+	T.test_live_equals_replay(normal)
 
 
 def test_fault_verdicts(tmp):
@@ -120,7 +147,7 @@ def test_wrong_outputs_fail(tmp):
 		sig = msg.decode(payload, decode_choices=False)
 		sig["TipX"] += 0.04
 		return msg.encode(sig)
-	with pytest.raises(AssertionError, match="tip error"):
+	with pytest.raises(AssertionError, match="differs from the replay"):
 		T.test_normal_accuracy(_emulate("normal", tmp, corrupt=shift))
 
 	def drop_valid(msg, payload):
@@ -129,6 +156,31 @@ def test_wrong_outputs_fail(tmp):
 		return msg.encode(sig)
 	with pytest.raises(AssertionError, match="invalid tip frames|only"):
 		T.test_normal_accuracy(_emulate("normal", tmp, corrupt=drop_valid))
+
+
+def test_late_frames_not_judged(tmp):
+	"""A late frame: bucketd ran a tick before the kernel handed it a
+	sample stamped before that tick, and held its output for a few ticks
+	where the replay (which has every frame on time) moved on. Such ticks
+	are not judged by accuracy when bucketd counted late frames enough to
+	explain them, and fail the run when it did not."""
+	held = {"n": 0, "last": None}
+
+	def hold(msg, payload):
+		held["n"] += 1
+		sig = msg.decode(payload, decode_choices=False)
+		if held["n"] % 1000 < 6 and held["last"] is not None and held["n"] > 1000:
+			sig.update({k: held["last"][k] for k in ("TipX", "TipY")})
+		else:
+			held["last"] = sig
+		return msg.encode(sig)
+	run = _emulate("normal", tmp, corrupt=hold)
+	held["n"], held["last"] = 0, None
+	run.stats = {"late_frames": run.o.table("BucketTip")["replayed"].size // 1000}
+	T.test_normal_accuracy(run)
+	run.stats = {"late_frames": 0}
+	with pytest.raises(AssertionError, match="differs from the replay"):
+		T.test_normal_accuracy(run)
 
 
 def test_starved_player_fails(tmp):
