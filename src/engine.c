@@ -143,31 +143,34 @@ static bool is_overdue(const struct bkd_engine *e, const struct bkd_sample *s, u
 }
 
 /*
- * The sensor's period from the arrivals of its frames: the mean interval
- * over the last BKD_PERIOD_WINDOW of them. A gap of stale_after or more is
- * a dropout, not a period: the window starts afresh (the period stands
- * until two frames have come since). A stall and the bunched frames it
- * then delivers (a loaded gateway, a USB adapter's batches) leave the
- * mean as it was, where a smoothed interval would either shrink with the
- * bunched intervals or, ignoring them, grow with the stall.
+ * The sensor's period from the arrivals of its frames: the mean of the
+ * last BKD_PERIOD_WINDOW intervals. A gap of stale_after or more is a
+ * dropout, not a period: it counts as one period, so the frames a stall
+ * then delivers bunched pull the mean down no more than they would after
+ * a shorter stall. A stall and its bunched frames leave the mean as it
+ * was, where a smoothed interval would either shrink with the bunched
+ * intervals or, skipping them, grow with the stall.
  */
 static void note_arrival(const struct bkd_engine *e, struct bkd_sample *s, uint64_t t)
 {
-	int newest = (s->arrival_head + BKD_PERIOD_WINDOW - 1) % BKD_PERIOD_WINDOW;
-	uint64_t oldest;
+	uint64_t dt;
 
-	if (s->arrivals && t <= s->arrival_us[newest])
+	if (s->arrival_us && t <= s->arrival_us)
 		return;
-	if (s->arrivals && t - s->arrival_us[newest] >= e->stale_us)
-		s->arrivals = 0;
-	s->arrival_us[s->arrival_head] = t;
-	s->arrival_head = (s->arrival_head + 1) % BKD_PERIOD_WINDOW;
-	if (s->arrivals < BKD_PERIOD_WINDOW)
-		s->arrivals++;
-	if (s->arrivals < 2)
-		return;
-	oldest = s->arrival_us[(s->arrival_head + BKD_PERIOD_WINDOW - s->arrivals) % BKD_PERIOD_WINDOW];
-	s->period_us = (t - oldest) / (uint64_t)(s->arrivals - 1);
+	dt = t - s->arrival_us;
+	if (s->arrival_us && dt >= e->stale_us)
+		dt = s->period_us;
+	if (s->arrival_us && dt) {
+		if (s->intervals == BKD_PERIOD_WINDOW)
+			s->interval_sum -= s->interval_us[s->interval_head];
+		else
+			s->intervals++;
+		s->interval_us[s->interval_head] = (uint32_t)dt;
+		s->interval_sum += dt;
+		s->interval_head = (s->interval_head + 1) % BKD_PERIOD_WINDOW;
+		s->period_us = s->interval_sum / (uint64_t)s->intervals;
+	}
+	s->arrival_us = t;
 }
 
 static double gap_s(uint64_t t, uint64_t from)

@@ -16,11 +16,13 @@
 #include "bucketd/j1939.h"
 #include "bucketd/tracker.h"
 
-/* Arrivals a sensor's period is measured over: at 200 Hz, 80 ms. A mean
- * over a window, unlike a smoothed interval, is not moved by frames that
- * a stall held back and then delivered bunched: their count and their
- * span come back together. */
-#define BKD_PERIOD_WINDOW 16
+/* Intervals a sensor's period is the mean of: at 200 Hz, 320 ms. A mean
+ * over a window, unlike a smoothed interval, is not moved by the frames
+ * a stall held back and then delivered bunched: their count and the
+ * stall come back together. A stall shorter than stale_after holds at
+ * most 10 frames of a 200 Hz sensor, so the window's mean stays above
+ * 54/64 of the period (two of which are over 1.5 periods). */
+#define BKD_PERIOD_WINDOW 64
 
 /* The newest accepted sample of one input, and what the engine knows of
  * the sensor beyond it. */
@@ -40,12 +42,14 @@ struct bkd_sample {
 	uint64_t held_t_us;
 	double held_value;
 
-	/* The sensor's own period, to flag a late sample: the mean interval
-	 * over its last BKD_PERIOD_WINDOW arrivals (0 until two have
-	 * arrived since it started or came back from a dropout). */
-	uint64_t arrival_us[BKD_PERIOD_WINDOW];
-	int arrivals;       /* held in arrival_us, newest at arrival_head - 1 */
-	int arrival_head;
+	/* The sensor's own period, to flag a late sample: the mean of its
+	 * last BKD_PERIOD_WINDOW inter-arrival times (0 until two frames
+	 * have arrived). An interval is < stale_after (<= 3600 s). */
+	uint64_t arrival_us;
+	uint32_t interval_us[BKD_PERIOD_WINDOW];
+	uint64_t interval_sum;
+	int intervals;      /* held in interval_us, newest at interval_head - 1 */
+	int interval_head;
 	uint64_t period_us;
 };
 

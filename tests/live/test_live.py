@@ -374,7 +374,7 @@ def test_rejected_frames_counted(run_rejects):
 	assert all(v > 0 for v in n.values()), n
 	cnt = run.o.table("TrackerCounters")
 	st = run.o.table("TrackerStatus")
-	last = {k: int(v[-1]) for k, v in cnt.items() if k != "t"}
+	last = {k: int(v[-1]) for k, v in cnt.items() if k not in ("t", "age", "replayed")}
 	assert last["BadDlc"] == n["bad-dlc"] % 256
 	assert last["OutOfRange"] == n["out-of-range"] % 256
 	assert last["SensorFault"] == n["sensor-fault"] % 256
