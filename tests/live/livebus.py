@@ -50,6 +50,11 @@ SENTINEL_DATA = b"END-LIVE"
 BUILT_CONFIG = os.path.join(REPO, "etc", "reference-machine.ini")
 UNPRIV_USER = "nobody"
 UNPRIV = ["setpriv", f"--reuid={UNPRIV_USER}", "--regid=nogroup", "--clear-groups"]
+# The CPU the player and bucketd run on. vcan hands a frame to the
+# receivers from the backlog of the CPU that sent it, so frames sent from
+# two CPUs can reach the recorder (and bucketd) out of order, which one
+# real interface never does; from one CPU they arrive in the order sent.
+BUS_CPU = min(os.sched_getaffinity(0))
 
 
 def stage(files):
@@ -238,20 +243,22 @@ LATE_SEARCH_S = 2.0
 
 def _replay_shift(ks, frames, replay, most):
 	"""The m in 0..most for which the frames put on ticks ks - 16 m
-	equal the replay's frames of those ticks most often; 0 on a tie (the
-	causal anchor stands unless the replay says otherwise). A segment
-	that matches at m = 0 throughout is not searched further; the score
-	looks at up to 64 frames spread over the segment."""
+	equal the replay's frames of those ticks most often, looking at up
+	to 64 frames spread over the segment. The causal anchor (m = 0)
+	stands unless another matches more of them and more than half: a
+	segment the replay does not cover at m = 0 (after the last input, where
+	bucketd sends the same invalid frames tick after tick) or that
+	matches throughout is not moved."""
 	pick = np.unique(np.linspace(0, len(ks) - 1, min(len(ks), 64)).astype(int))
 
 	def score(m):
 		return sum(frames[i] in replay.get(int(ks[i]) - 16 * m, ()) for i in pick)
 	best, best_m = score(0), 0
-	if best == len(pick):
+	if best == len(pick) or not any(int(ks[i]) in replay for i in pick):
 		return 0
 	for m in range(1, most + 1):
 		s = score(m)
-		if s > best:
+		if s > best and 2 * s > len(pick):
 			best, best_m = s, m
 	return best_m
 
@@ -338,7 +345,8 @@ class LiveRun:
 		self.rec.start()
 		self.rec.ready.wait(10)
 		self.err = open(self.stderr_path, "w")
-		cmd = (UNPRIV if os.geteuid() == 0 else []) + [BUCKETD, "-i", IFACE, "-c", CONFIG, *self.args]
+		cmd = ["taskset", "-c", str(BUS_CPU)] + (UNPRIV if os.geteuid() == 0 else []) + \
+			[BUCKETD, "-i", IFACE, "-c", CONFIG, *self.args]
 		self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.err)
 		# Ready when it speaks: before it has seen the sensors it sends a
 		# TrackerStatus every tick. Waiting is a hang guard, not a timing
@@ -378,10 +386,10 @@ class LiveRun:
 		if os.path.exists(late_path):
 			os.unlink(late_path)
 		# Half a second to start the player and let it read the log.
-		# One CPU: frames delivered in the order they were stamped, as from
-		# one real interface (canpace.c, -c).
+		# bucketd's CPU (BUS_CPU): frames delivered in the order they were
+		# stamped, as from one real interface (canpace.c, -c).
 		cmd = [CANPACE, "-s", str(int((time.monotonic() + 0.5) * 1e6)), "-l", late_path, "-k", str(KEEP_US),
-		       "-c", str(min(os.sched_getaffinity(0)))]
+		       "-c", str(BUS_CPU)]
 		if os.geteuid() == 0:
 			cmd += ["-p", "10"]
 		for at, _ in acts:

@@ -152,16 +152,7 @@ def tip_errors(run, exclude=()):
 	keep = livebus.judged(r, e["age"], cfg()["stale"])
 	for a, b in exclude:
 		keep &= ~((r >= a) & (r < b))
-	# Where the replay of the recorded inputs sent another BucketTip, a
-	# frame came to bucketd after its tick had run: what that tick had is
-	# not in the recording, so it is not judged by accuracy. bucketd
-	# counts such late frames; each may explain LATE_RESYNC_TICKS ticks.
-	lost = keep & (e["replayed"] == 0)
-	late = run.daemon_stats().get("late_frames", 0)
-	assert lost.sum() <= LATE_RESYNC_TICKS * late, \
-		f"BucketTip differs from the replay of the recorded inputs at {lost.sum()} ticks, " \
-		f"more than {LATE_RESYNC_TICKS} per late frame bucketd counted ({late})"
-	keep &= ~lost
+	keep = replay_known(run, e, keep)
 	return {k: v[keep] for k, v in e.items()}
 
 
@@ -172,7 +163,7 @@ def judged(run, table, exclude=()):
 	base = r >= SETTLE
 	for a, b in exclude:
 		base &= ~((r >= a) & (r < b))
-	ok = base & fresh(table["age"]) & ~after_stall(r, table["age"]) & (table.get("replayed", np.ones_like(r)) != 0)
+	ok = replay_known(run, table, base & fresh(table["age"]) & ~after_stall(r, table["age"]))
 	assert ok.sum() >= MIN_FRESH * base.sum(), \
 		f"the player could not keep real time: only {ok.sum()} of {base.sum()} ticks had fresh inputs"
 	return ok
@@ -317,7 +308,7 @@ def test_starved_ticks_flagged(run_normal, run_toggle, run_foreign):
 	c = cfg()
 	for run in (run_normal, run_toggle, run_foreign):
 		tip = run.o.table("BucketTip")
-		r = rel(run, tip["t"]) >= SETTLE
+		r = replay_known(run, tip, rel(run, tip["t"]) >= SETTLE)
 		old = r & (tip["age"] > c["stale"] + 0.006)
 		assert np.all((tip["Stale"][old] == 1) | (tip["Valid"][old] == 0))
 		# A sample younger than the overdue limit is never flagged.
@@ -355,7 +346,9 @@ def test_stale_and_recovered(run_dropout):
 			# Invalid outputs carry zeros, never a guess.
 			assert np.all(tip["TipX"][dead] == 0) and np.all(tip["TipY"][dead] == 0)
 		else:
-			short = (rt >= a) & (rt < b)
+			# as delivered: a stall of the player beside the gap makes it
+			# longer, and then invalid is right
+			short = (rt >= a) & (rt < b) & (tip["age"] < c["stale"] + c["invalid"] - 0.006)
 			assert np.all(tip["Valid"][short] == 1), "a dropout shorter than invalid_after_s invalidated"
 		# Recovered by itself: fresh, valid and accurate after the gap.
 		after = (rs >= b + SETTLE) & (rs < b + 2.0) & prompt(run, st["age"])
@@ -441,10 +434,32 @@ def test_sigterm_during_run():
 # earlier ones are in; a delivery delay beyond that needs the sender's
 # vCPU descheduled between stamping and queueing, which the emulated
 # guest on a loaded host does and a real bus does not. So: exactly equal
-# when bucketd counted no late frame; otherwise at most one stretch of
-# differing ticks per late frame, each back to equal within
-# LATE_RESYNC_TICKS (the tracker converges to the same output again).
+# when bucketd counted no late frame; otherwise each stretch of differing
+# ticks back to equal within LATE_RESYNC_TICKS (the tracker converges to
+# the same output again), at most one episode per late frame (differing
+# ticks fewer than LATE_RESYNC_TICKS apart are one episode: while the
+# tracker converges, a tick can agree to the last bit and the next not),
+# and at most LATE_RESYNC_TICKS differing ticks per late frame.
 LATE_RESYNC_TICKS = 40
+
+
+def late_explains(run, lost):
+	"""Assert that bucketd counted late frames enough to explain `lost`
+	ticks whose outputs are not the replay's (LATE_RESYNC_TICKS each)."""
+	late = run.daemon_stats().get("late_frames", 0)
+	assert lost <= LATE_RESYNC_TICKS * late, \
+		f"outputs differ from the replay of the recorded inputs at {lost} ticks, " \
+		f"more than {LATE_RESYNC_TICKS} per late frame bucketd counted ({late})"
+
+
+def replay_known(run, table, keep):
+	"""keep, less the rows whose frame is not the replay's frame of its
+	tick: a late frame made that tick, and which samples it had is not in
+	the recording (livebus.LiveRun.replay_outputs); asserts that late
+	frames explain them."""
+	lost = keep & (table.get("replayed", np.ones(len(keep))) == 0)
+	late_explains(run, int(lost.sum()))
+	return keep & ~lost
 
 
 def live_replay_diff(run):
@@ -483,9 +498,11 @@ def test_live_equals_replay(run_normal):
 	d = np.asarray(differ)
 	onsets = d[np.concatenate([[True], np.diff(d) > 1])] if len(d) else d
 	ends = d[np.concatenate([np.diff(d) > 1, [True]])] if len(d) else d
-	print(f"live = replay: {n} ticks, {len(d)} differ in {len(onsets)} stretches (longest "
-	      f"{int((ends - onsets).max()) + 1 if len(d) else 0} ticks), {late} late frames", file=sys.__stderr__)
-	assert len(onsets) <= late, f"{len(onsets)} stretches of differing ticks but only {late} late frames"
+	episodes = 1 + int(np.sum(np.diff(d) >= LATE_RESYNC_TICKS)) if len(d) else 0
+	print(f"live = replay: {n} ticks, {len(d)} differ in {len(onsets)} stretches, {episodes} episodes (longest "
+	      f"stretch {int((ends - onsets).max()) + 1 if len(d) else 0} ticks), {late} late frames", file=sys.__stderr__)
+	assert episodes <= late, f"{episodes} episodes of differing ticks but only {late} late frames"
+	late_explains(run, len(d))
 	assert np.all(ends - onsets < LATE_RESYNC_TICKS), \
 		f"live and replay did not agree again within {LATE_RESYNC_TICKS} ticks after a late frame"
 

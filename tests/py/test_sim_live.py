@@ -147,14 +147,14 @@ def test_wrong_outputs_fail(tmp):
 		sig = msg.decode(payload, decode_choices=False)
 		sig["TipX"] += 0.04
 		return msg.encode(sig)
-	with pytest.raises(AssertionError, match="differs from the replay"):
+	with pytest.raises(AssertionError, match="differ from the replay"):
 		T.test_normal_accuracy(_emulate("normal", tmp, corrupt=shift))
 
 	def drop_valid(msg, payload):
 		sig = msg.decode(payload, decode_choices=False)
 		sig["Valid"] = 0
 		return msg.encode(sig)
-	with pytest.raises(AssertionError, match="invalid tip frames|only"):
+	with pytest.raises(AssertionError, match="invalid tip frames|only|differ from the replay"):
 		T.test_normal_accuracy(_emulate("normal", tmp, corrupt=drop_valid))
 
 
@@ -179,7 +179,7 @@ def test_late_frames_not_judged(tmp):
 	run.stats = {"late_frames": run.o.table("BucketTip")["replayed"].size // 1000}
 	T.test_normal_accuracy(run)
 	run.stats = {"late_frames": 0}
-	with pytest.raises(AssertionError, match="differs from the replay"):
+	with pytest.raises(AssertionError, match="differ from the replay"):
 		T.test_normal_accuracy(run)
 
 
