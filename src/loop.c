@@ -462,11 +462,15 @@ static void handle_events(struct live *l, const struct epoll_event *evs, int n)
 static void drain_and_tick(struct live *l)
 {
 	char status[STATUS_MAX];
-	uint64_t rt = real_us(), mono = mono_us(), now, ran;
+	uint64_t rt = real_us(), mono = mono_us(), now, ran = 0;
+
+	/* The frames are judged against this reading, not the last loop's. */
+	bool stepped = sched_see_clock(&l->sched, rt, mono);
 
 	drain(l);
 	now = mono_us();
-	ran = sched_run_live(&l->sched, rt, mono, l->guard_us);
+	if (!stepped)
+		ran = sched_run_live(&l->sched, rt, mono, l->guard_us);
 	after_ticks(l, ran, now);
 	/* Only ticks that ran prove the daemon works: a loop that wakes but
 	 * runs none (a clock it cannot follow) must let the watchdog fire. */

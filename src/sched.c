@@ -156,21 +156,28 @@ void sched_clock_step(struct bkd_sched *s, uint64_t t_us)
 	s->next_k = s->ops->tick_index_at_or_after(s->ctx, t_us);
 }
 
-uint64_t sched_run_live(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us,
-			uint64_t guard_us)
+bool sched_see_clock(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us)
 {
 	uint64_t offset = real_us - mono_us; /* mod 2^64: only differences count */
-	uint64_t moved = offset - s->offset_us, by_clock, by_bus;
+	uint64_t moved = offset - s->offset_us;
 	bool stepped = s->clocks_seen && moved > BKD_SCHED_STEP_US &&
 		       -moved > BKD_SCHED_STEP_US; /* either way */
 
 	s->clocks_seen = true;
 	s->real_us = real_us;
 	s->offset_us = offset;
-	if (stepped) {
+	if (stepped)
 		sched_clock_step(s, real_us);
+	return stepped;
+}
+
+uint64_t sched_run_live(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us,
+			uint64_t guard_us)
+{
+	uint64_t by_clock, by_bus;
+
+	if (sched_see_clock(s, real_us, mono_us))
 		return 0;
-	}
 	by_clock = real_us > guard_us ? real_us - guard_us : 0;
 	by_bus = s->newest_t ? s->newest_t - 1 : 0;
 	return sched_run_through(s, by_bus > by_clock ? by_bus : by_clock);

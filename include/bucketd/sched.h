@@ -109,9 +109,18 @@ void sched_offer(struct bkd_sched *s, const struct bkd_stamped_frame *sf);
 uint64_t sched_run_through(struct bkd_sched *s, uint64_t now_us);
 
 /*
+ * Live: the clocks were read as real_us and mono_us. If they show a clock
+ * step, restart (see above) and return true. Call it before the socket
+ * is drained: a frame offered is judged ahead of the clock against the
+ * newest reading, and against an older one, a stall of the loop longer
+ * than BKD_SCHED_STEP_US would drop every frame stamped in it.
+ */
+bool sched_see_clock(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us);
+
+/*
  * Live: the clocks were read (before the socket was drained) as real_us
- * and mono_us. If they show a clock step, restart (see above) and run
- * nothing. Else run every pending tick up to a limit: a guard_us after
+ * and mono_us. If they show a clock step (sched_see_clock()), restart and
+ * run nothing. Else run every pending tick up to a limit: a guard_us after
  * its time by the clock, or, sooner, once a frame stamped after it has
  * been offered (a socket delivers in order, so every frame stamped up
  * to the tick is in). Returns the number of ticks run.

@@ -50,11 +50,14 @@ SENTINEL_DATA = b"END-LIVE"
 BUILT_CONFIG = os.path.join(REPO, "etc", "reference-machine.ini")
 UNPRIV_USER = "nobody"
 UNPRIV = ["setpriv", f"--reuid={UNPRIV_USER}", "--regid=nogroup", "--clear-groups"]
-# The CPU the player and bucketd run on. vcan hands a frame to the
-# receivers from the backlog of the CPU that sent it, so frames sent from
-# two CPUs can reach the recorder (and bucketd) out of order, which one
-# real interface never does; from one CPU they arrive in the order sent.
+# The CPUs the player and bucketd run on. vcan hands a frame to the
+# receivers from the backlog of the CPU that sent it, so frames one sender
+# sends from two CPUs can reach the recorder (and bucketd) out of order,
+# which one real interface never does; from one CPU they arrive in the
+# order sent. bucketd gets a CPU of its own where there are two, so that
+# the player (SCHED_FIFO) never holds it up.
 BUS_CPU = min(os.sched_getaffinity(0))
+DAEMON_CPU = max(os.sched_getaffinity(0))
 
 
 def stage(files):
@@ -345,7 +348,7 @@ class LiveRun:
 		self.rec.start()
 		self.rec.ready.wait(10)
 		self.err = open(self.stderr_path, "w")
-		cmd = ["taskset", "-c", str(BUS_CPU)] + (UNPRIV if os.geteuid() == 0 else []) + \
+		cmd = ["taskset", "-c", str(DAEMON_CPU)] + (UNPRIV if os.geteuid() == 0 else []) + \
 			[BUCKETD, "-i", IFACE, "-c", CONFIG, *self.args]
 		self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.err)
 		# Ready when it speaks: before it has seen the sensors it sends a
@@ -386,7 +389,7 @@ class LiveRun:
 		if os.path.exists(late_path):
 			os.unlink(late_path)
 		# Half a second to start the player and let it read the log.
-		# bucketd's CPU (BUS_CPU): frames delivered in the order they were
+		# One CPU (BUS_CPU): frames delivered in the order they were
 		# stamped, as from one real interface (canpace.c, -c).
 		cmd = [CANPACE, "-s", str(int((time.monotonic() + 0.5) * 1e6)), "-l", late_path, "-k", str(KEEP_US),
 		       "-c", str(BUS_CPU)]

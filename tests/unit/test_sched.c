@@ -463,6 +463,36 @@ static void test_live_step_back(void **state)
 	assert_int_equal(sc.steps, 1);
 }
 
+/*
+ * The loop stalls 300 ms (a starved gateway) between two readings of the
+ * clock: the frames stamped in the stall are judged ahead of the clock
+ * against the newest reading, so none is dropped; against the previous
+ * reading every one more than BKD_SCHED_STEP_US after it would be.
+ */
+static void test_live_stall_keeps_frames(void **state)
+{
+	uint64_t real = 1700000000000000ull, mono = 5000000000ull;
+
+	(void)state;
+	setup_200(2000);
+	sched_start(&sc, fake_index_at_or_after(&fk, real));
+	assert_int_equal(sched_run_live(&sc, real, mono, 5000), 0);
+	assert_false(sched_see_clock(&sc, real + 300000, mono + 300000));
+	for (uint64_t t = real + 1000; t < real + 300000; t += 5000)
+		offer(t);
+	assert_int_equal(sc.future, 0);
+	assert_in_range(sched_run_live(&sc, real + 300000, mono + 300000, 5000), 55, 61);
+	assert_int_equal(sc.fed, 60);
+	assert_int_equal(sc.steps, 0);
+	/* without the newest reading, the frames after 100 ms are lost */
+	setup_200(2000);
+	sched_start(&sc, fake_index_at_or_after(&fk, real));
+	assert_int_equal(sched_run_live(&sc, real, mono, 5000), 0);
+	for (uint64_t t = real + 1000; t < real + 300000; t += 5000)
+		offer(t);
+	assert_true(sc.future > 0);
+}
+
 /* A step forward restarts too (no 10 s of catch-up ticks computed from
  * samples stamped on the old clock); slow drift is not a step. */
 static void test_live_step_forward_and_drift(void **state)
@@ -504,6 +534,7 @@ int main(void)
 		cmocka_unit_test(test_late_frame_counted),
 		cmocka_unit_test(test_with_engine_grid),
 		cmocka_unit_test(test_live_step_back),
+		cmocka_unit_test(test_live_stall_keeps_frames),
 		cmocka_unit_test(test_live_step_forward_and_drift),
 	};
 
