@@ -153,22 +153,23 @@ static bool is_overdue(const struct bkd_engine *e, const struct bkd_sample *s, u
  */
 static void note_arrival(const struct bkd_engine *e, struct bkd_sample *s, uint64_t t)
 {
-	uint64_t dt;
+	uint64_t dt = t - s->arrival_us;
 
-	if (s->arrival_us && t <= s->arrival_us)
-		return;
-	dt = t - s->arrival_us;
-	if (s->arrival_us && dt >= e->stale_us)
-		dt = s->period_us;
-	if (s->arrival_us && dt) {
-		if (s->intervals == BKD_PERIOD_WINDOW)
-			s->interval_sum -= s->interval_us[s->interval_head];
-		else
-			s->intervals++;
-		s->interval_us[s->interval_head] = (uint32_t)dt;
-		s->interval_sum += dt;
-		s->interval_head = (s->interval_head + 1) % BKD_PERIOD_WINDOW;
-		s->period_us = s->interval_sum / (uint64_t)s->intervals;
+	if (s->arrival_us) {
+		if (t <= s->arrival_us)
+			return;
+		if (dt >= e->stale_us)
+			dt = s->period_us; /* 0 before the first period: not counted */
+		if (dt) {
+			if (s->intervals == BKD_PERIOD_WINDOW)
+				s->interval_sum -= s->interval_us[s->interval_head];
+			else
+				s->intervals++;
+			s->interval_us[s->interval_head] = (uint32_t)dt;
+			s->interval_sum += dt;
+			s->interval_head = (s->interval_head + 1) % BKD_PERIOD_WINDOW;
+			s->period_us = s->interval_sum / (uint64_t)s->intervals;
+		}
 	}
 	s->arrival_us = t;
 }

@@ -243,7 +243,7 @@ static uint64_t catchup_ticks(const struct bkd_engine *e)
  * proves that every frame stamped <= T is in: a frame stamped after T has
  * arrived (a socket delivers in order). Only when the bus stays silent
  * does the clock decide, a guard time after T: one period
- * (sched_run_live()).
+ * (sched_run_due()).
  */
 static uint64_t guard_for(const struct bkd_engine *e)
 {
@@ -470,7 +470,7 @@ static void drain_and_tick(struct live *l)
 	drain(l);
 	now = mono_us();
 	if (!stepped)
-		ran = sched_run_live(&l->sched, rt, mono, l->guard_us);
+		ran = sched_run_due(&l->sched, l->guard_us);
 	after_ticks(l, ran, now);
 	/* Only ticks that ran prove the daemon works: a loop that wakes but
 	 * runs none (a clock it cannot follow) must let the watchdog fire. */

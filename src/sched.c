@@ -171,16 +171,20 @@ bool sched_see_clock(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us)
 	return stepped;
 }
 
+uint64_t sched_run_due(struct bkd_sched *s, uint64_t guard_us)
+{
+	uint64_t by_clock = s->real_us > guard_us ? s->real_us - guard_us : 0;
+	uint64_t by_bus = s->newest_t ? s->newest_t - 1 : 0;
+
+	return sched_run_through(s, by_bus > by_clock ? by_bus : by_clock);
+}
+
 uint64_t sched_run_live(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us,
 			uint64_t guard_us)
 {
-	uint64_t by_clock, by_bus;
-
 	if (sched_see_clock(s, real_us, mono_us))
 		return 0;
-	by_clock = real_us > guard_us ? real_us - guard_us : 0;
-	by_bus = s->newest_t ? s->newest_t - 1 : 0;
-	return sched_run_through(s, by_bus > by_clock ? by_bus : by_clock);
+	return sched_run_due(s, guard_us);
 }
 
 uint64_t sched_run_before(struct bkd_sched *s, uint64_t t_us)

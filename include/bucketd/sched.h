@@ -118,13 +118,15 @@ uint64_t sched_run_through(struct bkd_sched *s, uint64_t now_us);
 bool sched_see_clock(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us);
 
 /*
- * Live: the clocks were read (before the socket was drained) as real_us
- * and mono_us. If they show a clock step (sched_see_clock()), restart and
- * run nothing. Else run every pending tick up to a limit: a guard_us after
- * its time by the clock, or, sooner, once a frame stamped after it has
- * been offered (a socket delivers in order, so every frame stamped up
- * to the tick is in). Returns the number of ticks run.
+ * Live, after sched_see_clock() and the drain: run every pending tick up
+ * to a limit: a guard_us after its time by the clock as last seen, or,
+ * sooner, once a frame stamped after it has been offered (a socket
+ * delivers in order, so every frame stamped up to the tick is in).
+ * Returns the number of ticks run.
  */
+uint64_t sched_run_due(struct bkd_sched *s, uint64_t guard_us);
+
+/* sched_see_clock(), then, unless the clock stepped, sched_run_due(). */
 uint64_t sched_run_live(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us,
 			uint64_t guard_us);
 

@@ -16,6 +16,9 @@
  *         bits 3-7: low bits of the stroke (mm around mid-stroke)
  *   arg   uint16 little-endian
  * Every record ends with a wake-up (sched_run_live() with the clocks).
+ * As in the live loop, the scheduler sees the clocks (sched_see_clock())
+ * before the frames stamped on them are offered: the usual wake-up
+ * moves the clocks and offers a frame within one record.
  *
  * Properties: no sanitizer report; ticks run in increasing order except
  * across a counted step or gap; after a wake-up the next pending tick is
@@ -173,6 +176,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		default:
 			r->real += 1700;
 			r->mono += 1700;
+			sched_see_clock(&r->s, r->real, r->mono);
 			offer(r, next_cyl, r->real - (arg & 1023u), mm);
 			next_cyl = (next_cyl + 1) % BKD_CYL_COUNT;
 			break;
