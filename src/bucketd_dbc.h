@@ -557,7 +557,7 @@ struct bucketd_dbc_tracker_status_t {
     uint8_t stale_sensors;
 
     /**
-     * 1 = the tracker re-seeded from exact assembly since the previous TrackerStatus.
+     * 1 = the tracker re-seeded from exact assembly since the previous status tick (1/status_rate_hz before this frame, even if the address claim held that tick's frames back); TrackerCounters Reseeds counts every re-seed.
      *
      * Range: 0..1 (0..1 -)
      * Scale: 1

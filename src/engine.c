@@ -812,7 +812,8 @@ static size_t put_positions(const struct bkd_engine *e, uint64_t t, const struct
 }
 
 /* BusHealth: the shell's tally, and whether it or the error frames grew
- * since the last BusHealth frame. */
+ * since the last BusHealth frame: trouble while the address claim held
+ * the frames back still reaches the consumers. */
 static void put_bus_health(struct bkd_engine *e, uint8_t counter, uint8_t sa, struct bkd_frame *f)
 {
 	const struct bkd_bus_tally *b = &e->bus, *was = &e->bus_sent;
@@ -862,7 +863,6 @@ static size_t put_status(struct bkd_engine *e, const struct bkd_estimate *est, b
 	frames_encode_status(&st, sa, &out[0]);
 	frames_encode_counters(&cm, sa, &out[1]);
 	put_bus_health(e, counter, sa, &out[2]);
-	e->reseeded = false;
 	return 3;
 }
 
@@ -977,8 +977,15 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 
 		n += put_positions(e, t, &est, &bits, sa, &out[n]);
 	}
-	if (may && k % e->status_every == 0)
-		n += put_status(e, &est, valid, stale, counter, sa, &out[n]);
+	if (k % e->status_every == 0) {
+		if (may)
+			n += put_status(e, &est, valid, stale, counter, sa, &out[n]);
+		/* Reseeded reports the status period, sent or not: so a
+		 * replay of a log that starts mid-run, whose own address
+		 * claim holds its first frames back, sends the live run's
+		 * TrackerStatus at the same tick. (Reseeds counts them all.) */
+		e->reseeded = false;
+	}
 	for (size_t i = own; i < n; i++)
 		set_priority(&out[i], e->cfg.priority);
 

@@ -83,7 +83,7 @@ struct bkd_engine {
 	struct bkd_sample tilt[2];   /* [inputs] pitch, roll (rad) */
 
 	bool invalid;                /* outputs invalid, tracker reset */
-	bool reseeded;               /* a re-seed since the last TrackerStatus */
+	bool reseeded;               /* a re-seed since the previous status tick */
 	uint8_t stale_mask;          /* at the last tick, BKD_STALE_BIT()s (engine_stale_mask()) */
 
 	/* BusHealth: the shell's tally (engine_note_bus()), and it and the

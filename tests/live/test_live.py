@@ -481,6 +481,11 @@ def live_replay_diff(run):
 	ks = sorted(rep)
 	missing = [k for k in ks if k not in liv]
 	differ = [k for k in ks if k in liv and liv[k] != rep[k]]
+	if differ:
+		k = differ[0]
+		print(f"live != replay first at tick {k} ({ks.index(k)} of {len(ks)} replay ticks): live "
+		      + " ".join(f"{i:08X}#{d.hex().upper()}" for i, d in liv[k]) + ", replay "
+		      + " ".join(f"{i:08X}#{d.hex().upper()}" for i, d in rep[k]), file=sys.__stderr__)
 	return len(ks), differ, missing
 
 

@@ -1251,6 +1251,37 @@ static void test_late_start_agrees(void **state)
 }
 
 
+/* A replay of a log that starts when the sensors do sends what the daemon
+ * that was running all along sent at the same ticks, once its own address
+ * claim (0xB0 waits 250 ms) lets it send: nothing held back during the
+ * wait (the first re-seed's Reseeded) may reach a later frame. */
+static void test_replay_from_the_log_start_agrees(void **state)
+{
+	struct rig *a = rig_new(), *b = rig_new();
+	struct bkd_config d;
+	size_t ia = 0;
+
+	(void)state;
+	config_defaults(&d);
+	assert_true(d.source_address >= 128); /* the claim wait applies */
+	a->cfg.source_address = b->cfg.source_address = d.source_address;
+	scripted_run(a, T0 - 1000 * MS); /* ticking for 1 s before any frame */
+	scripted_run(b, T0);
+	assert_true(b->cap.n > 500);
+	assert_true(engine_tick_time(&b->e, b->cap.k[0]) >= T0 + 250 * MS);
+	while (ia < a->cap.n && a->cap.k[ia] < b->cap.k[0])
+		ia++;
+	assert_int_equal(a->cap.n - ia, b->cap.n);
+	assert_memory_equal(&a->cap.k[ia], b->cap.k, b->cap.n * sizeof(b->cap.k[0]));
+	for (size_t i = 0; i < b->cap.n; i++)
+		if (memcmp(&a->cap.f[ia + i], &b->cap.f[i], sizeof(b->cap.f[i])))
+			fail_msg("tick %llu, frame %zu (0x%08X): the replay differs",
+				 (unsigned long long)b->cap.k[i], i, (unsigned)b->cap.f[i].id);
+	assert_true(engine_counters(&b->e)->reseeds >= 2); /* the start and the dropout */
+	free(a);
+	free(b);
+}
+
 /* ------------------------------------------------------------ J1939 */
 
 #define CLAIM_ID(sa) (0x18EEFF00u | (sa))
@@ -1565,6 +1596,7 @@ int main(void)
 		cmocka_unit_test(test_determinism),
 		cmocka_unit_test(test_uncalibrated_never_valid),
 		cmocka_unit_test(test_late_start_agrees),
+		cmocka_unit_test(test_replay_from_the_log_start_agrees),
 		cmocka_unit_test(test_j1939_claim_first),
 		cmocka_unit_test(test_j1939_yield),
 		cmocka_unit_test(test_j1939_defend),
