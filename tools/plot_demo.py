@@ -34,18 +34,72 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.normpath(os.path.join(HERE, ".."))
 
 
-def status_line(rel, o_tip, o_st, truth, t0):
-	tip = o_tip[-1] if o_tip else None
-	st = o_st[-1] if o_st else None
-	i = min(np.searchsorted(truth["time"], t0 + rel), len(truth["time"]) - 1)
-	parts = [f"t {rel:5.1f} s  {truth['phase'][i]:7s}"]
-	if tip:
+class Follow:
+	"""The demo's view of the bus while the recording grows: the newest
+	BucketTip and TrackerStatus, each with the trace time of the newest
+	input recorded before it (the recorded inputs are the trace's frames
+	in order, matched by content as LiveRun.matched_inputs_at() does).
+	A status line then pairs an output with the truth of its own moment,
+	however late the line gets printed on a slow machine."""
+
+	LOOKAHEAD = 5000  # trace frames searched for the next recorded input
+
+	def __init__(self, trace_msgs, db_out):
+		self.tm = [(m.arbitration_id, bytes(m.data), m.timestamp) for m in trace_msgs]
+		self.db = db_out
+		self.tip_msg = db_out.db.get_message_by_name("BucketTip")
+		self.st_msg = db_out.db.get_message_by_name("TrackerStatus")
+		self.j = 0          # next trace frame to match
+		self.t_in = None    # trace time of the newest matched input
+		self.seen = 0       # recorded messages consumed
+		self.tip = self.st = None
+		self.t_tip = self.t_st = None
+
+	def _pgn(self, frame_id):
+		return (frame_id >> 8) & 0x1FFFF
+
+	def update(self, msgs):
+		import livebus
+		for m in msgs[self.seen:]:
+			if livebus.is_own_j1939(m):
+				continue
+			if livebus.is_output(self.db, m):
+				pgn = self._pgn(m.arbitration_id)
+				if pgn == self._pgn(self.tip_msg.frame_id):
+					self.tip = self.tip_msg.decode(bytes(m.data), decode_choices=False)
+					self.t_tip = self.t_in
+				elif pgn == self._pgn(self.st_msg.frame_id):
+					self.st = self.st_msg.decode(bytes(m.data), decode_choices=False)
+					self.t_st = self.t_in
+				continue
+			key = (m.arbitration_id, bytes(m.data))
+			end = min(len(self.tm), self.j + self.LOOKAHEAD)
+			for k in range(self.j, end):
+				if self.tm[k][:2] == key:
+					self.t_in = self.tm[k][2]
+					self.j = k + 1
+					break
+		self.seen = len(msgs)
+
+
+def status_line(rel, f, truth, t0):
+	"""One line of the live view at cue time rel (s into the trace): the
+	newest tip and status beside the truth at their own trace times."""
+	def truth_at(t):
+		return min(np.searchsorted(truth["time"], t), len(truth["time"]) - 1)
+	t_tip = f.t_tip if f.tip is not None and f.t_tip is not None else t0 + rel
+	i = truth_at(t_tip)
+	parts = [f"t {t_tip - t0:5.1f} s  {truth['phase'][i]:7s}"]
+	if f.tip is not None:
+		tip = f.tip
 		parts.append(f"tip ({tip['TipX']:6.2f}, {tip['TipY']:6.2f}) m")
 		parts.append(f"true ({truth['tip_x'][i]:6.2f}, {truth['tip_y'][i]:6.2f})")
 		flags = "".join(c for c, k in (("V", "Valid"), ("D", "Distorted"), ("S", "Stale")) if tip[k])
 		parts.append(f"[{flags or '-':3s}]")
-	if st:
-		parts.append(f"sigma {st['Sigma']:.3f} (true {truth['sigma'][i]:.3f})")
+	if f.st is not None:
+		st = f.st
+		j = truth_at(f.t_st if f.t_st is not None else t_tip)
+		parts.append(f"sigma {st['Sigma']:.3f} (true {truth['sigma'][j]:.3f})")
 		parts.append("SINGULAR" if st["Singular"] else "        ")
 		parts.append(f"rejected {int(st['Rejected'])}")
 	return "  ".join(parts)
@@ -58,24 +112,13 @@ def run_live(path, truth, meta, stale_s):
 	# the reference of outputs_at_sample_time() is the trace's own truth
 	# model (its pins and truth), as in the live suite
 	run.meta, run.truth = meta, truth
-	db_out = compare.Outputs()
-	seen = [0]
-	o_tip, o_st = [], []
-	tip_msg = db_out.db.get_message_by_name("BucketTip")
-	st_msg = db_out.db.get_message_by_name("TrackerStatus")
+	follow = []
 
 	def show(rel):
-		msgs = run.rec.msgs
-		for m in msgs[seen[0]:]:
-			if not livebus.is_output(db_out, m):
-				continue
-			pgn = (m.arbitration_id >> 8) & 0x1FFFF
-			if pgn == (tip_msg.frame_id >> 8) & 0x1FFFF:
-				o_tip.append(tip_msg.decode(bytes(m.data), decode_choices=False))
-			elif pgn == (st_msg.frame_id >> 8) & 0x1FFFF:
-				o_st.append(st_msg.decode(bytes(m.data), decode_choices=False))
-		seen[0] = len(msgs)
-		print(status_line(rel, o_tip, o_st, truth, meta["start"]), flush=True)
+		if not follow:  # the player has read the trace: run.trace_msgs
+			follow.append(Follow(run.trace_msgs, compare.Outputs()))
+		follow[0].update(run.rec.msgs)
+		print(status_line(rel, follow[0], truth, meta["start"]), flush=True)
 
 	acts = [(k * 0.5, (lambda r: (lambda: show(r)))(k * 0.5)) for k in range(1, int(meta["duration"] * 2) + 1)]
 	run.play(acts)

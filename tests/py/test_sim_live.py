@@ -189,3 +189,29 @@ def test_starved_player_fails(tmp):
 	run = _emulate("normal", tmp, late_s=0.3)
 	with pytest.raises(AssertionError, match="could not keep real time"):
 		T.test_normal_accuracy(run)
+
+
+def test_demo_line_pairs_output_with_its_time(normal):
+	"""make demo's live line (tools/plot_demo.py) shows the newest tip
+	beside the truth at that tip's own trace time, however late the line
+	is printed: here at the cue for 1 s with 10 s recorded (a slow guest
+	reads the player's cues late). Read in pieces or at once, the view
+	is the same."""
+	import plot_demo
+	msgs = normal.rec.msgs
+	t0 = normal.meta["start"]
+	cut = next(i for i, m in enumerate(msgs) if m.timestamp - msgs[0].timestamp > 10.0)
+	once = plot_demo.Follow(normal.trace_msgs, compare.Outputs())
+	once.update(msgs[:cut])
+	pieces = plot_demo.Follow(normal.trace_msgs, compare.Outputs())
+	for n in range(0, cut, 997):
+		pieces.update(msgs[:n])
+	pieces.update(msgs[:cut])
+	assert (pieces.t_tip, pieces.tip, pieces.st) == (once.t_tip, once.tip, once.st)
+	line = plot_demo.status_line(1.0, once, normal.truth, t0)
+	m = re.match(r"t +([\d.]+) s .*tip \( *([-\d.]+), *([-\d.]+)\) m +true \( *([-\d.]+), *([-\d.]+)\) +\[V", line)
+	assert m, line
+	assert abs(float(m[1]) - 10.0) < 0.1, line
+	x, y, tx, ty = (float(v) for v in m.groups()[1:])
+	# the line rounds to 1 cm; a tick's motion adds a few mm
+	assert np.hypot(x - tx, y - ty) <= 0.03, line
