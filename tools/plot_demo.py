@@ -135,7 +135,10 @@ def run_live(path, truth, meta, stale_s):
 	tip = o.table("BucketTip")
 	ins, out = run.split()
 	lat = np.asarray(run.lateness) if len(run.lateness) else np.zeros(1)
-	return o, e, {"t": tip["t"], "age": tip["age"]}, {
+	# The bus's lateness while the trace played: after its last frame the
+	# samples only age until bucketd stops, which says nothing of the bus.
+	played = (tip["t"] >= run.trace_msgs[0].timestamp) & (tip["t"] <= run.trace_msgs[-1].timestamp)
+	return o, e, {"t": tip["t"][played], "age": tip["age"][played]}, {
 		"frames_in": len(ins), "frames_sent": len(run.sent), "frames_out": len(out),
 		"player_late_p99_ms": float(np.percentile(lat, 99) * 1e3), "player_late_max_ms": float(lat.max() * 1e3),
 		"exit_code": run.exit_code, "stop_seconds": run.stop_seconds}
@@ -187,7 +190,8 @@ def table(s, extra, sigma_t, stale_s, mode):
 		rows += [
 			("sample age at tick", f"p50 {s['age_p50'] * 1000:.1f}  p99 {s['age_p99'] * 1000:.1f}  "
 			 f"max {s['age_max'] * 1000:.0f} ms"),
-			("ticks with a stale input", f"{s['ticks_stale_inputs']} of {s['ticks']} (> {stale_s * 1000:g} ms)"),
+			("ticks with a stale input", f"{s['ticks_stale_inputs']} of {s['ticks']} while the trace played "
+			 f"(> {stale_s * 1000:g} ms)"),
 			("player late (bus side)", f"p99 {extra['player_late_p99_ms']:.1f}  max {extra['player_late_max_ms']:.0f} ms"),
 		]
 	rows += [
