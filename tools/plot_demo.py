@@ -38,25 +38,21 @@ class Follow:
 	"""The demo's view of the bus while the recording grows: the newest
 	BucketTip and TrackerStatus, each with the trace time of the newest
 	input recorded before it (the recorded inputs are the trace's frames
-	in order, matched by content as LiveRun.matched_inputs_at() does).
-	A status line then pairs an output with the truth of its own moment,
-	however late the line gets printed on a slow machine."""
-
-	LOOKAHEAD = 5000  # trace frames searched for the next recorded input
+	in order, matched by content with livebus.next_match(), as
+	LiveRun.matched_inputs_at() matches them). A status line then pairs
+	an output with the truth of its own moment, however late the line
+	gets printed on a slow machine."""
 
 	def __init__(self, trace_msgs, db_out):
-		self.tm = [(m.arbitration_id, bytes(m.data), m.timestamp) for m in trace_msgs]
+		import livebus
+		self.keys = livebus.content_keys(trace_msgs)
+		self.times = [m.timestamp for m in trace_msgs]
 		self.db = db_out
-		self.tip_msg = db_out.db.get_message_by_name("BucketTip")
-		self.st_msg = db_out.db.get_message_by_name("TrackerStatus")
 		self.j = 0          # next trace frame to match
 		self.t_in = None    # trace time of the newest matched input
 		self.seen = 0       # recorded messages consumed
 		self.tip = self.st = None
 		self.t_tip = self.t_st = None
-
-	def _pgn(self, frame_id):
-		return (frame_id >> 8) & 0x1FFFF
 
 	def update(self, msgs):
 		import livebus
@@ -64,21 +60,18 @@ class Follow:
 			if livebus.is_own_j1939(m):
 				continue
 			if livebus.is_output(self.db, m):
-				pgn = self._pgn(m.arbitration_id)
-				if pgn == self._pgn(self.tip_msg.frame_id):
-					self.tip = self.tip_msg.decode(bytes(m.data), decode_choices=False)
+				msg = self.db.by_pgn[(m.arbitration_id >> 8) & 0x1FFFF]
+				if msg.name == "BucketTip":
+					self.tip = msg.decode(bytes(m.data), decode_choices=False)
 					self.t_tip = self.t_in
-				elif pgn == self._pgn(self.st_msg.frame_id):
-					self.st = self.st_msg.decode(bytes(m.data), decode_choices=False)
+				elif msg.name == "TrackerStatus":
+					self.st = msg.decode(bytes(m.data), decode_choices=False)
 					self.t_st = self.t_in
 				continue
-			key = (m.arbitration_id, bytes(m.data))
-			end = min(len(self.tm), self.j + self.LOOKAHEAD)
-			for k in range(self.j, end):
-				if self.tm[k][:2] == key:
-					self.t_in = self.tm[k][2]
-					self.j = k + 1
-					break
+			k = livebus.next_match(self.keys, self.j, (m.arbitration_id, bytes(m.data)))
+			if k is not None:
+				self.t_in = self.times[k]
+				self.j = k + 1
 		self.seen = len(msgs)
 
 

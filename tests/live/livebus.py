@@ -314,6 +314,25 @@ def is_output(db_outputs, m):
 		and (m.arbitration_id & 0xFF) == 0xB0
 
 
+MATCH_LOOKAHEAD = 5000  # trace frames searched for the next delivered input
+
+
+def content_keys(msgs):
+	"""(identifier, data) of each message: what next_match() compares."""
+	return [(m.arbitration_id, bytes(m.data)) for m in msgs]
+
+
+def next_match(keys, j, key):
+	"""The index of the next trace frame from j on with this content
+	(content_keys()), or None: a recorded input is the next trace frame
+	like it, within a bounded look-ahead (frames lost while the link
+	was down)."""
+	for k in range(j, min(len(keys), j + MATCH_LOOKAHEAD)):
+		if keys[k] == key:
+			return k
+	return None
+
+
 def is_own_j1939(m):
 	"""bucketd's address claim and diagnostics (from 0xB0, or Cannot
 	Claim from the null address): neither an input nor a counted output."""
@@ -501,19 +520,15 @@ class LiveRun:
 	def matched_inputs_at(self):
 		"""matched_inputs() with each input's position in the recording."""
 		tm = self.trace_msgs
+		keys = content_keys(tm)
 		outs = compare.Outputs(dbc())
 		triples = []
 		j = 0
 		for pos, m in enumerate(self.rec.msgs):
 			if is_output(outs, m):
 				continue
-			key = (m.arbitration_id, bytes(m.data))
-			# Advance through the trace to the next frame with this content
-			# (a bounded look-ahead: frames lost while the link was down).
-			k = j
-			while k < len(tm) and k < j + 5000 and (tm[k].arbitration_id, bytes(tm[k].data)) != key:
-				k += 1
-			if k < len(tm) and k < j + 5000:
+			k = next_match(keys, j, (m.arbitration_id, bytes(m.data)))
+			if k is not None:
 				triples.append((m, tm[k], pos))
 				j = k + 1
 		return triples
