@@ -18,7 +18,7 @@
  *     longer jump (a clock step, a suspended VM, a gap in a log) restarts
  *     the grid at the new time instead of replaying hours of ticks, and
  *     is counted in gaps;
- *   - live, the scheduler also watches the clock itself (sched_run_live):
+ *   - live, the scheduler also watches the clock itself (sched_see_clock):
  *     CLOCK_REALTIME, whose time the ticks and the kernel's receive stamps
  *     use, may step (NTP or chrony stepping, timedatectl set-time, a GPS
  *     week rollover, a leap second), CLOCK_MONOTONIC never does. When
@@ -74,7 +74,7 @@ struct bkd_sched {
 	struct bkd_stamped_frame held[BKD_SCHED_HOLD]; /* ring, oldest at head */
 	size_t head, count;
 
-	/* Live only (sched_run_live). */
+	/* Live only (sched_see_clock(), sched_run_due()). */
 	bool clocks_seen;     /* real_us, offset_us hold the last call's */
 	uint64_t real_us;     /* CLOCK_REALTIME at the last call */
 	uint64_t offset_us;   /* CLOCK_REALTIME - CLOCK_MONOTONIC then, mod 2^64 */
@@ -126,7 +126,8 @@ bool sched_see_clock(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us);
  */
 uint64_t sched_run_due(struct bkd_sched *s, uint64_t guard_us);
 
-/* sched_see_clock(), then, unless the clock stepped, sched_run_due(). */
+/* sched_see_clock(), then, unless the clock stepped, sched_run_due(): a
+ * wake-up with no frames between the two (the unit tests, fuzz_sched). */
 uint64_t sched_run_live(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us,
 			uint64_t guard_us);
 
