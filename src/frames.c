@@ -509,40 +509,20 @@ int frames_decode(const struct bkd_frame *f, struct bkd_decoded *out, char *err,
 
 /* ------------------------------------------------------------ describe */
 
-/* A line being built: snprintf semantics (n counts what would have been
- * written, the buffer always ends in a NUL). Numbers are written by hand:
- * printf's %f costs more than everything else here, and a value that is
- * raw * 10^-d prints exactly as the scaled integer with a decimal point. */
+/* A line being built (decimal.h), and how many fields it has. */
 struct line {
-	char *buf;
-	size_t len;
-	size_t n;
+	struct bkd_line b;
 	int fields;
 };
 
 static void put_ch(struct line *l, char c)
 {
-	if (l->n + 1 < l->len) {
-		l->buf[l->n] = c;
-		l->buf[l->n + 1] = '\0';
-	}
-	l->n++;
+	bkd_line_ch(&l->b, c);
 }
 
 static void put(struct line *l, const char *s)
 {
-	while (*s)
-		put_ch(l, *s++);
-}
-
-/* v in decimal, at least min_digits wide with leading zeros. */
-static void put_u64(struct line *l, uint64_t v, int min_digits)
-{
-	char tmp[BKD_DEC_MAX];
-	size_t n = bkd_put_dec(tmp, v, min_digits);
-
-	for (size_t i = 0; i < n; i++)
-		put_ch(l, tmp[i]);
+	bkd_line_str(&l->b, s);
 }
 
 static void field(struct line *l, const char *name)
@@ -557,19 +537,8 @@ static void field(struct line *l, const char *name)
  * decoded values are finite and far inside 64 bits once scaled. */
 static void sig(struct line *l, const char *name, double v, int decimals, const char *unit)
 {
-	static const double p10[] = { 1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6 };
-	long long scaled = llround(v * p10[decimals]);
-	uint64_t a = scaled < 0 ? (uint64_t)0 - (uint64_t)scaled : (uint64_t)scaled;
-	uint64_t p = (uint64_t)p10[decimals];
-
 	field(l, name);
-	if (scaled < 0)
-		put_ch(l, '-');
-	put_u64(l, a / p, 1);
-	if (decimals) {
-		put_ch(l, '.');
-		put_u64(l, a % p, decimals);
-	}
+	bkd_line_fixed(&l->b, v, decimals);
 	if (unit[0]) {
 		put_ch(l, ' ');
 		put(l, unit);
@@ -579,7 +548,7 @@ static void sig(struct line *l, const char *name, double v, int decimals, const 
 static void sigu(struct line *l, const char *name, unsigned v)
 {
 	field(l, name);
-	put_u64(l, v, 1);
+	bkd_line_u64(&l->b, v, 1);
 }
 
 static void flag_bits(struct line *l, const struct bkd_out_bits *b)
@@ -596,10 +565,104 @@ static void bits(struct line *l, const struct bkd_out_bits *b)
 	sigu(l, "Counter", b->counter);
 }
 
+/* BoomCylinder, StickCylinder, BucketCylinder, Swing. */
+static void describe_input(struct line *l, const struct bkd_decoded *d)
+{
+	switch (d->msg) {
+	case BKD_MSG_BOOM_CYLINDER:
+	case BKD_MSG_STICK_CYLINDER:
+	case BKD_MSG_BUCKET_CYLINDER:
+		sig(l, "Stroke", d->u.cylinder.stroke, 5, "m");
+		sigu(l, "SensorStatus", d->u.cylinder.status);
+		break;
+	case BKD_MSG_SWING:
+		sig(l, "SwingAngle", d->u.swing.angle, 6, "rad");
+		sigu(l, "SensorStatus", d->u.swing.status);
+		break;
+	default:
+		break;
+	}
+}
+
+/* BucketAngles, BucketRates, BucketTip, BucketTip3D. */
+static void describe_position(struct line *l, const struct bkd_decoded *d)
+{
+	switch (d->msg) {
+	case BKD_MSG_BUCKET_ANGLES:
+		sig(l, "BoomAngle", d->u.angles.boom, 4, "rad");
+		sig(l, "StickAngle", d->u.angles.stick, 4, "rad");
+		sig(l, "BucketAngle", d->u.angles.bucket, 4, "rad");
+		bits(l, &d->u.angles.bits);
+		break;
+	case BKD_MSG_BUCKET_RATES:
+		sig(l, "BoomRate", d->u.rates.boom, 3, "rad/s");
+		sig(l, "StickRate", d->u.rates.stick, 3, "rad/s");
+		sig(l, "BucketRate", d->u.rates.bucket, 3, "rad/s");
+		flag_bits(l, &d->u.rates.bits);
+		sigu(l, "SampleAge", (unsigned)lround(d->u.rates.sample_age * 1e3));
+		sigu(l, "Counter", d->u.rates.bits.counter);
+		break;
+	case BKD_MSG_BUCKET_TIP:
+		sig(l, "TipX", d->u.tip.x, 4, "m");
+		sig(l, "TipY", d->u.tip.y, 4, "m");
+		bits(l, &d->u.tip.bits);
+		break;
+	case BKD_MSG_BUCKET_TIP_3D:
+		sig(l, "TipX3D", d->u.tip3d.x, 3, "m");
+		sig(l, "TipY3D", d->u.tip3d.y, 3, "m");
+		sig(l, "TipZ3D", d->u.tip3d.z, 3, "m");
+		bits(l, &d->u.tip3d.bits);
+		sigu(l, "TiltApplied", d->u.tip3d.tilt_applied);
+		break;
+	default:
+		break;
+	}
+}
+
+/* TrackerStatus, TrackerCounters and BusHealth. */
+static void describe_health(struct line *l, const struct bkd_decoded *d)
+{
+	switch (d->msg) {
+	case BKD_MSG_TRACKER_STATUS:
+		sig(l, "Sigma", d->u.status.sigma, 4, "");
+		sig(l, "Residual", d->u.status.residual, 6, "m");
+		sig(l, "Deformation", d->u.status.deformation, 3, "");
+		sigu(l, "Valid", d->u.status.valid);
+		sigu(l, "Singular", d->u.status.singular);
+		sigu(l, "Distorted", d->u.status.distorted);
+		sigu(l, "Unresolved", d->u.status.unresolved);
+		sigu(l, "StaleSensors", d->u.status.stale_sensors);
+		sigu(l, "Reseeded", d->u.status.reseeded);
+		sigu(l, "Rejected", d->u.status.rejected);
+		sigu(l, "Counter", d->u.status.counter);
+		break;
+	case BKD_MSG_TRACKER_COUNTERS:
+		for (int r = 0; r < BKD_REJECT_COUNT; r++)
+			sigu(l, bkd_reject_signal_to_string((enum bkd_reject)r),
+			     d->u.counters.rejected[r]);
+		sigu(l, "UnknownId", d->u.counters.unknown_id);
+		sigu(l, "ErrorFrames", d->u.counters.error_frames);
+		sigu(l, "Reseeds", d->u.counters.reseeds);
+		sigu(l, "Uncalibrated", d->u.counters.uncalibrated);
+		sigu(l, "Counter", d->u.counters.counter);
+		break;
+	case BKD_MSG_BUS_HEALTH:
+		sigu(l, "TxDropped", d->u.bus.tx_dropped);
+		sigu(l, "LateUnsent", d->u.bus.late_unsent);
+		sigu(l, "RxDropped", d->u.bus.rx_dropped);
+		sigu(l, "BusTrouble", d->u.bus.trouble);
+		sigu(l, "ClockSteps", d->u.bus.clock_steps);
+		sigu(l, "Counter", d->u.bus.counter);
+		break;
+	default:
+		break;
+	}
+}
+
 int frames_describe(const struct bkd_frame *f, char *buf, size_t len)
 {
 	struct bkd_decoded d;
-	struct line l = { buf, len, 0, 0 };
+	struct line l = { { buf, len, 0 }, 0 };
 
 	if (len)
 		buf[0] = '\0';
@@ -608,77 +671,9 @@ int frames_describe(const struct bkd_frame *f, char *buf, size_t len)
 
 	put(&l, frames_name(d.msg));
 	put_ch(&l, '(');
-	switch (d.msg) {
-	case BKD_MSG_BOOM_CYLINDER:
-	case BKD_MSG_STICK_CYLINDER:
-	case BKD_MSG_BUCKET_CYLINDER:
-		sig(&l, "Stroke", d.u.cylinder.stroke, 5, "m");
-		sigu(&l, "SensorStatus", d.u.cylinder.status);
-		break;
-	case BKD_MSG_SWING:
-		sig(&l, "SwingAngle", d.u.swing.angle, 6, "rad");
-		sigu(&l, "SensorStatus", d.u.swing.status);
-		break;
-	case BKD_MSG_BUCKET_ANGLES:
-		sig(&l, "BoomAngle", d.u.angles.boom, 4, "rad");
-		sig(&l, "StickAngle", d.u.angles.stick, 4, "rad");
-		sig(&l, "BucketAngle", d.u.angles.bucket, 4, "rad");
-		bits(&l, &d.u.angles.bits);
-		break;
-	case BKD_MSG_BUCKET_RATES:
-		sig(&l, "BoomRate", d.u.rates.boom, 3, "rad/s");
-		sig(&l, "StickRate", d.u.rates.stick, 3, "rad/s");
-		sig(&l, "BucketRate", d.u.rates.bucket, 3, "rad/s");
-		flag_bits(&l, &d.u.rates.bits);
-		sigu(&l, "SampleAge", (unsigned)lround(d.u.rates.sample_age * 1e3));
-		sigu(&l, "Counter", d.u.rates.bits.counter);
-		break;
-	case BKD_MSG_BUCKET_TIP:
-		sig(&l, "TipX", d.u.tip.x, 4, "m");
-		sig(&l, "TipY", d.u.tip.y, 4, "m");
-		bits(&l, &d.u.tip.bits);
-		break;
-	case BKD_MSG_BUCKET_TIP_3D:
-		sig(&l, "TipX3D", d.u.tip3d.x, 3, "m");
-		sig(&l, "TipY3D", d.u.tip3d.y, 3, "m");
-		sig(&l, "TipZ3D", d.u.tip3d.z, 3, "m");
-		bits(&l, &d.u.tip3d.bits);
-		sigu(&l, "TiltApplied", d.u.tip3d.tilt_applied);
-		break;
-	case BKD_MSG_TRACKER_STATUS:
-		sig(&l, "Sigma", d.u.status.sigma, 4, "");
-		sig(&l, "Residual", d.u.status.residual, 6, "m");
-		sig(&l, "Deformation", d.u.status.deformation, 3, "");
-		sigu(&l, "Valid", d.u.status.valid);
-		sigu(&l, "Singular", d.u.status.singular);
-		sigu(&l, "Distorted", d.u.status.distorted);
-		sigu(&l, "Unresolved", d.u.status.unresolved);
-		sigu(&l, "StaleSensors", d.u.status.stale_sensors);
-		sigu(&l, "Reseeded", d.u.status.reseeded);
-		sigu(&l, "Rejected", d.u.status.rejected);
-		sigu(&l, "Counter", d.u.status.counter);
-		break;
-	case BKD_MSG_TRACKER_COUNTERS:
-		for (int r = 0; r < BKD_REJECT_COUNT; r++)
-			sigu(&l, bkd_reject_signal_to_string((enum bkd_reject)r),
-			     d.u.counters.rejected[r]);
-		sigu(&l, "UnknownId", d.u.counters.unknown_id);
-		sigu(&l, "ErrorFrames", d.u.counters.error_frames);
-		sigu(&l, "Reseeds", d.u.counters.reseeds);
-		sigu(&l, "Uncalibrated", d.u.counters.uncalibrated);
-		sigu(&l, "Counter", d.u.counters.counter);
-		break;
-	case BKD_MSG_BUS_HEALTH:
-		sigu(&l, "TxDropped", d.u.bus.tx_dropped);
-		sigu(&l, "LateUnsent", d.u.bus.late_unsent);
-		sigu(&l, "RxDropped", d.u.bus.rx_dropped);
-		sigu(&l, "BusTrouble", d.u.bus.trouble);
-		sigu(&l, "ClockSteps", d.u.bus.clock_steps);
-		sigu(&l, "Counter", d.u.bus.counter);
-		break;
-	default:
-		break;
-	}
+	describe_input(&l, &d);
+	describe_position(&l, &d);
+	describe_health(&l, &d);
 	put_ch(&l, ')');
-	return (int)l.n;
+	return (int)l.b.n;
 }

@@ -10,6 +10,9 @@
  * J1939 network management and diagnostics (address claims, requests,
  * one-frame DM1/DM2, the BAM transport, NACK) are named with their
  * fields; frames that are not bucketd's are shown raw, as the line alone.
+ * With --format csv|jsonl it writes a table instead: one row per output
+ * tick, the columns the signals of the tick's messages in the DBC
+ * (ticktable.h).
  * The live socket only ever receives: this tool never sends on the bus.
  */
 #include <errno.h>
@@ -28,6 +31,7 @@
 #include "bucketd/inputs.h"
 #include "bucketd/j1939.h"
 #include "bucketd/log.h"
+#include "bucketd/ticktable.h"
 
 #define PROG "bucketd-decode"
 
@@ -36,8 +40,10 @@ static void usage(FILE *to)
 	fprintf(to,
 		"usage: " PROG " [-o] [-n COUNT] [-c CONFIG] [--dbc FILE] -i IFACE\n"
 		"       " PROG " [-o] [-n COUNT] [-c CONFIG] [--dbc FILE] [FILE | -]\n"
+		"       " PROG " --format csv|jsonl [-n COUNT] [-i IFACE | FILE | -]\n"
+		"       " PROG " --columns\n"
 		"Decode bucketd's CAN frames (dbc/bucketd.dbc) into readable lines with\n"
-		"message and signal names, values and units.\n"
+		"message and signal names, values and units, or into a table of its ticks.\n"
 		"\n"
 		"  -c, --config CONFIG    also decode the sensor frames CONFIG's [inputs] maps:\n"
 		"                         MESSAGE.SIGNAL=value unit, then the input's value\n"
@@ -46,7 +52,11 @@ static void usage(FILE *to)
 		"                         receive only; error frames included)\n"
 		"  FILE                   read a candump -l log; '-' or none: standard input\n"
 		"  -o, --only-ours        leave out frames that are not bucketd's\n"
-		"  -n, --count COUNT      stop after COUNT frames\n"
+		"  -n, --count COUNT      stop after COUNT frames (with --format: rows)\n"
+		"  -f, --format FORMAT    csv or jsonl: one row per output tick, a column per\n"
+		"                         signal of BucketAngles, BucketRates, BucketTip,\n"
+		"                         BucketTip3D and TrackerStatus, in SI units\n"
+		"      --columns          print the table's columns (name,unit,type) and exit\n"
 		"  -h, --help             this text\n"
 		"\n"
 		"Each frame is printed as its candump -l line; bucketd's frames are followed\n"
@@ -54,6 +64,9 @@ static void usage(FILE *to)
 		"  (1700000000.123456) can0 18FF1081#A086010000000000 :: BoomCylinder(Stroke: 1.00000 m, SensorStatus: 0)\n"
 		"Outputs are recognised with any source address. Unparsable log lines are\n"
 		"reported on standard error with their line number and skipped.\n"
+		"Tables: Time (s since the epoch), then each signal by its name, or as\n"
+		"Message.Signal where several of the messages have that name; a message the\n"
+		"tick did not send leaves its columns empty (csv) or null (jsonl).\n"
 		"Exit status: 0 done, 1 input or output error, 2 usage.\n");
 }
 
@@ -64,7 +77,13 @@ struct opts {
 	unsigned long long count; /* 0: no limit */
 	const char *config;       /* -c: its [inputs] */
 	const char *dbc;          /* --dbc */
+	int format;               /* --format: an enum bkd_tick_format, or -1 */
+	bool columns;             /* --columns */
 };
+
+/* --format: the columns, and the scratch space of their DBC parse. */
+static struct bkd_tick_table table;
+static struct bkd_dbc table_db;
 
 /* The sensors' DBC and mapping (-c, --dbc): load-time objects, static
  * because struct bkd_dbc is some 310 KiB. */
@@ -201,6 +220,34 @@ static int describe_j1939(const struct bkd_frame *f, char *buf, size_t len)
 	return -1;
 }
 
+static void print_row(const struct opts *o, const struct bkd_tick_row *r)
+{
+	char line[4096];
+	int n = tick_table_format(&table, r, (enum bkd_tick_format)o->format, line, sizeof(line));
+
+	fwrite(line, 1, n < (int)sizeof(line) ? (size_t)n : sizeof(line) - 1, stdout);
+}
+
+/* Take one frame into the table; true when a row was printed. */
+static bool show_row(const struct opts *o, const struct bkd_stamped_frame *sf)
+{
+	struct bkd_tick_row r;
+
+	if (!tick_table_feed(&table, sf, &r))
+		return false;
+	print_row(o, &r);
+	return true;
+}
+
+/* The table's last row and, with -n, whether COUNT rows are out. */
+static void end_table(const struct opts *o, unsigned long long shown)
+{
+	struct bkd_tick_row r;
+
+	if (o->format >= 0 && (!o->count || shown < o->count) && tick_table_flush(&table, &r))
+		print_row(o, &r);
+}
+
 /* Print one frame; returns false when it was left out. */
 static bool show(const struct opts *o, const struct bkd_stamped_frame *sf, const char *ifname)
 {
@@ -208,6 +255,8 @@ static bool show(const struct opts *o, const struct bkd_stamped_frame *sf, const
 	char text[512], mapped[512];
 	int n;
 
+	if (o->format >= 0)
+		return show_row(o, sf);
 	n = frames_describe(&sf->f, text, sizeof(text));
 	if (n < 0 && frames_lookup(sf->f.id, sf->f.extended) == BKD_MSG_NONE)
 		n = describe_j1939(&sf->f, text, sizeof(text));
@@ -272,6 +321,7 @@ static int decode_log(const struct opts *o)
 		rc = 1;
 	}
 done:
+	end_table(o, shown);
 	if (bad)
 		fprintf(stderr, PROG ": %llu bad line(s) skipped, the first at line %llu\n", bad, first_bad);
 	free(buf);
@@ -334,11 +384,13 @@ static int decode_live(const struct opts *o)
 		if (ferror(stdout))
 			break;
 	}
+	end_table(o, shown);
 	canbus_close(&bus);
 	return rc;
 }
 
-int main(int argc, char **argv)
+/* Reads the command line into o; returns -1 to go on, else an exit status. */
+static int parse_args(int argc, char **argv, struct opts *o)
 {
 	static const struct option longopts[] = {
 		{ "interface", required_argument, NULL, 'i' },
@@ -346,32 +398,43 @@ int main(int argc, char **argv)
 		{ "count", required_argument, NULL, 'n' },
 		{ "config", required_argument, NULL, 'c' },
 		{ "dbc", required_argument, NULL, 'D' },
+		{ "format", required_argument, NULL, 'f' },
+		{ "columns", no_argument, NULL, 'C' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	struct opts o = { 0 };
-	int c, rc;
+	int c;
 
-	while ((c = getopt_long(argc, argv, "i:on:c:h", longopts, NULL)) != -1) {
+	while ((c = getopt_long(argc, argv, "i:on:c:f:h", longopts, NULL)) != -1) {
 		switch (c) {
 		case 'i':
-			o.ifname = optarg;
+			o->ifname = optarg;
 			break;
 		case 'o':
-			o.only_ours = true;
+			o->only_ours = true;
 			break;
 		case 'c':
-			o.config = optarg;
+			o->config = optarg;
 			break;
 		case 'D':
-			o.dbc = optarg;
+			o->dbc = optarg;
+			break;
+		case 'f':
+			o->format = bkd_tick_format_from_string(optarg);
+			if (o->format < 0) {
+				fprintf(stderr, PROG ": --format: expected csv or jsonl, got '%s'\n", optarg);
+				return 2;
+			}
+			break;
+		case 'C':
+			o->columns = true;
 			break;
 		case 'n': {
 			char *end;
 
 			errno = 0;
-			o.count = strtoull(optarg, &end, 10);
-			if (errno || end == optarg || *end || optarg[0] == '-' || o.count == 0) {
+			o->count = strtoull(optarg, &end, 10);
+			if (errno || end == optarg || *end || optarg[0] == '-' || o->count == 0) {
 				fprintf(stderr, PROG ": --count: expected a positive number, got '%s'\n", optarg);
 				return 2;
 			}
@@ -385,21 +448,68 @@ int main(int argc, char **argv)
 			return 2;
 		}
 	}
+	return -1;
+}
+
+/* The checks across options; -1 when they agree, else the exit status. */
+static int check_args(int argc, char **argv, struct opts *o)
+{
 	if (optind < argc)
-		o.path = argv[optind++];
-	if (optind < argc || (o.ifname && o.path)) {
+		o->path = argv[optind++];
+	if (optind < argc || (o->ifname && o->path)) {
 		fprintf(stderr, PROG ": give one interface (-i) or one log file\n");
 		usage(stderr);
 		return 2;
 	}
-	if (o.ifname && strlen(o.ifname) >= IF_NAMESIZE) {
-		fprintf(stderr, PROG ": %s: interface name too long\n", o.ifname);
+	if (o->ifname && strlen(o->ifname) >= IF_NAMESIZE) {
+		fprintf(stderr, PROG ": %s: interface name too long\n", o->ifname);
 		return 2;
 	}
+	if (o->format >= 0 && (o->config || o->dbc || o->only_ours)) {
+		fprintf(stderr, PROG ": --format tables bucketd's own outputs: no -c, --dbc or -o\n");
+		return 2;
+	}
+	return -1;
+}
 
-	if (load_foreign(&o))
+/* --format and --columns: the table's columns, from the compiled-in DBC. */
+static int load_table(const struct opts *o)
+{
+	char err[BKD_ERR_MAX];
+	char schema[8192];
+	int n;
+
+	if (o->format < 0 && !o->columns)
+		return -1;
+	if (tick_table_init(&table, &table_db, err, sizeof(err))) {
+		fprintf(stderr, PROG ": %s\n", err);
 		return 1;
-	rc = o.ifname ? decode_live(&o) : decode_log(&o);
+	}
+	if (o->columns) {
+		n = tick_table_schema(&table, schema, sizeof(schema));
+		fputs(schema, stdout);
+		return n < (int)sizeof(schema) ? 0 : 1;
+	}
+	n = tick_table_header(&table, (enum bkd_tick_format)o->format, schema, sizeof(schema));
+	fputs(schema, stdout);
+	return n < (int)sizeof(schema) ? -1 : 1;
+}
+
+int main(int argc, char **argv)
+{
+	struct opts o = { .format = -1 };
+	int rc;
+
+	rc = parse_args(argc, argv, &o);
+	if (rc < 0)
+		rc = check_args(argc, argv, &o);
+	if (rc >= 0)
+		return rc;
+	rc = load_table(&o);
+	if (rc < 0 && load_foreign(&o))
+		rc = 1;
+	if (rc < 0)
+		rc = o.ifname ? decode_live(&o) : decode_log(&o);
 	if (fflush(stdout) != 0 || ferror(stdout)) {
 		fprintf(stderr, PROG ": standard output: %s\n", strerror(errno));
 		rc = 1;
