@@ -15,8 +15,9 @@
 # longer provides it) fails here, naming the part, the need and the
 # package, instead of a suite failing later. TARGETS says which parts each
 # make target uses. The Python side (python-can, cantools, pytest, numpy,
-# scipy, matplotlib, virtme-ng) goes into .venv, pinned in
-# tools/requirements.txt (part "python").
+# scipy, matplotlib, virtme-ng; dask, distributed, pyarrow, pandas and tqdm
+# for tools/fleet-replay) goes into .venv, pinned in tools/requirements.txt
+# (part "python"; `tools/deps.sh fleet` for fleet-replay alone).
 # No libsystemd: src/notify.c speaks the sd_notify protocol itself.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -68,6 +69,7 @@ demo        build python vcan
 bench       build python valgrind bench
 bench-check build valgrind
 figures     build python
+fleet       build python
 fuzz        build fuzz
 deb         build deb
 test        build python vcan fuzz valgrind deploy bench deb
