@@ -15,6 +15,9 @@
 #   2-4. tools/bench/run.sh, if present (alternatives, replay, RSS, bus);
 #      part 3 prints the hour replay's multiple of real time by CPU time
 #      over BENCH_REPLAY_RUNS runs (default 3), part 4 its peak RSS
+#   5. tools/fleet-replay: logs per second with 1 and 2 local Dask workers
+#      and the scaling (tools/bench/fleet.py; BENCH_FLEET_LOGS,
+#      BENCH_FLEET_SECONDS), if .venv has dask and pyarrow
 #
 # BENCH_CPU picks the core (default 0). The machines are shared: compare
 # figures within one run.
@@ -49,4 +52,11 @@ fi
 if [ -x tools/bench/run.sh ]; then
 	echo "== tools/bench/run.sh"
 	BENCH_CPU=$CPU tools/bench/run.sh "$B"
+fi
+
+if .venv/bin/python -c 'import distributed, pyarrow' 2>/dev/null; then
+	echo "== fleet-replay: logs per second, 1 and 2 Dask workers"
+	PYTHONPATH=tools .venv/bin/python -m bench.fleet "$B"
+else
+	echo "== fleet-replay: .venv has no dask or pyarrow (tools/deps.sh fleet), skipped"
 fi

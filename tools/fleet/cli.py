@@ -74,7 +74,9 @@ def line(r):
     return f"{r['status']:8} {where}: {extra}"
 
 
-def run(a, out=sys.stdout):
+def run(a, out=sys.stdout, client=None):
+    """Replay a.logs; the results, one dict per log. With client, on its
+    cluster (left open); else on the cluster start_client() makes."""
     import cloudpickle
     from distributed import as_completed
     from tqdm import tqdm
@@ -89,7 +91,10 @@ def run(a, out=sys.stdout):
     outdir = str(Path(a.output).resolve())
     Path(outdir).mkdir(parents=True, exist_ok=True)
     bucketd, decode = str(Path(a.build, "bucketd").resolve()), str(Path(a.build, "bucketd-decode").resolve())
-    client, cluster = start_client(a)
+    cluster = own = None
+    if client is None:
+        client, cluster = start_client(a)
+        own = client
     results = []
     try:
         futures = {client.submit(job.replay_log, str(log), machine_of(log), conf, conf_map, outdir,
@@ -109,7 +114,8 @@ def run(a, out=sys.stdout):
             bar.update()
         bar.close()
     finally:
-        client.close()
+        if own:
+            own.close()
         if cluster:
             cluster.close()
     return results

@@ -16,6 +16,7 @@ import os
 import re
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import pyarrow as pa
@@ -111,7 +112,7 @@ def arrow_schema(cols):
 def _batches(stream, cols, schema, machine, log_name, counts):
     """The decoder's CSV as record batches of the dataset's schema."""
     types = {n: (pa.float64() if n == "Time" else ARROW_TYPES[k]) for n, _, k in cols}
-    reader = pacsv.open_csv(stream, read_options=pacsv.ReadOptions(block_size=1 << 22),
+    reader = pacsv.open_csv(stream, read_options=pacsv.ReadOptions(block_size=1 << 22, use_threads=False),
                             convert_options=pacsv.ConvertOptions(column_types=types))
     for batch in reader:
         n = batch.num_rows
@@ -177,7 +178,15 @@ def stats_figures(stats):
 
 
 def replay_log(log, machine, default_conf, conf_map, out, bucketd, decode):
-    """Replay one log into the dataset at out; see the module's text."""
+    """Replay one log into the dataset at out; see the module's text. The
+    result's "seconds" is the wall time this took on the worker."""
+    t0 = time.perf_counter()
+    r = _replay_log(log, machine, default_conf, conf_map, out, bucketd, decode)
+    r["seconds"] = round(time.perf_counter() - t0, 3)
+    return r
+
+
+def _replay_log(log, machine, default_conf, conf_map, out, bucketd, decode):
     log = str(Path(log).resolve())
     base = {"log": os.path.basename(log), "path": log, "machine": machine}
     try:
