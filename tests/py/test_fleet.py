@@ -20,6 +20,7 @@ import subprocess
 from pathlib import Path
 
 import cantools
+import numpy as np
 import pyarrow as pa
 import pyarrow.dataset as pads
 import pytest
@@ -64,7 +65,7 @@ def site(tmp_path_factory):
     (d / "map.csv").write_text(f"machine,from,config\nshovel-02,{day2.isoformat()},shovel-02-recal.ini\n")
     out = d / "out"
     r = fleet([*map(str, logs), str(bad), "-c", str(CONF), "-o", str(out),
-               "--configs", str(d / "map.csv"), "--workers", "2", "--stats"])
+               "--configs", str(d / "map.csv"), "--workers", "2", "--stats", "--summary"])
     return {"dir": d, "logs": logs, "bad": bad, "out": out, "run": r, "recal": recal}
 
 
@@ -82,6 +83,22 @@ def test_bad_log_is_refused_and_the_others_complete(site):
         assert any(l.startswith("ok") and f"{path.parent.name}/{path.name}" in l for l in lines), r.stdout
     assert "replay stats:" in r.stdout  # --stats
     assert "3 ok, 0 skipped, 1 refused" in r.stderr
+
+
+def test_summary_has_every_log_and_machine(site):
+    import pandas as pd
+
+    logs = pd.read_csv(site["out"] / "_summary" / "logs.csv")
+    machines = pd.read_csv(site["out"] / "_summary" / "machines.csv")
+    assert sorted(logs["log"]) == ["a.log", "b.log", "c.log"]
+    assert sorted(machines["machine"]) == ["shovel-01", "shovel-02"]
+    two = machines.set_index("machine").loc["shovel-02"]
+    mine = logs[logs["machine"] == "shovel-02"]
+    assert two["logs"] == 2 and math.isclose(two["tip_path_m"], mine["tip_path_m"].sum())
+    assert (logs["tip_path_m"] > 0).all() and (logs["span_s"] > 1.5).all()
+    # only b.log has the swing sensor, so only it has a 3-D path
+    assert logs.set_index("log")["tip_path_3d_m"].notna().to_dict() == {"a.log": False, "b.log": True,
+                                                                         "c.log": False}
 
 
 def test_rows_equal_a_replay_decoded_by_hand(site, tmp_path):
@@ -139,3 +156,66 @@ def test_usage_errors(tmp_path):
     bad_map.write_text("machine,from,config\nshovel-01,yesterday,x.ini\n")
     r = fleet(["x.log", "-c", str(CONF), "-o", str(tmp_path), "--configs", str(bad_map)])
     assert r.returncode == 1 and "map.csv:2" in r.stderr
+
+
+# ------------------------------------------------------------ summaries
+
+def truth_digs(truth):
+    """Times at which the truth's crowd phases begin (the dig), the log's
+    first row included when it is in one."""
+    crowd = truth["phase"].to_numpy() == "crowd"
+    begins = crowd.copy()
+    begins[1:] &= ~crowd[:-1]
+    return truth["time"].to_numpy()[begins]
+
+
+@pytest.fixture(scope="module")
+def summarized(tmp_path_factory):
+    """Two cycle traces (normal and through the bucket toggle, fixed
+    seeds) replayed into a dataset without Dask and summarised."""
+    from fleet import cycles, job
+
+    d = tmp_path_factory.mktemp("cycles")
+    got = {}
+    for scenario, seconds, seed in (("normal", 75, 21), ("toggle", 35, 22)):
+        log = d / "m" / f"{scenario}.log"
+        log.parent.mkdir(exist_ok=True)
+        subprocess.run([str(ROOT / "tools" / "tracegen"), "--scenario", scenario, "--duration", str(seconds),
+                        "--seed", str(seed), "-o", str(log)], check=True, capture_output=True)
+        r = job.replay_log(str(log), "m", str(CONF), {}, str(d / "out"), str(BUCKETD),
+                           str(ROOT / "build" / "bucketd-decode"))
+        assert r["status"] == "ok", r
+        s, c = cycles.summarize_files(str(d / "out"), r["files"])
+        got[scenario] = (s, c, cycles.read_log(str(d / "out"), r["files"]), log)
+    return got
+
+
+def test_cycles_and_path_follow_the_truth(summarized):
+    import pandas as pd
+
+    s, c, rows, log = summarized["normal"]
+    truth = pd.read_csv(log.with_suffix(".truth.csv"))
+    digs = truth_digs(truth)
+    assert len(digs) >= 3
+    assert abs(s["digs"] - len(digs)) <= 1, (s, digs)
+    assert s["cycles"] >= 1 and len(c) == s["cycles"]
+    want = np.median(np.diff(digs[1:]))  # the first is the log's start
+    assert abs(s["cycle_s_median"] - want) < 0.05 * want, (c, np.diff(digs))
+    # the path over the valid ticks' span, from the truth's 200 Hz samples
+    t0, t1 = rows.loc[rows["BucketTip.Valid"] == 1, "Time"].agg(["min", "max"])
+    span = truth[(truth["time"] >= t0) & (truth["time"] <= t1)]
+    path = float(np.hypot(np.diff(span["tip_x"]), np.diff(span["tip_y"])).sum())
+    assert abs(s["tip_path_m"] - path) < 0.01 * path, (s["tip_path_m"], path)
+
+
+def test_singular_and_distorted_times_are_the_flagged_ticks(summarized):
+    for scenario in ("normal", "toggle"):
+        s, _, rows, _ = summarized[scenario]
+        status = rows[rows["Singular"].notna()].sort_values("Time")
+        period = float(np.median(np.diff(status["Time"])))
+        assert abs(s["singular_s"] - period * int((status["Singular"] == 1).sum())) <= 2 * period
+        pos = rows[rows["BoomAngle"].notna()].sort_values("Time")
+        step = float(np.median(np.diff(pos["Time"])))
+        assert abs(s["distorted_s"] - step * int((pos["BucketAngles.Distorted"] == 1).sum())) <= 2 * step
+    assert summarized["toggle"][0]["singular_s"] > 0
+    assert summarized["normal"][0]["singular_s"] == 0

@@ -35,6 +35,9 @@ def parse_args(argv):
                    help="local cluster: N worker processes (default: the cores)")
     p.add_argument("--build", metavar="DIR", default=str(ROOT / "build"),
                    help="where bucketd and bucketd-decode are (default: the tree's build/)")
+    p.add_argument("--summary", action="store_true",
+                   help="then summarise each log and machine (dig cycles, time singular and Distorted, "
+                        "tip path) into OUT/_summary/")
     p.add_argument("--stats", action="store_true", help="print bucketd's --stats of each log under its line")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     a = p.parse_args(argv)
@@ -113,12 +116,40 @@ def run(a, out=sys.stdout, client=None):
                 bar.write("".join("    " + l for l in r["stats"].splitlines(True)).rstrip("\n"), file=out)
             bar.update()
         bar.close()
+        if a.summary:
+            write_summary(client, outdir, results, out)
     finally:
         if own:
             own.close()
         if cluster:
             cluster.close()
     return results
+
+
+def write_summary(client, outdir, results, out):
+    """OUT/_summary/logs.csv and machines.csv (tools/fleet/cycles.py),
+    each log's summary computed on the cluster; machines printed."""
+    import cloudpickle
+    import pandas as pd
+
+    from fleet import cycles
+
+    cloudpickle.register_pickle_by_value(cycles)
+    done = [r for r in results if r["status"] in ("ok", "skipped") and r.get("files")]
+    futures = [client.submit(cycles.summarize_files, outdir, r["files"], pure=False) for r in done]
+    rows, cycle_lists = [], {}
+    for r, (s, c) in zip(done, client.gather(futures)):
+        rows.append(dict(machine=r["machine"], log=r["log"], **s))
+        cycle_lists[(r["machine"], r["log"])] = c
+    logs = pd.DataFrame(rows)
+    machines = cycles.per_machine(logs, cycle_lists) if rows else pd.DataFrame()
+    d = Path(outdir) / "_summary"
+    d.mkdir(exist_ok=True)
+    logs.to_csv(d / "logs.csv", index=False)
+    machines.to_csv(d / "machines.csv", index=False)
+    print(f"summary: {d}/logs.csv, {d}/machines.csv", file=out)
+    if rows:
+        print(machines.to_string(index=False, float_format=lambda v: f"{v:.1f}"), file=out)
 
 
 def summary(results):

@@ -208,7 +208,7 @@ def _replay_log(log, machine, default_conf, conf_map, out, bucketd, decode):
     old = json.loads(mpath.read_text()) if mpath.exists() else None
     if old and old.get("config_key") == conf_key and old.get("machine") == machine:
         return dict(base, status="skipped", reason="done before", rows=old.get("rows"),
-                    stats=old.get("stats", ""))
+                    stats=old.get("stats", ""), files=old.get("files", []))
     if old:
         _remove_outputs(out, old)
         mpath.unlink()
