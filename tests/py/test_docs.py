@@ -29,7 +29,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = ROOT / os.environ.get("BUILD", "build")
-PROGRAMS = {"bucketd": BUILD / "bucketd", "bucketd-decode": BUILD / "bucketd-decode"}
+PROGRAMS = {"bucketd": BUILD / "bucketd", "bucketd-decode": BUILD / "bucketd-decode",
+	    "fleet-replay": ROOT / "tools" / "fleet-replay"}
 REFERENCE = ROOT / "etc" / "reference-machine.ini"
 # [inputs] keys only make sense together: each is checked inside this
 # worked example's complete mapping, its DBCs beside the file under test
@@ -289,7 +290,7 @@ def test_example_files_are_valid(built, tmp_path):
 
 
 # ------------------------------------------------------- the commands
-PROG_WORD = re.compile(r"^(?:\S*/)?(bucketd|bucketd-decode)$")
+PROG_WORD = re.compile(r"^(?:\S*/)?(bucketd|bucketd-decode|fleet-replay)$")
 
 
 def example_commands(files=None):

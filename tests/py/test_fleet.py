@@ -219,3 +219,13 @@ def test_singular_and_distorted_times_are_the_flagged_ticks(summarized):
         assert abs(s["distorted_s"] - step * int((pos["BucketAngles.Distorted"] == 1).sum())) <= 2 * step
     assert summarized["toggle"][0]["singular_s"] > 0
     assert summarized["normal"][0]["singular_s"] == 0
+
+
+def test_the_docs_example_reads_the_dataset(site, capsys):
+    """docs/fleet.md's pandas example, run on this dataset."""
+    text = (ROOT / "docs" / "fleet.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    assert 'OUT = "fleet-out"' in code
+    exec(compile(code.replace('OUT = "fleet-out"', f'OUT = {str(site["out"])!r}'), "docs/fleet.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert "{b'unit': b's'}" in out and "shovel-02" in out and "sigma_min" in out

@@ -80,15 +80,11 @@ def line(r):
 def run(a, out=sys.stdout, client=None):
     """Replay a.logs; the results, one dict per log. With client, on its
     cluster (left open); else on the cluster start_client() makes."""
-    import cloudpickle
     from distributed import as_completed
     from tqdm import tqdm
 
     from fleet import job
 
-    # Workers of another machine need only the Python packages: the job's
-    # code travels with the tasks.
-    cloudpickle.register_pickle_by_value(job)
     conf = str(Path(a.config).resolve())
     conf_map = job.read_map(a.configs) if a.configs else {}
     outdir = str(Path(a.output).resolve())
@@ -129,12 +125,10 @@ def run(a, out=sys.stdout, client=None):
 def write_summary(client, outdir, results, out):
     """OUT/_summary/logs.csv and machines.csv (tools/fleet/cycles.py),
     each log's summary computed on the cluster; machines printed."""
-    import cloudpickle
     import pandas as pd
 
     from fleet import cycles
 
-    cloudpickle.register_pickle_by_value(cycles)
     done = [r for r in results if r["status"] in ("ok", "skipped") and r.get("files")]
     futures = [client.submit(cycles.summarize_files, outdir, r["files"], pure=False) for r in done]
     rows, cycle_lists = [], {}
