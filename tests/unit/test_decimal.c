@@ -1,7 +1,9 @@
 /* SPDX-License-Identifier: MIT */
 /*
  * test_decimal.c - bkd_put_dec() against snprintf("%0*llu") over the
- * boundaries of its two-digit steps and the width padding.
+ * boundaries of its two-digit steps and the width padding; the line
+ * builder's fixed-point numbers against snprintf("%.*f") and its
+ * truncation.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -42,10 +44,55 @@ static void test_against_printf(void **state)
 	}
 }
 
+/* Values that are k * 10^-d, as the decoders' are, print as %.*f does. */
+static void test_fixed_against_printf(void **state)
+{
+	uint64_t x = 88172645463325252ull; /* xorshift64, fixed seed */
+
+	(void)state;
+	for (int i = 0; i < 20000; i++) {
+		int d = i % 10;
+		long long k;
+		double v;
+		char got[64], want[64];
+		struct bkd_line l = { got, sizeof(got), 0 };
+
+		x ^= x << 13;
+		x ^= x >> 7;
+		x ^= x << 17;
+		k = (long long)(x % 2000000001ull) - 1000000000;
+		v = (double)k / (double[]){ 1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9 }[d];
+		bkd_line_fixed(&l, v, d);
+		snprintf(want, sizeof(want), "%.*f", d, v);
+		if (strcmp(want, "-0") == 0 || strncmp(want, "-0.", 3) == 0) {
+			/* printf keeps the sign of a negative value that rounds to
+			 * zero; the builder writes a plain zero */
+			if (strspn(want + 1, "0.") == strlen(want + 1))
+				memmove(want, want + 1, strlen(want));
+		}
+		assert_string_equal(got, want);
+		assert_int_equal(l.n, strlen(want));
+	}
+}
+
+static void test_line_truncates_like_snprintf(void **state)
+{
+	char buf[5];
+	struct bkd_line l = { buf, sizeof(buf), 0 };
+
+	(void)state;
+	bkd_line_str(&l, "abc");
+	bkd_line_fixed(&l, -1.25, 2);
+	assert_string_equal(buf, "abc-");
+	assert_int_equal(l.n, 8);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_against_printf),
+		cmocka_unit_test(test_fixed_against_printf),
+		cmocka_unit_test(test_line_truncates_like_snprintf),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
