@@ -1,14 +1,16 @@
 # SPDX-License-Identifier: MIT
 """tools/fleet-replay: a small fleet's logs into the Parquet dataset.
 
-Three short traces of two machines (tools/tracegen, 2 s each), one log
-that is not a log at all, and a MAP.csv that recalibrates one machine
+Three short traces of two machines (tools/tracegen, 2 s each), one of
+them again with corrupt lines in it, one log that is not a log at all,
+and a MAP.csv that recalibrates one machine
 (a configuration with another output rate) from the day of its second
 log. Checked:
 - the dataset's rows of each log equal that log replayed by bucketd with
   the configuration of its machine and day, decoded by hand with cantools
   (every column, every tick), in the partition of its machine and day;
-- the bad log is reported as refused and the others complete;
+- the bad log is reported as refused, the damaged one as ok with its
+  corrupt lines counted, and the others complete;
 - a second run, on an existing cluster (--scheduler, a loopback cluster
   started here), skips every log done and writes nothing new.
 At most two Dask workers at a time.
@@ -56,6 +58,11 @@ def site(tmp_path_factory):
         logs.append(path)
     bad = d / "logs" / "shovel-01" / "broken.log"
     bad.write_bytes(bytes(range(256)) * 8)
+    # a.log again with three corrupt lines: replayed, the lines counted
+    lines = logs[0].read_text().splitlines(True)
+    damaged = d / "logs" / "shovel-01" / "damaged.log"
+    damaged.write_text("".join(lines[:50] + ["(17655840\n", "garbage\n"] + lines[50:99] + ["\x01\n"]
+                               + lines[99:]))
     # shovel-02 recalibrated from the day of c.log: another output rate,
     # so that which configuration a log got shows in its rows.
     recal = d / "shovel-02-recal.ini"
@@ -64,9 +71,9 @@ def site(tmp_path_factory):
     day2 = datetime.datetime.fromtimestamp(T0 + DAY, datetime.timezone.utc).date()
     (d / "map.csv").write_text(f"machine,from,config\nshovel-02,{day2.isoformat()},shovel-02-recal.ini\n")
     out = d / "out"
-    r = fleet([*map(str, logs), str(bad), "-c", str(CONF), "-o", str(out),
+    r = fleet([*map(str, logs), str(bad), str(damaged), "-c", str(CONF), "-o", str(out),
                "--configs", str(d / "map.csv"), "--workers", "2", "--stats", "--summary"])
-    return {"dir": d, "logs": logs, "bad": bad, "out": out, "run": r, "recal": recal}
+    return {"dir": d, "logs": logs, "bad": bad, "damaged": damaged, "out": out, "run": r, "recal": recal}
 
 
 def dataset(out):
@@ -81,8 +88,10 @@ def test_bad_log_is_refused_and_the_others_complete(site):
     assert any(l.startswith("refused") and "shovel-01/broken.log" in l for l in lines), r.stdout
     for path in site["logs"]:
         assert any(l.startswith("ok") and f"{path.parent.name}/{path.name}" in l for l in lines), r.stdout
+    assert any(l.startswith("ok") and "shovel-01/damaged.log" in l and "3 corrupt lines skipped" in l
+               for l in lines), r.stdout
     assert "replay stats:" in r.stdout  # --stats
-    assert "3 ok, 0 skipped, 1 refused" in r.stderr
+    assert "4 ok, 0 skipped, 1 refused" in r.stderr
 
 
 def test_summary_has_every_log_and_machine(site):
@@ -90,7 +99,7 @@ def test_summary_has_every_log_and_machine(site):
 
     logs = pd.read_csv(site["out"] / "_summary" / "logs.csv")
     machines = pd.read_csv(site["out"] / "_summary" / "machines.csv")
-    assert sorted(logs["log"]) == ["a.log", "b.log", "c.log"]
+    assert sorted(logs["log"]) == ["a.log", "b.log", "c.log", "damaged.log"]
     assert sorted(machines["machine"]) == ["shovel-01", "shovel-02"]
     two = machines.set_index("machine").loc["shovel-02"]
     mine = logs[logs["machine"] == "shovel-02"]
@@ -98,7 +107,7 @@ def test_summary_has_every_log_and_machine(site):
     assert (logs["tip_path_m"] > 0).all() and (logs["span_s"] > 1.5).all()
     # only b.log has the swing sensor, so only it has a 3-D path
     assert logs.set_index("log")["tip_path_3d_m"].notna().to_dict() == {"a.log": False, "b.log": True,
-                                                                         "c.log": False}
+                                                                         "c.log": False, "damaged.log": False}
 
 
 def test_rows_equal_a_replay_decoded_by_hand(site, tmp_path):
@@ -128,7 +137,10 @@ def test_rows_equal_a_replay_decoded_by_hand(site, tmp_path):
     # the recalibrated configuration's 100 Hz against the default 200 Hz
     n = {name: sum(1 for x in table["log"].to_pylist() if x == name) for name in ("b.log", "c.log")}
     assert n["c.log"] < 0.6 * n["b.log"]
-    assert len(table) == sum(n.values()) + sum(1 for x in table["log"].to_pylist() if x == "a.log")
+    a = sum(1 for x in table["log"].to_pylist() if x == "a.log")
+    damaged = sum(1 for x in table["log"].to_pylist() if x == "damaged.log")
+    assert 0.9 * a < damaged <= a  # the corrupt lines cost a few ticks at most
+    assert len(table) == sum(n.values()) + a + damaged
 
 
 def test_rerun_on_a_cluster_skips_what_is_done(site):
@@ -141,9 +153,10 @@ def test_rerun_on_a_cluster_skips_what_is_done(site):
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
                       host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        r = fleet([*map(str, site["logs"]), str(site["bad"]), "-c", str(CONF), "-o", str(site["out"]),
+        r = fleet([*map(str, site["logs"]), str(site["bad"]), str(site["damaged"]), "-c", str(CONF),
+                   "-o", str(site["out"]),
                    "--configs", str(site["dir"] / "map.csv"), "--scheduler", cluster.scheduler_address])
-    assert "0 ok, 3 skipped, 1 refused" in r.stderr, r.stdout + r.stderr
+    assert "0 ok, 4 skipped, 1 refused" in r.stderr, r.stdout + r.stderr
     assert sorted((p, p.stat().st_mtime_ns) for p in site["out"].rglob("*.parquet")) == before
 
 

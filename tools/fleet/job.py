@@ -203,10 +203,11 @@ def _replay_log(log, machine, default_conf, conf_map, out, bucketd, decode):
         conf_key = hashlib.sha256(Path(conf).read_bytes() + program_version(bucketd).encode()).hexdigest()
     except OSError as e:
         return _refused(base, f"{e.filename}: {e.strerror}")
-    key = log_key[:24]
+    # The same bytes under two machines are two logs of the dataset.
+    key = hashlib.sha256(f"{machine}\n{log_key}".encode()).hexdigest()[:24]
     mpath = Path(out) / MANIFEST / f"{key}.json"
     old = json.loads(mpath.read_text()) if mpath.exists() else None
-    if old and old.get("config_key") == conf_key and old.get("machine") == machine:
+    if old and old.get("config_key") == conf_key:
         return dict(base, status="skipped", reason="done before", rows=old.get("rows"),
                     stats=old.get("stats", ""), files=old.get("files", []))
     if old:
