@@ -15,6 +15,7 @@
 #include <stdio.h>
 
 #include "bucketd/assembly.h"
+#include "bucketd/config.h"
 #include "bucketd/linkage.h"
 #include "bucketd/lu.h"
 
@@ -96,7 +97,7 @@ static int boom_loop_rate(const struct bkd_linkage *m, const struct bkd_params *
 {
 	const double *dc = p->dc, *ph = p->phi;
 	double gx = dc[BKD_D1] * cos(th1), gy = dc[BKD_D1] * sin(th1);
-	double bx = m->pin_b[0], by = m->pin_b[1], cx = m->pin_c[0], cy = m->pin_c[1];
+	double bx = m->house[BKD_PIN_B][0], by = m->house[BKD_PIN_B][1], cx = m->house[BKD_PIN_C][0], cy = m->house[BKD_PIN_C][1];
 	double fx, fy, ex, ey, a6, rx, ry, w3, dfx, dfy, dth2, dex, dey;
 
 	if (circles(gx, gy, dc[BKD_D2], bx, by, dc[BKD_D3],
@@ -200,10 +201,10 @@ int assembly_prepare(struct bkd_linkage *m, char *err, size_t errlen)
 	double th[BKD_NTH], th1 = m->theta_pin[BKD_TH1], d5, dlo, dhi, dir;
 	double ends[2], dends[2];
 
-	m->pin_b[0] = -p->dc[BKD_D4] * cos(p->phi[BKD_PHI4]);
-	m->pin_b[1] = -p->dc[BKD_D4] * sin(p->phi[BKD_PHI4]);
-	m->pin_c[0] = m->pin_b[0] + p->dc[BKD_D7] * cos(p->phi[BKD_PHI7]);
-	m->pin_c[1] = m->pin_b[1] + p->dc[BKD_D7] * sin(p->phi[BKD_PHI7]);
+	m->house[BKD_PIN_B][0] = -p->dc[BKD_D4] * cos(p->phi[BKD_PHI4]);
+	m->house[BKD_PIN_B][1] = -p->dc[BKD_D4] * sin(p->phi[BKD_PHI4]);
+	m->house[BKD_PIN_C][0] = m->house[BKD_PIN_B][0] + p->dc[BKD_D7] * cos(p->phi[BKD_PHI7]);
+	m->house[BKD_PIN_C][1] = m->house[BKD_PIN_B][1] + p->dc[BKD_D7] * sin(p->phi[BKD_PHI7]);
 	if (boom_loop(m, p, th1 - BOOM_SCAN_STEP, th, &dlo) ||
 	    boom_loop(m, p, th1 + BOOM_SCAN_STEP, th, &dhi)) {
 		snprintf(err, errlen, "[pins]: the boom four-bar is at its limit at the pin pose");
@@ -231,10 +232,10 @@ int assembly_prepare(struct bkd_linkage *m, char *err, size_t errlen)
 		ends[side] = x;
 		dends[side] = prev;
 	}
-	m->boom_th1_lo = ends[0];
-	m->boom_th1_hi = ends[1];
-	m->boom_d5_lo = dends[0];
-	m->boom_d5_hi = dends[1];
+	m->search_lo = ends[0];
+	m->search_hi = ends[1];
+	m->search_len_lo = dends[0];
+	m->search_len_hi = dends[1];
 	return 0;
 }
 
@@ -275,7 +276,7 @@ static int polish(const struct bkd_linkage *m, const struct bkd_params *p,
 	if (!(linkage_residual_trig(&tr) < BKD_ASSEMBLY_TOL))
 		return -1;
 	linkage_closure_trig(&tr, sign);
-	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+	for (int l = 0; l < m->front.nclosure; l++)
 		if (sign[l] != m->sign[l])
 			return -1;
 	return 0;
@@ -291,15 +292,15 @@ static int polish(const struct bkd_linkage *m, const struct bkd_params *p,
 static int boom_angle(const struct bkd_linkage *m, const struct bkd_params *p, double d5,
 		      double guess, double *th1)
 {
-	double lo = m->boom_th1_lo, hi = m->boom_th1_hi, dlo = m->boom_d5_lo;
-	double dir = m->boom_d5_hi > dlo ? 1.0 : -1.0;
+	double lo = m->search_lo, hi = m->search_hi, dlo = m->search_len_lo;
+	double dir = m->search_len_hi > dlo ? 1.0 : -1.0;
 	double th[BKD_NTH], x, f, df;
 
 	if ((d5 - dlo) * dir < 0.0) {
 		*th1 = lo;
 		return 1;
 	}
-	if ((d5 - m->boom_d5_hi) * dir > 0.0) {
+	if ((d5 - m->search_len_hi) * dir > 0.0) {
 		*th1 = hi;
 		return 1;
 	}
@@ -405,20 +406,20 @@ int assembly_solve_virtual(const struct bkd_linkage *m, const double dv[BKD_NDV]
  */
 static int inverse_cross(const struct bkd_linkage *m, double boom_angle, double stick_angle,
 			 double bucket_angle, double dv[BKD_NDV], double t[BKD_NTH],
-			 double cross[BKD_LOOP_COUNT], struct bkd_closure_pins *out)
+			 double cross[BKD_LOOP_COUNT], double out[BKD_NPINS][2])
 {
 	const struct bkd_params *p = &m->nominal;
 	const double *dc = p->dc, *ph = p->phi;
 	double d5, kx, ky, hx, hy, lx, ly;
 	double a8, a11, ix, iy, dx, dy, jx, jy;
-	struct bkd_closure_pins pins;
+	double pins[BKD_NPINS][2];
 
 	if (!isfinite(boom_angle) || !isfinite(stick_angle) || !isfinite(bucket_angle))
 		return -1;
 	/* theta1 unwrapped next to the pin pose, and on the boom branch */
 	a8 = m->theta_pin[BKD_TH1] +
 	     linkage_wrap(boom_angle - ph[BKD_PHI8_1] - m->theta_pin[BKD_TH1]);
-	if (a8 < m->boom_th1_lo || a8 > m->boom_th1_hi)
+	if (a8 < m->search_lo || a8 > m->search_hi)
 		return -1;
 	if (boom_loop(m, p, a8, t, &d5))
 		return -1;
@@ -434,7 +435,7 @@ static int inverse_cross(const struct bkd_linkage *m, double boom_angle, double 
 	jy = iy + dc[BKD_D9] * sin(t[BKD_TH9]);
 	t[BKD_TH10] = atan2(dy - jy, dx - jx);
 	/* bucket: l rides on the bucket, d15 is the distance l-h */
-	t[BKD_TH14] = linkage_wrap(bucket_angle - m->tip_ang);
+	t[BKD_TH14] = linkage_wrap(bucket_angle - m->front.out[2].off);
 	pins_kh(p, t, &kx, &ky, &hx, &hy);
 	lx = kx + dc[BKD_D14] * cos(t[BKD_TH14]);
 	ly = ky + dc[BKD_D14] * sin(t[BKD_TH14]);
@@ -445,17 +446,17 @@ static int inverse_cross(const struct bkd_linkage *m, double boom_angle, double 
 	dv[BKD_D15] = hypot(hx - lx, hy - ly);
 	/* the closure from these pins, and f from theta2 as the trigonometry
 	 * of the state has it (linkage_closure_cross_trig(): the same bits) */
-	pins.g[0] = dc[BKD_D1] * cos(t[BKD_TH1]);
-	pins.g[1] = dc[BKD_D1] * sin(t[BKD_TH1]);
-	pins.f[0] = pins.g[0] + dc[BKD_D2] * cos(t[BKD_TH2]);
-	pins.f[1] = pins.g[1] + dc[BKD_D2] * sin(t[BKD_TH2]);
-	memcpy(pins.b, m->pin_b, sizeof(pins.b));
-	pins.i[0] = ix, pins.i[1] = iy, pins.j[0] = jx, pins.j[1] = jy;
-	pins.d[0] = dx, pins.d[1] = dy, pins.k[0] = kx, pins.k[1] = ky;
-	pins.l[0] = lx, pins.l[1] = ly, pins.h[0] = hx, pins.h[1] = hy;
-	linkage_closure_cross_pins(&pins, cross);
+	pins[BKD_PIN_G][0] = dc[BKD_D1] * cos(t[BKD_TH1]);
+	pins[BKD_PIN_G][1] = dc[BKD_D1] * sin(t[BKD_TH1]);
+	pins[BKD_PIN_F][0] = pins[BKD_PIN_G][0] + dc[BKD_D2] * cos(t[BKD_TH2]);
+	pins[BKD_PIN_F][1] = pins[BKD_PIN_G][1] + dc[BKD_D2] * sin(t[BKD_TH2]);
+	memcpy(pins[BKD_PIN_B], m->house[BKD_PIN_B], sizeof(pins[0]));
+	pins[BKD_PIN_I][0] = ix, pins[BKD_PIN_I][1] = iy, pins[BKD_PIN_J][0] = jx, pins[BKD_PIN_J][1] = jy;
+	pins[BKD_PIN_D][0] = dx, pins[BKD_PIN_D][1] = dy, pins[BKD_PIN_K][0] = kx, pins[BKD_PIN_K][1] = ky;
+	pins[BKD_PIN_L][0] = lx, pins[BKD_PIN_L][1] = ly, pins[BKD_PIN_H][0] = hx, pins[BKD_PIN_H][1] = hy;
+	linkage_closure_cross_pins(&m->front, (const double (*)[2])pins, cross);
 	if (out)
-		*out = pins;
+		memcpy(out, pins, sizeof(pins));
 	return 0;
 }
 
@@ -467,7 +468,7 @@ int assembly_inverse(const struct bkd_linkage *m, double boom_angle,
 
 	if (inverse_cross(m, boom_angle, stick_angle, bucket_angle, ldv, t, cross, NULL))
 		return -1;
-	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+	for (int l = 0; l < m->front.nclosure; l++)
 		if ((cross[l] > 0.0 ? 1 : cross[l] < 0.0 ? -1 : 0) != m->sign[l])
 			return -1;
 	memcpy(dv, ldv, sizeof(ldv));
@@ -498,12 +499,12 @@ int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], doubl
 			   double dl[BKD_NDV], double d2l[BKD_NDV])
 {
 	double t[BKD_NTH], tt[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT], d5, r;
-	struct bkd_closure_pins pins;
+	double pins[BKD_NPINS][2];
 	int outside = 0;
 
-	if (inverse_cross(m, q[0], q[1], q[2], ldv, t, cross, &pins))
+	if (inverse_cross(m, q[0], q[1], q[2], ldv, t, cross, pins))
 		return -1;
-	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+	for (int l = 0; l < m->front.nclosure; l++)
 		if ((cross[l] > 0.0 ? 1 : cross[l] < 0.0 ? -1 : 0) != m->sign[l])
 			outside = 1;
 	if (!outside && dv)
@@ -518,8 +519,8 @@ int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], doubl
 	d2l[BKD_D5] = (r - dl[BKD_D5]) / BOOM_RATE_STEP;
 	/* the stick cylinder d-j, j turning about i; the bucket cylinder
 	 * h-l, l turning about k */
-	turning_length(pins.d, pins.i, pins.j, &dl[BKD_D10], &d2l[BKD_D10]);
-	turning_length(pins.h, pins.k, pins.l, &dl[BKD_D15], &d2l[BKD_D15]);
+	turning_length(pins[BKD_PIN_D], pins[BKD_PIN_I], pins[BKD_PIN_J], &dl[BKD_D10], &d2l[BKD_D10]);
+	turning_length(pins[BKD_PIN_H], pins[BKD_PIN_K], pins[BKD_PIN_L], &dl[BKD_D15], &d2l[BKD_D15]);
 	return outside;
 }
 
@@ -530,7 +531,7 @@ double assembly_closure_margin(const struct bkd_linkage *m, const double q[3],
 
 	if (inverse_cross(m, q[0], q[1], q[2], ldv, t, cross, NULL))
 		return -INFINITY;
-	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+	for (int l = 0; l < m->front.nclosure; l++)
 		g = fmin(g, m->sign[l] * cross[l]);
 	if (dv && g > 0.0)
 		memcpy(dv, ldv, sizeof(ldv));

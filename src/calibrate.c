@@ -94,7 +94,8 @@ static int pins_on(const struct bkd_config *cfg, const struct bkd_linkage *m,
 		   const double stroke[BKD_CYL_COUNT], double pins[BKD_PIN_COUNT][2])
 {
 	struct bkd_params p = m->nominal;
-	double th[BKD_NTH], v[BKD_NVEC][2], ta;
+	double th[BKD_NTH], rel[BKD_NPINS][2];
+	struct bkd_pose pose;
 	struct bkd_trig tr;
 	const double *a = cfg->pin[BKD_PIN_A];
 
@@ -102,28 +103,21 @@ static int pins_on(const struct bkd_config *cfg, const struct bkd_linkage *m,
 		p.dv[c] = cfg->retracted[c] + stroke[c];
 	if (assembly_solve(m, p.dv, th) != 0)
 		return -1;
+	/* the pins as the state places them (linkage_pins_trig()), the tip
+	 * at the end of the outputs; a pin the front does not use is a */
+	memset(rel, 0, sizeof(rel));
 	linkage_trig(&p, th, &tr);
-	for (int k = 0; k < BKD_NVEC; k++) {
-		v[k][0] = tr.d[k] * tr.c[k];
-		v[k][1] = tr.d[k] * tr.s[k];
-	}
-	ta = th[BKD_TH14] + m->tip_ang;
-	for (int x = 0; x < 2; x++) {
-		/* the vectors' ends as machine_from_config() takes them */
-		pins[BKD_PIN_A][x] = a[x];
-		pins[BKD_PIN_B][x] = cfg->pin[BKD_PIN_B][x];
-		pins[BKD_PIN_C][x] = cfg->pin[BKD_PIN_C][x];
-		pins[BKD_PIN_G][x] = a[x] + v[0][x];
-		pins[BKD_PIN_F][x] = pins[BKD_PIN_G][x] + v[1][x];
-		pins[BKD_PIN_E][x] = pins[BKD_PIN_C][x] + v[4][x];
-		pins[BKD_PIN_I][x] = a[x] + v[7][x];
-		pins[BKD_PIN_J][x] = pins[BKD_PIN_I][x] + v[8][x];
-		pins[BKD_PIN_D][x] = a[x] - v[10][x];
-		pins[BKD_PIN_K][x] = pins[BKD_PIN_I][x] + v[12][x];
-		pins[BKD_PIN_L][x] = pins[BKD_PIN_K][x] + v[13][x];
-		pins[BKD_PIN_H][x] = pins[BKD_PIN_G][x] + v[15][x];
-		pins[BKD_PIN_T][x] = pins[BKD_PIN_K][x] + m->tip_len * (x ? sin(ta) : cos(ta));
-	}
+	linkage_pins_trig(&tr, rel);
+	linkage_pose(m, &p, th, &pose);
+	rel[BKD_PIN_T][0] = pose.tip_x;
+	rel[BKD_PIN_T][1] = pose.tip_y;
+	for (int k = 0; k < BKD_PIN_COUNT; k++)
+		for (int x = 0; x < 2; x++)
+			pins[k][x] = a[x] + rel[k][x];
+	/* the house pins as configured */
+	for (int k = 0; k < BKD_PIN_COUNT; k++)
+		if (strchr(m->front.desc->house, bkd_pin_to_string((enum bkd_pin)k)[0]))
+			memcpy(pins[k], cfg->pin[k], sizeof(pins[k]));
 	return 0;
 }
 

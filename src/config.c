@@ -22,6 +22,7 @@
 
 #include "bucketd/errmsg.h"
 #include "bucketd/config.h"
+#include "bucketd/linkage.h"
 
 /* Longest line we accept; a longer one is refused rather than split. */
 #define LINE_MAX_LEN 512
@@ -145,6 +146,7 @@ struct key {
 static const struct key keys[] = {
 	{ SEC_MACHINE, "name", K_NAME, OFF(name), true, ANY, NULL, NULL },
 	{ SEC_MACHINE, "calibrated", K_BOOL, OFF(calibrated), false, ANY, NULL, NULL },
+	{ SEC_MACHINE, "front", K_ENUM, OFF(front), false, ANY, NULL, front_names_table },
 	{ SEC_MACHINE, "boom_foot_height", K_REAL, OFF(boom_foot_height), true, COORD, "m", NULL },
 	{ SEC_MACHINE, "boom_foot_ahead_of_swing", K_REAL, OFF(boom_foot_ahead_of_swing), true,
 	  COORD, "m", NULL },
@@ -814,6 +816,32 @@ static int check_inputs_keys(const struct bkd_inputs *in, char *err, size_t errl
 	return 0;
 }
 
+/* The pins of [pins] are those of the front: each it uses given, none
+ * other (a file for one front read as another's is refused, not guessed). */
+static int check_front_pins(struct bkd_config *cfg, const int key_line[NKEYS], char *err,
+			    size_t errlen)
+{
+	const char *front = front_names_table(&(size_t){ 0 })[cfg->front];
+	const struct bkd_front_desc *d = front_desc((int)cfg->front);
+
+	for (size_t i = 0; i < NKEYS; i++) {
+		bool used;
+
+		if (keys[i].sec != SEC_PINS)
+			continue;
+		used = strchr(d->pins, keys[i].name[0]) != NULL;
+		if (used && !key_line[i])
+			return bkd_fail(err, errlen, "[pins] %s: missing (front %s uses %s)",
+					keys[i].name, front, d->pins);
+		if (!used && key_line[i])
+			return bkd_fail(err, errlen, "line %d: [pins] %s: not a pin of front %s "
+					"(its pins are %s)", key_line[i], keys[i].name, front, d->pins);
+		if (!used)
+			memset((char *)cfg + keys[i].off, 0, sizeof(cfg->pin[0]));
+	}
+	return 0;
+}
+
 int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t errlen)
 {
 	struct parse_state ps = { .line = 0, .sec = -1 };
@@ -858,7 +886,11 @@ int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t err
 		}
 	}
 
+	if (check_front_pins(cfg, ps.key_line, err, errlen))
+		return -1;
 	for (size_t i = 0; i < NKEYS; i++) {
+		if (keys[i].sec == SEC_PINS)
+			continue; /* check_front_pins() */
 		if (keys[i].required && !ps.key_line[i]) {
 			bkd_fail(err, errlen, "[%s] %s: missing", section_name[keys[i].sec],
 			     keys[i].name);
@@ -1016,12 +1048,24 @@ uint64_t config_decimation(double rate, double sub)
 	return (uint64_t)llround(q);
 }
 
+bool config_pin_used(const struct bkd_config *cfg, enum bkd_pin p)
+{
+	const struct bkd_front_desc *d = front_desc((int)cfg->front);
+	const char *name = bkd_pin_to_string(p);
+
+	return d && name && strchr(d->pins, name[0]);
+}
+
 /* Coincident pins on one body make a zero-length vector (whether the
  * linkage assembles is machine_validate()'s, machine.h). */
 static int check_pins(const struct bkd_config *cfg, char *err, size_t errlen)
 {
 	for (int i = 0; i < BKD_PIN_COUNT; i++) {
+		if (!config_pin_used(cfg, (enum bkd_pin)i))
+			continue;
 		for (int j = i + 1; j < BKD_PIN_COUNT; j++) {
+			if (!config_pin_used(cfg, (enum bkd_pin)j))
+				continue;
 			double dx = cfg->pin[i][0] - cfg->pin[j][0];
 			double dy = cfg->pin[i][1] - cfg->pin[j][1];
 

@@ -5,10 +5,12 @@
  * derivative of the smallest singular value (eq. 13), as docs/model.md
  * ("The linkage") restates them.
  *
- * Everything is driven by two tables: which length and which angle each
- * vector has (vec_len/vec_body/vec_phi), and which loops each vector
- * appears in with which sign (terms[]). C, J and every derivative are sums
- * over the terms, so they cannot disagree with each other.
+ * Everything is driven by two tables of the front (front.c derives them
+ * from its description): which length and which angle each vector has
+ * (struct bkd_vec), and which loops each vector appears in with which
+ * sign (struct bkd_term). C, J and every derivative are one loop over
+ * the terms, so they cannot disagree with each other, and know nothing
+ * of which front they run.
  */
 #include <math.h>
 #include <string.h>
@@ -16,59 +18,6 @@
 #include "bucketd/linkage.h"
 
 #define PI 3.14159265358979323846
-
-/* Where a vector's length comes from. */
-enum len_src { LEN_DC, LEN_DV };
-
-struct vec_def {
-	enum len_src src;
-	int len;   /* index into dc or dv */
-	int body;  /* column of theta_v it rotates with, -1 for the house */
-	int phi;   /* index into phi_c added to the body angle, -1 for none */
-};
-
-/*
- * Vector k at index k-1. Vector 12 is eliminated (eq. 2); its row is
- * unused. theta8 = theta1 + phi(8-1) etc., as phi_c is defined.
- */
-static const struct vec_def vec[BKD_NVEC] = {
-	[0] = { LEN_DC, BKD_D1, BKD_TH1, -1 },
-	[1] = { LEN_DC, BKD_D2, BKD_TH2, -1 },
-	[2] = { LEN_DC, BKD_D3, BKD_TH3, -1 },
-	[3] = { LEN_DC, BKD_D4, -1, BKD_PHI4 },
-	[4] = { LEN_DV, BKD_D5, BKD_TH5, -1 },
-	[5] = { LEN_DC, BKD_D6, BKD_TH2, BKD_PHI6_2 },
-	[6] = { LEN_DC, BKD_D7, -1, BKD_PHI7 },
-	[7] = { LEN_DC, BKD_D8, BKD_TH1, BKD_PHI8_1 },
-	[8] = { LEN_DC, BKD_D9, BKD_TH9, -1 },
-	[9] = { LEN_DV, BKD_D10, BKD_TH10, -1 },
-	[10] = { LEN_DC, BKD_D11, BKD_TH1, BKD_PHI11_1 },
-	[11] = { LEN_DC, -1, -1, -1 },
-	[12] = { LEN_DC, BKD_D13, BKD_TH9, BKD_PHI13_9 },
-	[13] = { LEN_DC, BKD_D14, BKD_TH14, -1 },
-	[14] = { LEN_DV, BKD_D15, BKD_TH15, -1 },
-	[15] = { LEN_DC, BKD_D16, BKD_TH2, BKD_PHI16_2 },
-};
-
-/* One vector in one loop: rows 2*loop (real) and 2*loop+1 (imaginary). */
-struct term {
-	int vec;    /* index 0..15 */
-	int loop;   /* 0..3 */
-	int sign;   /* +1 or -1 */
-};
-
-/*
- * The four loops (eq. 1 and, with vector 12 replaced by eq. 2, eq. 3):
- *   1+2+3+4 = 0, 5+6+3+7 = 0, 8+9+10+11 = 0, 8-1-16+13+14+15 = 0.
- */
-static const struct term terms[] = {
-	{ 0, 0, +1 }, { 1, 0, +1 }, { 2, 0, +1 }, { 3, 0, +1 },
-	{ 4, 1, +1 }, { 5, 1, +1 }, { 2, 1, +1 }, { 6, 1, +1 },
-	{ 7, 2, +1 }, { 8, 2, +1 }, { 9, 2, +1 }, { 10, 2, +1 },
-	{ 7, 3, +1 }, { 0, 3, -1 }, { 15, 3, -1 }, { 12, 3, +1 },
-	{ 13, 3, +1 }, { 14, 3, +1 },
-};
-#define NTERMS (sizeof(terms) / sizeof(terms[0]))
 
 double linkage_wrap(double a)
 {
@@ -84,56 +33,37 @@ double linkage_wrap(double a)
 	return a;
 }
 
-static double vec_len(const struct bkd_params *p, int k)
+static double vec_len(const struct bkd_params *p, const struct bkd_vec *v)
 {
-	return vec[k].src == LEN_DV ? p->dv[vec[k].len] : p->dc[vec[k].len];
+	return v->src == BKD_LEN_DV ? p->dv[v->len] : p->dc[v->len];
 }
 
-static double vec_ang(const struct bkd_params *p, const double th[BKD_NTH], int k)
+static double vec_ang(const struct bkd_params *p, const double th[BKD_NTH],
+		      const struct bkd_vec *v)
 {
 	double a = 0.0;
 
-	if (vec[k].body >= 0)
-		a += th[vec[k].body];
-	if (vec[k].phi >= 0)
-		a += p->phi[vec[k].phi];
+	if (v->col >= 0)
+		a += th[v->col];
+	if (v->phi >= 0)
+		a += p->phi[v->phi];
 	return a;
 }
 
-void linkage_vectors(const struct bkd_params *p, const double th[BKD_NTH],
-		     double d[BKD_NVEC], double ang[BKD_NVEC])
-{
-	double x, y;
-
-	for (int k = 0; k < BKD_NVEC; k++) {
-		if (k == 11)
-			continue;
-		d[k] = vec_len(p, k);
-		ang[k] = vec_ang(p, th, k);
-	}
-	/* eq. 2: d12 z12 = d8 z8 - d1 z1 - d16 z16 */
-	x = d[7] * cos(ang[7]) - d[0] * cos(ang[0]) - d[15] * cos(ang[15]);
-	y = d[7] * sin(ang[7]) - d[0] * sin(ang[0]) - d[15] * sin(ang[15]);
-	d[11] = hypot(x, y);
-	ang[11] = atan2(y, x);
-}
-
 /*
- * The length, cosine and sine of every vector but 12, once: C, J, dC/ddv
- * and dsigma at one state all take them from here, and give the same bits
+ * The length, cosine and sine of every vector, once: C, J, dC/ddv and
+ * dsigma at one state all take them from here, and give the same bits
  * as evaluating cos and sin term by term (the same angle each time).
  */
 void linkage_trig(const struct bkd_params *p, const double th[BKD_NTH], struct bkd_trig *tr)
 {
-	for (int k = 0; k < BKD_NVEC; k++) {
-		double a;
+	const struct bkd_front *f = p->front;
 
-		if (k == 11) {
-			tr->d[k] = tr->c[k] = tr->s[k] = 0.0; /* eliminated (eq. 2) */
-			continue;
-		}
-		a = vec_ang(p, th, k);
-		tr->d[k] = vec_len(p, k);
+	tr->front = f;
+	for (int k = 0; k < f->nvec; k++) {
+		double a = vec_ang(p, th, &f->vec[k]);
+
+		tr->d[k] = vec_len(p, &f->vec[k]);
 		tr->c[k] = cos(a);
 		tr->s[k] = sin(a);
 	}
@@ -141,13 +71,15 @@ void linkage_trig(const struct bkd_params *p, const double th[BKD_NTH], struct b
 
 void linkage_constraints_trig(const struct bkd_trig *tr, double c[BKD_NC])
 {
+	const struct bkd_front *f = tr->front;
+
 	memset(c, 0, sizeof(double) * BKD_NC);
-	for (size_t n = 0; n < NTERMS; n++) {
-		const struct term *t = &terms[n];
+	for (int n = 0; n < f->nterm; n++) {
+		const struct bkd_term *t = &f->term[n];
 		double d = tr->d[t->vec];
 
-		c[2 * t->loop] += t->sign * d * tr->c[t->vec];
-		c[2 * t->loop + 1] += t->sign * d * tr->s[t->vec];
+		c[t->row] += t->sign * d * tr->c[t->vec];
+		c[t->row + 1] += t->sign * d * tr->s[t->vec];
 	}
 }
 
@@ -184,16 +116,16 @@ double linkage_residual(const struct bkd_params *p, const double th[BKD_NTH])
  */
 void linkage_jacobian_trig(const struct bkd_trig *tr, double j[BKD_NC * BKD_NTH])
 {
-	memset(j, 0, sizeof(double) * BKD_NC * BKD_NTH);
-	for (size_t n = 0; n < NTERMS; n++) {
-		const struct term *t = &terms[n];
-		int col = vec[t->vec].body;
-		double d = tr->d[t->vec];
+	const struct bkd_front *f = tr->front;
 
-		if (col < 0)
-			continue;
-		j[2 * t->loop + BKD_NC * col] += -t->sign * d * tr->s[t->vec];
-		j[2 * t->loop + 1 + BKD_NC * col] += t->sign * d * tr->c[t->vec];
+	memset(j, 0, sizeof(double) * BKD_NC * BKD_NTH);
+	for (int n = 0; n < f->tbody.n; n++) {
+		const struct bkd_term *t = &f->term[f->tbody.i[n]];
+		double d = tr->d[t->vec];
+		double *jc = j + t->row + BKD_NC * t->col;
+
+		jc[0] += -t->sign * d * tr->s[t->vec];
+		jc[1] += t->sign * d * tr->c[t->vec];
 	}
 }
 
@@ -210,27 +142,29 @@ void linkage_jacobian(const struct bkd_params *p, const double th[BKD_NTH],
  * dC/dd_k = sign (cos theta_k, sin theta_k) for the lengths of one source:
  * the measured lengths (eq. 7) or the design lengths (eq. 8); ncols of them.
  */
-static void dc_dlen_trig(const struct bkd_trig *tr, enum len_src src, int ncols, double *out)
+static void dc_dlen_trig(const struct bkd_trig *tr, const struct bkd_term_list *ts, int ncols,
+			 double *out)
 {
-	memset(out, 0, sizeof(double) * BKD_NC * ncols);
-	for (size_t n = 0; n < NTERMS; n++) {
-		const struct term *t = &terms[n];
+	const struct bkd_front *f = tr->front;
 
-		if (vec[t->vec].src != src)
-			continue;
-		out[2 * t->loop + BKD_NC * vec[t->vec].len] += t->sign * tr->c[t->vec];
-		out[2 * t->loop + 1 + BKD_NC * vec[t->vec].len] += t->sign * tr->s[t->vec];
+	memset(out, 0, sizeof(double) * BKD_NC * ncols);
+	for (int n = 0; n < ts->n; n++) {
+		const struct bkd_term *t = &f->term[ts->i[n]];
+		double *oc = out + t->row + BKD_NC * t->len;
+
+		oc[0] += t->sign * tr->c[t->vec];
+		oc[1] += t->sign * tr->s[t->vec];
 	}
 }
 
 void linkage_dc_ddv_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NDV])
 {
-	dc_dlen_trig(tr, LEN_DV, BKD_NDV, out);
+	dc_dlen_trig(tr, &tr->front->tdv, BKD_NDV, out);
 }
 
 void linkage_dc_ddc_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NDC])
 {
-	dc_dlen_trig(tr, LEN_DC, BKD_NDC, out);
+	dc_dlen_trig(tr, &tr->front->tdc, BKD_NDC, out);
 }
 
 void linkage_dc_ddv(const struct bkd_params *p, const double th[BKD_NTH],
@@ -253,16 +187,16 @@ void linkage_dc_ddc(const struct bkd_params *p, const double th[BKD_NTH],
 
 void linkage_dc_dphi_trig(const struct bkd_trig *tr, double out[BKD_NC * BKD_NPHI])
 {
-	memset(out, 0, sizeof(double) * BKD_NC * BKD_NPHI);
-	for (size_t n = 0; n < NTERMS; n++) {
-		const struct term *t = &terms[n];
-		int ph = vec[t->vec].phi;
-		double d = tr->d[t->vec];
+	const struct bkd_front *f = tr->front;
 
-		if (ph < 0)
-			continue;
-		out[2 * t->loop + BKD_NC * ph] += -t->sign * d * tr->s[t->vec];
-		out[2 * t->loop + 1 + BKD_NC * ph] += t->sign * d * tr->c[t->vec];
+	memset(out, 0, sizeof(double) * BKD_NC * BKD_NPHI);
+	for (int n = 0; n < f->tphi.n; n++) {
+		const struct bkd_term *t = &f->term[f->tphi.i[n]];
+		double d = tr->d[t->vec];
+		double *oc = out + t->row + BKD_NC * t->phi;
+
+		oc[0] += -t->sign * d * tr->s[t->vec];
+		oc[1] += t->sign * d * tr->c[t->vec];
 	}
 }
 
@@ -303,28 +237,27 @@ void linkage_dsigma_trig(const struct bkd_trig *tr, const double u[BKD_NC],
 			 double ds_ddv[BKD_NDV], double ds_ddc[BKD_NDC],
 			 double ds_dphi[BKD_NPHI])
 {
+	const struct bkd_front *f = tr->front;
+
 	memset(ds_dth, 0, sizeof(double) * BKD_NTH);
 	memset(ds_ddv, 0, sizeof(double) * BKD_NDV);
 	memset(ds_ddc, 0, sizeof(double) * BKD_NDC);
 	memset(ds_dphi, 0, sizeof(double) * BKD_NPHI);
-	for (size_t n = 0; n < NTERMS; n++) {
-		const struct term *t = &terms[n];
-		const struct vec_def *vd = &vec[t->vec];
+	for (int n = 0; n < f->tbody.n; n++) {
+		const struct bkd_term *t = &f->term[f->tbody.i[n]];
 		double d = tr->d[t->vec], ca = tr->c[t->vec], sa = tr->s[t->vec];
-		double ur = u[2 * t->loop], ui = u[2 * t->loop + 1];
+		double ur = u[t->row], ui = u[t->row + 1];
 		double rot, len;
 
-		if (vd->body < 0)
-			continue;
-		rot = t->sign * d * (-ur * ca - ui * sa) * v[vd->body];
-		len = t->sign * (-ur * sa + ui * ca) * v[vd->body];
-		ds_dth[vd->body] += rot;
-		if (vd->phi >= 0)
-			ds_dphi[vd->phi] += rot;
-		if (vd->src == LEN_DV)
-			ds_ddv[vd->len] += len;
+		rot = t->sign * d * (-ur * ca - ui * sa) * v[t->col];
+		len = t->sign * (-ur * sa + ui * ca) * v[t->col];
+		ds_dth[t->col] += rot;
+		if (t->phi >= 0)
+			ds_dphi[t->phi] += rot;
+		if (t->src == BKD_LEN_DV)
+			ds_ddv[t->len] += len;
 		else
-			ds_ddc[vd->len] += len;
+			ds_ddc[t->len] += len;
 	}
 }
 
@@ -392,41 +325,60 @@ void linkage_dsigma_total(const struct bkd_params *p, const double th[BKD_NTH],
 	}
 }
 
-void linkage_angle_rates(const double thdot[BKD_NTH], double rate[3])
+void linkage_angle_rates(const struct bkd_front *f, const double thdot[BKD_NTH], double rate[3])
 {
-	/* the vectors linkage_pose() reads the three angles from */
-	static const int k[3] = { 7, 12, 13 };
-
 	for (int i = 0; i < 3; i++)
-		rate[i] = vec[k[i]].body >= 0 ? thdot[vec[k[i]].body] : 0.0;
+		rate[i] = thdot[f->out[i].col];
+}
+
+/* The length and angle of output o of the state (p, th). */
+static void output_vec(const struct bkd_front *f, const struct bkd_params *p,
+		       const double th[BKD_NTH], int o, double *len, double *ang)
+{
+	const struct bkd_output *out = &f->out[o];
+
+	if (out->vec >= 0) {
+		*len = vec_len(p, &f->vec[out->vec]);
+		*ang = vec_ang(p, th, &f->vec[out->vec]);
+	} else {
+		*len = out->len;
+		*ang = th[out->col] + out->off;
+	}
 }
 
 void linkage_pose(const struct bkd_linkage *m, const struct bkd_params *p,
 		  const double th[BKD_NTH], struct bkd_pose *out)
 {
-	double a8 = vec_ang(p, th, 7), a13 = vec_ang(p, th, 12);
-	double at = vec_ang(p, th, 13) + m->tip_ang;
+	double d[3], a[3];
 
-	out->boom_angle = linkage_wrap(a8);
-	out->stick_angle = linkage_wrap(a13);
-	out->bucket_angle = linkage_wrap(at);
-	/* t = a + (a->i) + (i->k) + (k->t), a at the origin */
-	out->tip_x = p->dc[BKD_D8] * cos(a8) + p->dc[BKD_D13] * cos(a13) +
-		     m->tip_len * cos(at);
-	out->tip_y = p->dc[BKD_D8] * sin(a8) + p->dc[BKD_D13] * sin(a13) +
-		     m->tip_len * sin(at);
+	for (int o = 0; o < 3; o++)
+		output_vec(&m->front, p, th, o, &d[o], &a[o]);
+	out->boom_angle = linkage_wrap(a[0]);
+	out->stick_angle = linkage_wrap(a[1]);
+	out->bucket_angle = linkage_wrap(a[2]);
+	/* the tip: a + the three outputs, a at the origin */
+	out->tip_x = d[0] * cos(a[0]) + d[1] * cos(a[1]) + d[2] * cos(a[2]);
+	out->tip_y = d[0] * sin(a[0]) + d[1] * sin(a[1]) + d[2] * sin(a[2]);
+}
+
+double linkage_output_len(const struct bkd_linkage *m, int o)
+{
+	const struct bkd_output *out = &m->front.out[o];
+
+	return out->vec >= 0 ? vec_len(&m->nominal, &m->front.vec[out->vec]) : out->len;
 }
 
 void linkage_pose_from_angles(const struct bkd_linkage *m, const double q[3],
 			      struct bkd_pose *out)
 {
-	const double *dc = m->nominal.dc;
+	double d0 = linkage_output_len(m, 0), d1 = linkage_output_len(m, 1);
+	double d2 = linkage_output_len(m, 2);
 
 	out->boom_angle = linkage_wrap(q[0]);
 	out->stick_angle = linkage_wrap(q[1]);
 	out->bucket_angle = linkage_wrap(q[2]);
-	out->tip_x = dc[BKD_D8] * cos(q[0]) + dc[BKD_D13] * cos(q[1]) + m->tip_len * cos(q[2]);
-	out->tip_y = dc[BKD_D8] * sin(q[0]) + dc[BKD_D13] * sin(q[1]) + m->tip_len * sin(q[2]);
+	out->tip_x = d0 * cos(q[0]) + d1 * cos(q[1]) + d2 * cos(q[2]);
+	out->tip_y = d0 * sin(q[0]) + d1 * sin(q[1]) + d2 * sin(q[2]);
 }
 
 static int sign_of(double x)
@@ -435,15 +387,15 @@ static int sign_of(double x)
 }
 
 /* z-component of (q - p) x (x - p) */
-static double cross3(double px, double py, double qx, double qy, double xx, double xy)
+static double cross3(const double p[2], const double q[2], const double x[2])
 {
-	return (qx - px) * (xy - py) - (qy - py) * (xx - px);
+	return (q[0] - p[0]) * (x[1] - p[1]) - (q[1] - p[1]) * (x[0] - p[0]);
 }
 
 /*
- * The closure of each loop: on which side of the line between its two
- * known pins the third pin lies. Boom four-bar: f relative to g->b; stick
- * loop: j relative to i->d; bucket loop: l relative to k->h.
+ * The closure of each dyad of assembly: on which side of the line between
+ * its two known pins the third pin lies (the face shovel: f relative to
+ * g->b, j relative to i->d, l relative to k->h).
  */
 void linkage_closure(const struct bkd_params *p, const double th[BKD_NTH],
 		     int sign[BKD_LOOP_COUNT])
@@ -460,37 +412,54 @@ void linkage_closure_trig(const struct bkd_trig *tr, int sign[BKD_LOOP_COUNT])
 
 	linkage_closure_cross_trig(tr, cross);
 	for (int l = 0; l < BKD_LOOP_COUNT; l++)
-		sign[l] = sign_of(cross[l]);
+		sign[l] = l < tr->front->nclosure ? sign_of(cross[l]) : 0;
 }
 
-/* p = from + d (c, s) */
-static void pin_at(double p[2], const double from[2], double d, double c, double s)
+void linkage_pins_trig(const struct bkd_trig *tr, double pins[BKD_NPINS][2])
 {
-	p[0] = from[0] + d * c;
-	p[1] = from[1] + d * s;
+	const struct bkd_front *f = tr->front;
+
+	pins[0][0] = pins[0][1] = 0.0; /* a */
+	for (int n = 0; n < f->nplace; n++) {
+		int k = f->place[n].vec, from, to;
+		double d, c, s;
+
+		if (f->place[n].chord) {
+			/* the chord's direction: its body's reference turned by off */
+			const struct bkd_output *ch = &f->chord[k];
+			int r = f->th_vec[ch->col];
+
+			from = ch->from, to = ch->to, d = ch->len;
+			c = tr->c[r] * ch->coff - tr->s[r] * ch->soff;
+			s = tr->s[r] * ch->coff + tr->c[r] * ch->soff;
+		} else {
+			from = f->vec[k].from, to = f->vec[k].to, d = tr->d[k];
+			c = tr->c[k], s = tr->s[k];
+		}
+		if (f->place[n].back) {
+			pins[from][0] = pins[to][0] - d * c;
+			pins[from][1] = pins[to][1] - d * s;
+		} else {
+			pins[to][0] = pins[from][0] + d * c;
+			pins[to][1] = pins[from][1] + d * s;
+		}
+	}
 }
 
 void linkage_closure_cross_trig(const struct bkd_trig *tr, double cross[BKD_LOOP_COUNT])
 {
-	static const double a[2] = { 0.0, 0.0 };
-	const double *d = tr->d, *c = tr->c, *s = tr->s;
-	struct bkd_closure_pins q;
+	double pins[BKD_NPINS][2];
 
-	pin_at(q.g, a, d[0], c[0], s[0]);
-	pin_at(q.f, q.g, d[1], c[1], s[1]);
-	pin_at(q.b, a, -d[3], c[3], s[3]);
-	pin_at(q.i, a, d[7], c[7], s[7]);
-	pin_at(q.j, q.i, d[8], c[8], s[8]);
-	pin_at(q.d, a, -d[10], c[10], s[10]);
-	pin_at(q.k, q.i, d[12], c[12], s[12]);
-	pin_at(q.l, q.k, d[13], c[13], s[13]);
-	pin_at(q.h, q.g, d[15], c[15], s[15]);
-	linkage_closure_cross_pins(&q, cross);
+	linkage_pins_trig(tr, pins);
+	linkage_closure_cross_pins(tr->front, pins, cross);
 }
 
-void linkage_closure_cross_pins(const struct bkd_closure_pins *q, double cross[BKD_LOOP_COUNT])
+void linkage_closure_cross_pins(const struct bkd_front *f, const double pins[BKD_NPINS][2],
+				double cross[BKD_LOOP_COUNT])
 {
-	cross[BKD_LOOP_BOOM] = cross3(q->g[0], q->g[1], q->b[0], q->b[1], q->f[0], q->f[1]);
-	cross[BKD_LOOP_STICK] = cross3(q->i[0], q->i[1], q->d[0], q->d[1], q->j[0], q->j[1]);
-	cross[BKD_LOOP_BUCKET] = cross3(q->k[0], q->k[1], q->h[0], q->h[1], q->l[0], q->l[1]);
+	for (int l = 0; l < BKD_LOOP_COUNT; l++) {
+		const struct bkd_dyad *dy = &f->dyad[l];
+
+		cross[l] = l < f->nclosure ? cross3(pins[dy->p], pins[dy->q], pins[dy->x]) : 0.0;
+	}
 }

@@ -22,77 +22,88 @@ static_assert((int)BKD_CYL_BOOM == (int)BKD_D5 && (int)BKD_CYL_STICK == (int)BKD
 	      (int)BKD_CYL_BUCKET == (int)BKD_D15 && BKD_CYL_COUNT == BKD_NDV,
 	      "dv is indexed by cylinder");
 
-/* From and to pin of each vector (vector 12 unused). */
-static const int vec_ends[BKD_NVEC][2] = {
-	{ BKD_PIN_A, BKD_PIN_G }, { BKD_PIN_G, BKD_PIN_F },
-	{ BKD_PIN_F, BKD_PIN_B }, { BKD_PIN_B, BKD_PIN_A },
-	{ BKD_PIN_C, BKD_PIN_E }, { BKD_PIN_E, BKD_PIN_F },
-	{ BKD_PIN_B, BKD_PIN_C }, { BKD_PIN_A, BKD_PIN_I },
-	{ BKD_PIN_I, BKD_PIN_J }, { BKD_PIN_J, BKD_PIN_D },
-	{ BKD_PIN_D, BKD_PIN_A }, { BKD_PIN_H, BKD_PIN_I },
-	{ BKD_PIN_I, BKD_PIN_K }, { BKD_PIN_K, BKD_PIN_L },
-	{ BKD_PIN_L, BKD_PIN_H }, { BKD_PIN_G, BKD_PIN_H },
-};
+static_assert(BKD_PIN_COUNT == BKD_NPINS, "linkage.h sizes the pins of config.h");
 
-/* Length and direction of every vector at the pin pose. */
-static int pin_vectors(const struct bkd_config *cfg, double d[BKD_NVEC], double a[BKD_NVEC],
-		       char *err, size_t errlen)
+/* The pins front f uses must be finite; a pin it does not use must not
+ * be given (cfg->pin_given). */
+static int check_pins(const struct bkd_config *cfg, const struct bkd_front_desc *d,
+		      char *err, size_t errlen)
 {
-	for (int i = 0; i < BKD_PIN_COUNT; i++)
-		if (!isfinite(cfg->pin[i][0]) || !isfinite(cfg->pin[i][1]))
-			return bkd_fail(err, errlen, "[pins] %s: not finite",
-					bkd_pin_to_string((enum bkd_pin)i));
-	for (int k = 0; k < BKD_NVEC; k++) {
-		const int *e = vec_ends[k];
-		double x = cfg->pin[e[1]][0] - cfg->pin[e[0]][0];
-		double y = cfg->pin[e[1]][1] - cfg->pin[e[0]][1];
+	for (int i = 0; i < BKD_PIN_COUNT; i++) {
+		const char *name = bkd_pin_to_string((enum bkd_pin)i);
+		bool used = strchr(d->pins, name[0]) != NULL;
+
+		if (used && (!isfinite(cfg->pin[i][0]) || !isfinite(cfg->pin[i][1])))
+			return bkd_fail(err, errlen, "[pins] %s: not finite", name);
+	}
+	return 0;
+}
+
+/* Length and direction of every vector of f at the pin pose. */
+static int pin_vectors(const struct bkd_config *cfg, const struct bkd_front *f,
+		       double d[BKD_NVEC], double a[BKD_NVEC], char *err, size_t errlen)
+{
+	for (int k = 0; k < f->nvec; k++) {
+		const struct bkd_vec *v = &f->vec[k];
+		double x = cfg->pin[v->to][0] - cfg->pin[v->from][0];
+		double y = cfg->pin[v->to][1] - cfg->pin[v->from][1];
 
 		d[k] = hypot(x, y);
 		a[k] = atan2(y, x);
 		if (d[k] < MIN_LEN)
 			return bkd_fail(err, errlen, "[pins] %s and %s coincide",
-					bkd_pin_to_string((enum bkd_pin)e[0]),
-					bkd_pin_to_string((enum bkd_pin)e[1]));
+					bkd_pin_to_string((enum bkd_pin)v->from),
+					bkd_pin_to_string((enum bkd_pin)v->to));
 	}
 	return 0;
 }
 
-/* dc, dv and phi_c of the pin pose, and theta_v there. */
-static void pin_params(const double d[BKD_NVEC], const double a[BKD_NVEC], struct bkd_linkage *m)
+/* dc, dv and phi_c of the pin pose, and theta_v there: a body's fixed
+ * angles are relative to its reference vector, the house's absolute. */
+static void pin_params(const struct bkd_front *f, const double d[BKD_NVEC],
+		       const double a[BKD_NVEC], struct bkd_linkage *m)
 {
 	struct bkd_params *p = &m->nominal;
-	/* the vector (0-based) of each fixed length, of each measured one, and
-	 * of each tracked angle */
-	static const int dc_vec[BKD_NDC] = { 0, 1, 2, 3, 5, 6, 7, 8, 10, 12, 13, 15 };
-	static const int dv_vec[BKD_NDV] = { 4, 9, 14 };
-	static const int th_vec[BKD_NTH] = { 0, 1, 2, 4, 8, 9, 13, 14 };
 
-	for (int k = 0; k < BKD_NDC; k++)
-		p->dc[k] = d[dc_vec[k]];
-	for (int k = 0; k < BKD_NDV; k++)
-		p->dv[k] = d[dv_vec[k]];
-	for (int k = 0; k < BKD_NTH; k++)
-		m->theta_pin[k] = a[th_vec[k]];
-	p->phi[BKD_PHI4] = a[3];
-	p->phi[BKD_PHI6_2] = linkage_wrap(a[5] - a[1]);
-	p->phi[BKD_PHI7] = a[6];
-	p->phi[BKD_PHI8_1] = linkage_wrap(a[7] - a[0]);
-	p->phi[BKD_PHI11_1] = linkage_wrap(a[10] - a[0]);
-	p->phi[BKD_PHI13_9] = linkage_wrap(a[12] - a[8]);
-	p->phi[BKD_PHI16_2] = linkage_wrap(a[15] - a[1]);
+	for (int k = 0; k < f->nvec; k++) {
+		const struct bkd_vec *v = &f->vec[k];
+
+		if (v->src == BKD_LEN_DV)
+			p->dv[v->len] = d[k];
+		else
+			p->dc[v->len] = d[k];
+		if (v->phi < 0)
+			m->theta_pin[v->col] = a[k];
+		else if (v->col < 0)
+			p->phi[v->phi] = a[k];
+		else
+			p->phi[v->phi] = linkage_wrap(a[k] - a[f->th_vec[v->col]]);
+	}
 }
 
-/* The tooth tip's offset from pin k, the strokes. */
-static int tip_and_strokes(const struct bkd_config *cfg, double a14, struct bkd_linkage *m,
-			   char *err, size_t errlen)
+/* The outputs that are no vector, and the chords: their lengths and
+ * offsets; the strokes. */
+static int outputs_and_strokes(const struct bkd_config *cfg, const double a[BKD_NVEC],
+			       struct bkd_linkage *m, char *err, size_t errlen)
 {
-	double tx = cfg->pin[BKD_PIN_T][0] - cfg->pin[BKD_PIN_K][0];
-	double ty = cfg->pin[BKD_PIN_T][1] - cfg->pin[BKD_PIN_K][1];
+	struct bkd_front *f = &m->front;
 
-	m->tip_len = hypot(tx, ty);
-	m->tip_ang = linkage_wrap(atan2(ty, tx) - a14);
-	if (m->tip_len < MIN_LEN)
-		return bkd_fail(err, errlen, "[pins] k and t coincide");
+	for (int o = 0; o < 3 + f->nchord; o++) {
+		struct bkd_output *out = o < 3 ? &f->out[o] : &f->chord[o - 3];
+		double x = cfg->pin[out->to][0] - cfg->pin[out->from][0];
+		double y = cfg->pin[out->to][1] - cfg->pin[out->from][1];
+
+		if (out->vec >= 0)
+			continue;
+		out->len = hypot(x, y);
+		out->off = linkage_wrap(atan2(y, x) - a[f->th_vec[out->col]]);
+		out->coff = cos(out->off);
+		out->soff = sin(out->off);
+		if (out->len < MIN_LEN)
+			return bkd_fail(err, errlen, "[pins] %s and %s coincide",
+					bkd_pin_to_string((enum bkd_pin)out->from),
+					bkd_pin_to_string((enum bkd_pin)out->to));
+	}
 	for (int c = 0; c < BKD_CYL_COUNT; c++) {
 		if (!isfinite(cfg->retracted[c]) || !isfinite(cfg->stroke[c]) ||
 		    cfg->retracted[c] <= 0.0 || cfg->stroke[c] <= 0.0)
@@ -105,27 +116,55 @@ static int tip_and_strokes(const struct bkd_config *cfg, double a14, struct bkd_
 	return 0;
 }
 
+/* The side of every dyad (assembly's and the inverse's) at the pin pose. */
+static int pin_signs(const struct bkd_config *cfg, struct bkd_linkage *m, char *err,
+		     size_t errlen)
+{
+	const struct bkd_front *f = &m->front;
+
+	for (int l = 0; l < f->ndyad; l++) {
+		const struct bkd_dyad *dy = &f->dyad[l];
+		const double *p = cfg->pin[dy->p], *q = cfg->pin[dy->q], *x = cfg->pin[dy->x];
+		double c = (q[0] - p[0]) * (x[1] - p[1]) - (q[1] - p[1]) * (x[0] - p[0]);
+
+		m->sign[l] = c > 0.0 ? 1 : c < 0.0 ? -1 : 0;
+		if (m->sign[l] == 0)
+			return bkd_fail(err, errlen, "[pins]: %s, %s and %s are in line at the "
+					"pin pose (a toggle)", bkd_pin_to_string((enum bkd_pin)dy->p),
+					bkd_pin_to_string((enum bkd_pin)dy->x),
+					bkd_pin_to_string((enum bkd_pin)dy->q));
+	}
+	return 0;
+}
+
 int machine_from_config(const struct bkd_config *cfg, struct bkd_linkage *m,
 			char *err, size_t errlen)
 {
-	static const char *const loop_name[BKD_LOOP_COUNT] = { "boom four-bar (f)",
-		"stick loop (j)", "bucket loop (l)" };
+	const struct bkd_front_desc *desc = front_desc((int)cfg->front);
 	double d[BKD_NVEC], a[BKD_NVEC];
+	int sign[BKD_LOOP_COUNT];
 
 	memset(m, 0, sizeof(*m));
-	if (pin_vectors(cfg, d, a, err, errlen))
+	if (!desc)
+		return bkd_fail(err, errlen, "[machine] front: unknown");
+	if (front_derive(desc, &m->front, err, errlen))
 		return -1;
-	pin_params(d, a, m);
-	if (tip_and_strokes(cfg, a[13], m, err, errlen))
+	m->nominal.front = &m->front;
+	if (check_pins(cfg, desc, err, errlen) || pin_vectors(cfg, &m->front, d, a, err, errlen))
+		return -1;
+	pin_params(&m->front, d, a, m);
+	if (outputs_and_strokes(cfg, a, m, err, errlen))
 		return -1;
 	if (linkage_residual(&m->nominal, m->theta_pin) > 1e-9)
 		return bkd_fail(err, errlen, "[pins]: the pin pose does not close");
-	linkage_closure(&m->nominal, m->theta_pin, m->sign);
-	for (int l = 0; l < BKD_LOOP_COUNT; l++)
-		if (m->sign[l] == 0)
-			return bkd_fail(err, errlen,
-					"[pins]: the %s is at a toggle at the pin pose",
-					loop_name[l]);
+	if (pin_signs(cfg, m, err, errlen))
+		return -1;
+	/* the closure of the state as the tracker judges it agrees with the
+	 * pins' own (it is the same geometry, placed from a) */
+	linkage_closure(&m->nominal, m->theta_pin, sign);
+	for (int l = 0; l < m->front.nclosure; l++)
+		if (sign[l] != m->sign[l])
+			return bkd_fail(err, errlen, "[pins]: the pin pose is at a toggle");
 	return assembly_prepare(m, err, errlen);
 }
 

@@ -140,7 +140,7 @@ static bool closure_kept(const struct bkd_tracker *t, const struct bkd_trig *tr)
 	int sign[BKD_LOOP_COUNT];
 
 	linkage_closure_trig(tr, sign);
-	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+	for (int l = 0; l < t->model.front.nclosure; l++)
 		if (sign[l] != t->model.sign[l])
 			return false;
 	return true;
@@ -355,6 +355,6 @@ int tracker_rates(const struct bkd_tracker *t, const double dlen[BKD_NDV], doubl
 	}
 	if (lu_solve(f, 'N', x))
 		return -1;
-	linkage_angle_rates(x, rate);
+	linkage_angle_rates(&t->model.front, x, rate);
 	return 0;
 }

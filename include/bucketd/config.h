@@ -30,6 +30,10 @@ enum bkd_pin {
 	BKD_PIN_COUNT
 };
 
+/* [machine] front: which linkage the machine has, an index into the
+ * table of fronts (front.c, whose names the key takes). */
+enum bkd_front_id { BKD_FRONT_FACE_SHOVEL, BKD_FRONT_BACKHOE };
+
 /* The three measured cylinders; the name starts their keys in [cylinders]
  * ("boom_retracted") and names them in messages. */
 #define BKD_CYL_LIST(X) X(BOOM, "boom") X(STICK, "stick") X(BUCKET, "bucket")
@@ -159,10 +163,12 @@ struct bkd_config {
 	/* [machine] */
 	char name[BKD_NAME_MAX];
 	bool calibrated;                 /* describes this machine (default no) */
+	enum bkd_front_id front;         /* key "front": face_shovel | backhoe */
 	double boom_foot_height;         /* m, pin a above ground */
 	double boom_foot_ahead_of_swing; /* m, pin a ahead of the swing axis */
 
-	/* [pins]: x, y in the machine frame at one valid pose, metres */
+	/* [pins]: x, y in the machine frame at one valid pose, metres; only
+	 * the front's pins (config_pin_used()), the others 0 */
 	double pin[BKD_PIN_COUNT][2];
 
 	/* [cylinders]: pin-to-pin length = retracted + stroke */
@@ -238,6 +244,9 @@ int config_set(struct bkd_config *cfg, const char *section, const char *key, con
 /* The ranges of every key and the checks between keys (rates, stale and
  * invalid times), without the geometry: what the engine relies on. */
 int config_check_keys(const struct bkd_config *cfg, char *err, size_t errlen);
+
+/* Does the front of cfg use pin p? */
+bool config_pin_used(const struct bkd_config *cfg, enum bkd_pin p);
 
 /*
  * Copy the signals that cfg's [inputs] names out of db (the DBC file

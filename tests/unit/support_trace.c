@@ -185,7 +185,7 @@ int trace_bucket_toggle(const struct bkd_linkage *m, double boom, double stick,
 		if (d15 < m->dv_min[2] || d15 > m->dv_max[2])
 			continue;
 		ang = atan2(hy - ky, hx - kx) + (side ? PI : 0.0);
-		*bucket = linkage_wrap(ang + m->tip_ang);
+		*bucket = linkage_wrap(ang + m->front.out[2].off);
 		return 0;
 	}
 	return -1;

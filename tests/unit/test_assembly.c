@@ -152,8 +152,9 @@ static void test_refused(void **state)
 static void test_solve_near(void **state)
 {
 	const double f[3] = { 0.5, 0.25, 0.5 };
-	double q[3], tog, dv[3], th[BKD_NTH], th2[BKD_NTH], d[16], a[16];
+	double q[3], tog, dv[3], th[BKD_NTH], th2[BKD_NTH];
 	struct bkd_params p = m.nominal;
+	struct bkd_trig tr;
 	int rc;
 
 	(void)state;
@@ -181,9 +182,9 @@ static void test_solve_near(void **state)
 		rc = assembly_solve_near(&m, dd, m.theta_pin, th2);
 		assert_int_equal(rc, 1);
 		memcpy(p.dv, dd, sizeof(dd));
-		linkage_vectors(&p, th2, d, a);
-		/* z14 parallel to z15 */
-		assert_close(sin(a[13] - a[14]), 0.0, 1e-9);
+		linkage_trig(&p, th2, &tr);
+		/* z14 parallel to z15 (the face shovel's vectors 13 and 14) */
+		assert_close(tr.s[12] * tr.c[13] - tr.c[12] * tr.s[13], 0.0, 1e-9);
 		/* boom and stick as the lengths say */
 		for (int i = BKD_TH1; i <= BKD_TH10; i++)
 			assert_close(linkage_wrap(th2[i] - th[i]), 0.0, 1e-9);
@@ -226,7 +227,7 @@ static void test_solve_virtual(void **state)
 			linkage_closure(&p, tv, sign);
 			assert_int_equal(sign[BKD_LOOP_BUCKET], -m.sign[BKD_LOOP_BUCKET]);
 			assert_int_equal(sign[BKD_LOOP_STICK], m.sign[BKD_LOOP_STICK]);
-			off = fabs(linkage_wrap(tv[BKD_TH14] + m.tip_ang - tog));
+			off = fabs(linkage_wrap(tv[BKD_TH14] + m.front.out[2].off - tog));
 			assert_true(off > prev);
 			prev = off;
 		}
@@ -269,7 +270,7 @@ static void test_closure_margin(void **state)
 			memcpy(p.dv, dv, sizeof(dv));
 			linkage_trig(&p, th, &tr);
 			linkage_closure_cross_trig(&tr, cross);
-			for (int l = 0; l < BKD_LOOP_COUNT; l++)
+			for (int l = 0; l < m.front.nclosure; l++)
 				gs = fmin(gs, m.sign[l] * cross[l]);
 			assert_true(gs == g);
 		}

@@ -319,15 +319,15 @@ static void test_geometry_from_pins(void **state)
 	assert_close(fx.m.nominal.dv[BKD_CYL_BOOM],
 			   hypot(pin[BKD_PIN_E][0] - pin[BKD_PIN_C][0],
 				 pin[BKD_PIN_E][1] - pin[BKD_PIN_C][1]), 1e-12);
-	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+	for (int l = 0; l < fx.m.front.nclosure; l++)
 		assert_true(fx.m.sign[l] == 1 || fx.m.sign[l] == -1);
 	assert_close(fx.m.dv_max[BKD_CYL_STICK],
 			   fx.cfg.retracted[BKD_CYL_STICK] + fx.cfg.stroke[BKD_CYL_STICK], 1e-12);
 	/* the boom branch holds the pin pose and the whole boom stroke */
-	assert_true(fx.m.boom_th1_lo < fx.m.theta_pin[BKD_TH1]);
-	assert_true(fx.m.boom_th1_hi > fx.m.theta_pin[BKD_TH1]);
-	assert_true(fmin(fx.m.boom_d5_lo, fx.m.boom_d5_hi) < fx.m.dv_min[BKD_CYL_BOOM]);
-	assert_true(fmax(fx.m.boom_d5_lo, fx.m.boom_d5_hi) > fx.m.dv_max[BKD_CYL_BOOM]);
+	assert_true(fx.m.search_lo < fx.m.theta_pin[BKD_TH1]);
+	assert_true(fx.m.search_hi > fx.m.theta_pin[BKD_TH1]);
+	assert_true(fmin(fx.m.search_len_lo, fx.m.search_len_hi) < fx.m.dv_min[BKD_CYL_BOOM]);
+	assert_true(fmax(fx.m.search_len_lo, fx.m.search_len_hi) > fx.m.dv_max[BKD_CYL_BOOM]);
 }
 
 /* The pose of the closure is the one of the pins: mirror pin l through the
@@ -380,23 +380,31 @@ static void test_bad_pins_refused(void **state)
 	assert_non_null(strstr(err, "bucket"));
 }
 
-/* The numbering is the paper's: z1 rotates with theta1, z8 with theta1 +
- * phi(8-1), and vector 12 follows eq. 2. */
+/* The face shovel's numbering is the paper's (z12, which its eq. 2
+ * eliminates, skipped): z1 rotates with theta1, z8 with theta1 + phi(8-1),
+ * d5 and d15 are measured, and loop 4 closes through z12 = z8 - z1 - z16. */
 static void test_vectors(void **state)
 {
-	double d[16], a[16];
+	struct bkd_trig tr;
+	double c[BKD_NC], x12, y12;
 
 	(void)state;
-	linkage_vectors(&fx.p[0], fx.th[0], d, a);
-	assert_close(a[0], fx.th[0][BKD_TH1], 1e-15);
-	assert_close(a[7], fx.th[0][BKD_TH1] + fx.p[0].phi[BKD_PHI8_1], 1e-15);
-	assert_close(d[4], fx.p[0].dv[BKD_CYL_BOOM], 1e-15);
-	assert_close(d[14], fx.p[0].dv[BKD_CYL_BUCKET], 1e-15);
-	/* loop 4 with vector 12 itself: 12 + 13 + 14 + 15 = 0 */
-	assert_close(d[11] * cos(a[11]) + d[12] * cos(a[12]) + d[13] * cos(a[13]) +
-			   d[14] * cos(a[14]), 0.0, 1e-10);
-	assert_close(d[11] * sin(a[11]) + d[12] * sin(a[12]) + d[13] * sin(a[13]) +
-			   d[14] * sin(a[14]), 0.0, 1e-10);
+	linkage_trig(&fx.p[0], fx.th[0], &tr);
+	assert_int_equal(fx.m.front.nvec, 15);
+	assert_close(atan2(tr.s[0], tr.c[0]), linkage_wrap(fx.th[0][BKD_TH1]), 1e-15);
+	assert_close(atan2(tr.s[7], tr.c[7]),
+		     linkage_wrap(fx.th[0][BKD_TH1] + fx.p[0].phi[BKD_PHI8_1]), 1e-15);
+	assert_close(tr.d[4], fx.p[0].dv[BKD_CYL_BOOM], 1e-15);
+	assert_close(tr.d[13], fx.p[0].dv[BKD_CYL_BUCKET], 1e-15);
+	x12 = tr.d[7] * tr.c[7] - tr.d[0] * tr.c[0] - tr.d[14] * tr.c[14];
+	y12 = tr.d[7] * tr.s[7] - tr.d[0] * tr.s[0] - tr.d[14] * tr.s[14];
+	assert_close(x12 + tr.d[11] * tr.c[11] + tr.d[12] * tr.c[12] + tr.d[13] * tr.c[13],
+		     0.0, 1e-10);
+	assert_close(y12 + tr.d[11] * tr.s[11] + tr.d[12] * tr.s[12] + tr.d[13] * tr.s[13],
+		     0.0, 1e-10);
+	linkage_constraints(&fx.p[0], fx.th[0], c);
+	for (int r = 0; r < BKD_NC; r++)
+		assert_close(c[r], 0.0, 1e-10);
 }
 
 int main(void)

@@ -35,7 +35,7 @@ static void test_reference_machine(void **state)
 		assert_true(m.dv_min[c] == cfg.retracted[c]);
 		assert_true(m.dv_max[c] == cfg.retracted[c] + cfg.stroke[c]);
 	}
-	assert_true(m.boom_th1_lo < m.theta_pin[BKD_TH1] && m.theta_pin[BKD_TH1] < m.boom_th1_hi);
+	assert_true(m.search_lo < m.theta_pin[BKD_TH1] && m.theta_pin[BKD_TH1] < m.search_hi);
 }
 
 /* One key of the reference file changed: the keys are fine, the linkage

@@ -167,7 +167,7 @@ static void run(const struct bkd_config *cfg, const struct trace *tr, double noi
 			continue;
 		st->valid++;
 		linkage_closure(&t.ref, t.th, sign);
-		for (int l = 0; l < BKD_LOOP_COUNT; l++)
+		for (int l = 0; l < t.model.front.nclosure; l++)
 			if (sign[l] != t.model.sign[l])
 				st->closure_bad++;
 		/* an output on the true geometry must be a pose of the closure */
@@ -511,7 +511,7 @@ static void test_reset_at_toggle(void **state)
 		if (!(e.flags & BKD_EST_VALID))
 			continue;
 		linkage_closure(&t.ref, t.th, sign);
-		for (int l = 0; l < BKD_LOOP_COUNT; l++)
+		for (int l = 0; l < t.model.front.nclosure; l++)
 			assert_int_equal(sign[l], t.model.sign[l]);
 		if (i > (int)(3.2 * RATE_HZ)) {
 			valid_after++;
