@@ -1,12 +1,19 @@
 """Keyframed dig cycles: crowd, hoist, curl, swing, dump, return.
 
+Each front digs its own way (normal_cycle()): the face shovel crowds the
+stick out through the bank and hoists, then curls; the backhoe crowds the
+stick in toward the machine with the bucket curling under, curls it full,
+then hoists.
+
 A keyframe holds the arm as fractions of each joint's reachable range on
 this machine (geometry.Geometry.angles_from_fractions), so the same
 cycle description fits any machine whose configuration assembles: boom
 0 = down, 1 = up; stick 0 = in, 1 = out (as fractions of the stick's
 range relative to the boom); bucket 0 = rolled forward, 1 = curled back
 (of its range at that arm pose; on the reference machine both ends are
-bucket toggles). Between keyframes every channel follows a minimum-jerk
+bucket toggles). On a backhoe stick 0 = in (under the boom, toward the
+machine), 1 = out; bucket 0 = open (dumped; on the reference backhoe the
+four-bar's dead point), 1 = curled under. Between keyframes every channel follows a minimum-jerk
 profile (zero velocity and acceleration at the keyframes), so the
 motion is smooth; each segment is stretched until no cylinder moves
 faster than the speed limit.
@@ -28,6 +35,19 @@ NORMAL_CYCLE = (
 	("swing", 5.0, 0.88, 0.66, 0.78, 90.0),
 	("dump", 2.5, 0.85, 0.64, 0.30, 90.0),
 	("return", 6.5, 0.10, 0.40, 0.45, 0.0),
+)
+
+# The backhoe's: the stick far out, the bucket open at the face; the crowd
+# pulls the stick in with the bucket curling under (digging toward the
+# machine), the curl closes it, the hoist lifts it clear.
+BACKHOE_CYCLE = (
+	("start", 0.0, 0.35, 0.85, 0.30, 0.0),
+	("crowd", 5.0, 0.25, 0.35, 0.55, 0.0),
+	("curl", 2.5, 0.25, 0.12, 0.80, 0.0),
+	("hoist", 5.0, 0.80, 0.30, 0.80, 0.0),
+	("swing", 5.0, 0.85, 0.55, 0.80, 90.0),
+	("dump", 2.5, 0.85, 0.70, 0.20, 90.0),
+	("return", 6.5, 0.35, 0.85, 0.30, 0.0),
 )
 
 DEFAULT_SPEED_LIMIT = 0.45  # m/s of cylinder stroke, under the 0.5 m/s of real shovels
@@ -149,7 +169,24 @@ def _with(cycle, phase, **changes):
 	return tuple(out)
 
 
+def normal_cycle(geometry):
+	"""The dig cycle of the machine's front."""
+	return BACKHOE_CYCLE if geometry.front == "backhoe" else NORMAL_CYCLE
+
+
 def toggle_cycle(geometry):
+	"""A cycle that takes the bucket into its toggle: on a machine whose
+	bucket toggles on the curled end (the face shovel), the curl at the
+	top; on one whose bucket toggles only when open (the reference
+	backhoe's four-bar dead point), the dump."""
+	# The backhoe's bucket linkage rides on the stick: its toggle ends are
+	# the same at every arm pose.
+	if geometry.front == "backhoe" and int(geometry.bucket_toggle_end(0.0, 0.0)) != 1:
+		return dump_toggle_cycle(geometry)
+	return curl_toggle_cycle(geometry)
+
+
+def curl_toggle_cycle(geometry):
 	"""A cycle that curls the bucket into its toggle at the top. The arm
 	pose at the top is the one nearest the normal cycle's where this
 	machine's bucket range ends in the toggle on the curled side (found
@@ -163,6 +200,21 @@ def toggle_cycle(geometry):
 	return cyc
 
 
+def dump_toggle_cycle(geometry):
+	"""A backhoe cycle whose dump opens the bucket into its toggle (the
+	four-bar's dead point, found from the geometry at the dump's arm
+	pose) and holds it there a moment before the return."""
+	dump = dict((r[0], r) for r in BACKHOE_CYCLE)["dump"]
+	ub, us = geometry.find_bucket_toggle_arm(dump[2], dump[3], end=-1)
+	cyc = _with(BACKHOE_CYCLE, "dump", ub=ub, us=us, uk=0.0, dur=4.0)
+	rows = []
+	for row in cyc:
+		rows.append(row)
+		if row[0] == "dump":
+			rows.append(("hold", 1.5) + row[2:])
+	return tuple(rows)
+
+
 def stick_toggle_cycle(geometry):
 	"""A cycle whose crowd runs the stick to the end of its stroke nearest
 	a stick-cylinder toggle (z9 parallel to z10), found from the
@@ -173,9 +225,11 @@ def stick_toggle_cycle(geometry):
 	past_retracted = geometry.lmin[1] - folded
 	past_extended = stretched - geometry.lmax[1]
 	u_end = ends["retracted"] if past_retracted <= past_extended else ends["extended"]
-	cyc = _with(NORMAL_CYCLE, "crowd", us=u_end, dur=6.0)
-	# Keep the stick at the stroke end while the boom hoists.
-	cyc = _with(cyc, "hoist", us=u_end)
+	cyc = _with(normal_cycle(geometry), "crowd", us=u_end, dur=6.0)
+	# Keep the stick at the stroke end while the boom hoists (and, on a
+	# backhoe, while the bucket curls first).
+	for phase in ("curl", "hoist") if geometry.front == "backhoe" else ("hoist",):
+		cyc = _with(cyc, phase, us=u_end)
 	return cyc
 
 
@@ -184,12 +238,12 @@ def fast_dump_cycle(geometry):
 	hydraulics allow: its segment is as short as FAST_DUMP_SPEED lets it
 	be, so the bucket cylinder moves faster than the default max_speed
 	for a few hundred ms."""
-	cyc = _with(NORMAL_CYCLE, "dump", dur=0.5)
+	cyc = _with(normal_cycle(geometry), "dump", dur=0.5)
 	return tuple(row + (FAST_DUMP_SPEED,) if row[0] == "dump" else row for row in cyc)
 
 
 CYCLES = {
-	"normal": lambda g: NORMAL_CYCLE,
+	"normal": normal_cycle,
 	"toggle": toggle_cycle,
 	"stick-toggle": stick_toggle_cycle,
 	"fast-dump": fast_dump_cycle,

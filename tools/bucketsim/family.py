@@ -32,7 +32,7 @@ import numpy as np
 
 from . import ini
 from .cycle import DEFAULT_SPEED_LIMIT, UK, US, build_path, segment_max_speed
-from .geometry import CYLINDERS, PINS, Geometry
+from .geometry import CYLINDERS, PINS, geometry_of
 
 FAMILIES = ("bucket-toggle", "stick-end")
 PLACES = ("bucket-toggle-curled", "bucket-toggle-forward", "stick-end-retracted", "stick-end-extended")
@@ -195,7 +195,7 @@ def rows(g, d):
 def build(machine, key, seed, speed_limit=DEFAULT_SPEED_LIMIT):
 	"""(draw dict, path, duration) of the member `seed` of the place
 	`key` (singular_places()) on machine."""
-	g = Geometry(machine)
+	g = geometry_of(machine)
 	family, end = place(g, key)
 	d = draw(g, family, end, seed, speed_limit)
 	d["place"] = key

@@ -25,6 +25,8 @@ from . import ini, linkage
 
 PINS = "abcdefghijklt"
 CYLINDERS = ("boom", "stick", "bucket")
+# [machine] front: the pins each front's [pins] holds.
+FRONT_PINS = {"face_shovel": PINS, "backhoe": "abcdefghijkt"}
 
 
 def _rot(v, ang):
@@ -51,9 +53,12 @@ class Machine:
 	(rate_hz) and the other [tracker] keys as text (tracker)."""
 
 	def __init__(self, name, pins, retracted, stroke, rate_hz=200.0,
-		     boom_foot_height=0.0, boom_foot_ahead_of_swing=0.0, tracker=None):
+		     boom_foot_height=0.0, boom_foot_ahead_of_swing=0.0, tracker=None,
+		     front="face_shovel"):
 		self.name = name
-		self.pins = {p: np.array(pins[p], dtype=float) for p in PINS}
+		self.front = front
+		self.pin_names = FRONT_PINS[front]
+		self.pins = {p: np.array(pins[p], dtype=float) for p in self.pin_names}
 		self.retracted = np.array(retracted, dtype=float)
 		self.stroke = np.array(stroke, dtype=float)
 		self.rate_hz = float(rate_hz)
@@ -69,7 +74,7 @@ class Machine:
 		so every pin really is off by millimetres, not by nothing."""
 		rng = np.random.default_rng(seed)
 		pins = {}
-		for p in PINS:
+		for p in self.pin_names:
 			if p == "a" or error_m <= 0:
 				pins[p] = self.pins[p].copy()
 				continue
@@ -80,29 +85,43 @@ class Machine:
 
 	def with_pin_offsets(self, offsets):
 		"""A copy with explicit pin offsets {pin: (dx, dy)} in metres."""
-		pins = {p: self.pins[p] + np.asarray(offsets.get(p, (0.0, 0.0)), float) for p in PINS}
+		pins = {p: self.pins[p] + np.asarray(offsets.get(p, (0.0, 0.0)), float) for p in self.pin_names}
 		return self._with_pins(self.name + "+pin-offsets", pins)
 
 	def _with_pins(self, name, pins):
 		return Machine(name, pins, self.retracted, self.stroke, self.rate_hz,
-			       self.boom_foot_height, self.boom_foot_ahead_of_swing, self.tracker)
+			       self.boom_foot_height, self.boom_foot_ahead_of_swing, self.tracker,
+			       self.front)
 
 
 def load_machine(path):
-	"""Read a machine INI in the layout of etc/reference-machine.ini. The
+	"""Read a machine INI in the layout of etc/reference-machine.ini (or
+	etc/reference-backhoe.ini: [machine] front picks the pins). The
 	[tracker] section's keys are kept as text in Machine.tracker."""
 	cfg = ini.read(path)
 	for sec in ("machine", "pins", "cylinders"):
 		if sec not in cfg:
 			raise ValueError(f"{path}: [{sec}] missing")
-	pins = {p: cfg.pin("pins", p) for p in PINS}
+	front = cfg.text("machine", "front", "face_shovel")
+	if front not in FRONT_PINS:
+		raise ValueError(f"{path}: [machine] front: {front!r} is not one of {', '.join(FRONT_PINS)}")
+	pins = {p: cfg.pin("pins", p) for p in FRONT_PINS[front]}
 	ret = [cfg.number("cylinders", f"{c}_retracted") for c in CYLINDERS]
 	stk = [cfg.number("cylinders", f"{c}_stroke") for c in CYLINDERS]
 	return Machine(cfg.text("machine", "name", "machine"), pins, ret, stk,
 		       cfg.number("tracker", "rate_hz", 200),
 		       cfg.number("machine", "boom_foot_height", 0),
 		       cfg.number("machine", "boom_foot_ahead_of_swing", 0),
-		       tracker=cfg.get("tracker", {}))
+		       tracker=cfg.get("tracker", {}), front=front)
+
+
+def geometry_of(machine):
+	"""The kinematics of machine's front: Geometry (face shovel) or
+	backhoe.BackhoeGeometry, which share their interface."""
+	if machine.front == "backhoe":
+		from .backhoe import BackhoeGeometry
+		return BackhoeGeometry(machine)
+	return Geometry(machine)
 
 
 def circle_intersect(p, rp, q, rq, side):
@@ -126,6 +145,9 @@ class Geometry:
 	"""The kinematics of one machine: joint angles -> pin positions ->
 	cylinder lengths, keeping the closure (assembly mode) of the pin pose
 	in the configuration."""
+
+	front = "face_shovel"
+	pin_names = PINS
 
 	def __init__(self, machine):
 		self.m = machine

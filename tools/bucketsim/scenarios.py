@@ -7,7 +7,7 @@ with any --duration; each preset says what a tracker should show.
 import numpy as np
 
 from .cycle import CYCLES, build_path
-from .geometry import Geometry
+from .geometry import geometry_of
 from .sensors import Fault
 
 
@@ -103,7 +103,7 @@ def build(name, machine, duration=None, seed=0, pin_error=None):
 	duration = float(duration if duration is not None else sc.duration)
 	pe = sc.pin_error if pin_error is None else pin_error
 	truth_machine = machine.perturbed(pe, seed) if pe > 0 else machine
-	g = Geometry(truth_machine)
+	g = geometry_of(truth_machine)
 	rng = np.random.default_rng([seed, 4])
 	# Enough cycles to cover the duration: a cycle lasts at least 20 s.
 	n = int(duration // 20) + 2

@@ -16,7 +16,6 @@ import cantools
 import numpy as np
 
 from . import candump
-from .geometry import Geometry
 from .sensors import SENSORS
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -129,7 +128,7 @@ def _true_rates(path, g, tt):
 	for dt in (-RATE_HALF_STEP, RATE_HALF_STEP):
 		b, st, bk, _ = path.angles(tt + dt)
 		pins, _ = g.pose(b, st, bk)
-		ends.append(Geometry.angles_of(pins))
+		ends.append(g.angles_of(pins))
 	return [_wrap(np.asarray(hi) - np.asarray(lo)) / (2 * RATE_HALF_STEP)
 		for lo, hi in zip(ends[0], ends[1])]
 
@@ -209,13 +208,13 @@ def generate(machine, path, sensors, duration, seed, start=DEFAULT_START, truth_
 	b, st, bk, sw = path.angles(tt)
 	pins, _ = g.pose(b, st, bk)
 	L = g.lengths_of(pins)
-	ba, sa, ka = Geometry.angles_of(pins)
+	ba, sa, ka = g.angles_of(pins)
 	rates = _true_rates(path, g, tt)
 	truth = {
 		"time": start + tt,
 		"boom_angle": _wrap(ba), "stick_angle": _wrap(sa), "bucket_angle": _wrap(ka),
 		"tip_x": pins["t"][:, 0], "tip_y": pins["t"][:, 1],
-		"sigma": Geometry.sigma_of(pins),
+		"sigma": g.sigma_of(pins),
 		"boom_stroke": L[:, 0] - machine.retracted[0],
 		"stick_stroke": L[:, 1] - machine.retracted[1],
 		"bucket_stroke": L[:, 2] - machine.retracted[2],

@@ -51,7 +51,7 @@ def members(env, quick, seed0=FAMILY_EVAL_SEED0):
 	counts = MEMBERS_QUICK if quick else MEMBERS
 	plan = {}
 	for name, cfg in machines(env, quick):
-		g = geometry.Geometry(geometry.load_machine(cfg))
+		g = geometry.geometry_of(geometry.load_machine(cfg))
 		for key, kind, _, _ in family.singular_places(g):
 			for n in range(counts[kind]):
 				plan[(name, key, seed0 + n)] = (cfg, kind)

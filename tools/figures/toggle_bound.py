@@ -76,7 +76,7 @@ def main(argv=None):
 	ap.add_argument("--dprime", type=float, default=1.0)
 	a = ap.parse_args(argv)
 	env = runner.Env(a.work, config=a.config)
-	g = geometry.Geometry(geometry.load_machine(a.config))
+	g = geometry.geometry_of(geometry.load_machine(a.config))
 	bounds = []
 	for seed in range(a.seed0, a.seed0 + a.members):
 		tr = runner.make_family_trace(env, a.machine, a.config, a.place, seed)
