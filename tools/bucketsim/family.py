@@ -9,8 +9,10 @@ named here:
 
   bucket-toggle  an end of the bucket's range that is the bucket toggle
                  (lever k-l in line with the cylinder h-l, the bucket
-                 loop's Jacobian block singular), on each side where the
-                 machine has one: +1 curled, -1 rolled forward;
+                 loop's Jacobian block singular; on a backhoe the bucket
+                 four-bar's dead point, link j-k in line with the lever
+                 i-k), on each side where the machine has one: +1
+                 curled, -1 rolled forward (a backhoe's: open, dumped);
   stick-end      an end of the stick cylinder's stroke (the nearest the
                  stick gets to its own toggle on a machine whose stick
                  toggle lies past the stroke).
@@ -32,7 +34,7 @@ import numpy as np
 
 from . import ini
 from .cycle import DEFAULT_SPEED_LIMIT, UK, US, build_path, segment_max_speed
-from .geometry import CYLINDERS, PINS, geometry_of
+from .geometry import CYLINDERS, FRONT_PINS, geometry_of
 
 FAMILIES = ("bucket-toggle", "stick-end")
 PLACES = ("bucket-toggle-curled", "bucket-toggle-forward", "stick-end-retracted", "stick-end-extended")
@@ -212,15 +214,25 @@ def variant(text, scale=1.0, stick=1.0, lever=1.0, name=None):
 	by `lever` (another bucket toggle). Each cylinder's retracted length and
 	stroke are scaled with its pin-to-pin length at the pin pose, so the
 	pin pose keeps the same fraction of every stroke. The result is only
-	a candidate: bucketd --check-config must accept it."""
+	a candidate: bucketd --check-config must accept it. A backhoe
+	([machine] front = backhoe) is only scaled: its stick and bucket
+	lever stay as they are."""
 	cfg = ini.parse(text)
-	old = {p: np.array(cfg.pin("pins", p), float) for p in PINS}
-	new = {p: old[p] * scale for p in PINS}
-	for p in "klt":
-		new[p] = new["i"] + stick * (new[p] - new["i"])
-	new["l"] = new["k"] + lever * (new["l"] - new["k"])
-	keys = {"pins": {p: f"{new[p][0]:.4f}, {new[p][1]:.4f}" for p in PINS}, "cylinders": {}}
-	for c, (p, q) in zip(CYLINDERS, ("ce", "dj", "hl")):
+	front = cfg.text("machine", "front", "face_shovel")
+	pins = FRONT_PINS[front]
+	old = {p: np.array(cfg.pin("pins", p), float) for p in pins}
+	new = {p: old[p] * scale for p in pins}
+	if front == "backhoe":
+		if stick != 1.0 or lever != 1.0:
+			raise ValueError("a backhoe variant is only scaled (stick and lever are the shovel's)")
+		cyl_pins = ("bc", "de", "gj")
+	else:
+		for p in "klt":
+			new[p] = new["i"] + stick * (new[p] - new["i"])
+		new["l"] = new["k"] + lever * (new["l"] - new["k"])
+		cyl_pins = ("ce", "dj", "hl")
+	keys = {"pins": {p: f"{new[p][0]:.4f}, {new[p][1]:.4f}" for p in pins}, "cylinders": {}}
+	for c, (p, q) in zip(CYLINDERS, cyl_pins):
 		ratio = np.linalg.norm(new[q] - new[p]) / np.linalg.norm(old[q] - old[p])
 		for k in ("retracted", "stroke"):
 			keys["cylinders"][f"{c}_{k}"] = f"{cfg.number('cylinders', f'{c}_{k}') * ratio:.4f}"
@@ -235,4 +247,8 @@ VARIANTS = (
 	# A longer bucket lever puts a second bucket toggle, on the rolled-
 	# forward end, into part of the arm's range.
 	("reshaped-long", {"scale": 1.15, "stick": 1.12, "lever": 1.2}),
+)
+# The same for the reference backhoe: a smaller machine of its kind.
+BACKHOE_VARIANTS = (
+	("backhoe-scaled-0.8", {"scale": 0.8}),
 )
