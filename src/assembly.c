@@ -1,27 +1,33 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * assembly.c - exact assembly and the inverse kinematics.
+ * assembly.c - exact assembly and the inverse kinematics of any front,
+ * by the plans front.c derives from its description (struct bkd_plan).
  *
- * The loops are solved in the order the bodies hang off each other: the
- * boom angle theta1 from d5 (boom four-bar plus boom cylinder, one
- * unknown, solved by safeguarded Newton on the monotone branch of the pin
- * pose, boom_angle()),
- * then the stick (circle intersection for j), then the bucket (circle
- * intersection for l). Each intersection takes the side of the configured
- * closure. Newton on the full C = 0 polishes what rounding left.
+ * Assembly places the bodies in the order they hang off each other: a
+ * pin that follows rigidly from a placed one (PLACE), a pin where two
+ * circles meet (DYAD, on the side of the configured closure), a cylinder
+ * whose pins are placed (CLOSE). Where the measured lengths drive a body
+ * that no intersection places (the face shovel's boom, which its cylinder
+ * turns through the rocker and the link), its angle is searched:
+ * safeguarded Newton on the monotone branch of the pin pose
+ * (search_angle()), the plan's first steps evaluated at each guess, the
+ * rate of the closing cylinder's length from the same steps' velocities.
+ * Newton on the full C = 0 polishes what rounding left. The inverse runs
+ * the inverse plan from the three output bodies' angles.
  */
 #include <math.h>
 #include <string.h>
 #include <stdio.h>
 
 #include "bucketd/assembly.h"
-#include "bucketd/config.h"
 #include "bucketd/linkage.h"
 #include "bucketd/lu.h"
 
-#define BOOM_SCAN_STEP 1e-3 /* rad, step of the boom branch scan */
-#define BISECT_ITERS 64 /* most steps of boom_angle() */
+#define SEARCH_SCAN_STEP 1e-3 /* rad, step of the search branch scan */
+#define SEARCH_ITERS 64 /* most steps of search_angle() */
 #define POLISH_ITERS 8
+/* The step of a chain's forward difference of L', rad. */
+#define RATE_STEP 1e-4
 
 /* What a loop does when its circles do not meet. */
 enum past { PAST_FAIL, PAST_CLAMP, PAST_MIRROR };
@@ -75,167 +81,190 @@ static int circles_past(double px, double py, double r1, double qx, double qy,
 	return 1;
 }
 
-static int circles_clamped(double px, double py, double r1, double qx, double qy,
-			   double r2, int s, bool clamp, double *x, double *y)
+/*
+ * A pose being built by a plan: the pins (relative to a) and theta_v;
+ * with rates, the pins' velocities and the angles' rates for a unit rate
+ * of one angle (the searched one, or one output's).
+ */
+struct build {
+	double x[BKD_NPINS][2];
+	double th[BKD_NTH];
+	double dv[BKD_NDV];
+	bool rates;
+	double v[BKD_NPINS][2];
+	double w[BKD_NTH];
+	double rate;           /* of the last cylinder closed, m/rad */
+};
+
+/* An empty build: the house pins placed, at rest; rates of column col
+ * (-1: no rates). */
+static void build_start(const struct bkd_linkage *m, struct build *b, int col)
 {
-	return circles_past(px, py, r1, qx, qy, r2, s, clamp ? PAST_CLAMP : PAST_FAIL, x, y);
-}
+	const struct bkd_front *f = &m->front;
 
-static int circles(double px, double py, double r1, double qx, double qy,
-		   double r2, int s, double *x, double *y)
-{
-	return circles_clamped(px, py, r1, qx, qy, r2, s, false, x, y);
-}
+	for (int i = 0; i < f->nhouse; i++) {
+		int h = f->house_pin[i];
 
-/* The boom four-bar and boom cylinder at boom angle th1: theta2, theta3,
- * theta5 and the boom cylinder length d5, and, if rate is not NULL, the
- * derivative dd5/dtheta1 (the four-bar's velocity loop: f turns about b
- * while |f - g| stays d2). p's dc and phi_c are the nominal ones, whose
- * house pins b and c m keeps. */
-static int boom_loop_rate(const struct bkd_linkage *m, const struct bkd_params *p,
-			  double th1, double th[BKD_NTH], double *d5, double *rate)
-{
-	const double *dc = p->dc, *ph = p->phi;
-	double gx = dc[BKD_D1] * cos(th1), gy = dc[BKD_D1] * sin(th1);
-	double bx = m->house[BKD_PIN_B][0], by = m->house[BKD_PIN_B][1], cx = m->house[BKD_PIN_C][0], cy = m->house[BKD_PIN_C][1];
-	double fx, fy, ex, ey, a6, rx, ry, w3, dfx, dfy, dth2, dex, dey;
-
-	if (circles(gx, gy, dc[BKD_D2], bx, by, dc[BKD_D3],
-		    m->sign[BKD_LOOP_BOOM], &fx, &fy))
-		return -1;
-	th[BKD_TH1] = th1;
-	th[BKD_TH2] = atan2(fy - gy, fx - gx);
-	th[BKD_TH3] = atan2(by - fy, bx - fx);
-	a6 = th[BKD_TH2] + ph[BKD_PHI6_2];
-	ex = fx - dc[BKD_D6] * cos(a6);
-	ey = fy - dc[BKD_D6] * sin(a6);
-	th[BKD_TH5] = atan2(ey - cy, ex - cx);
-	*d5 = hypot(ex - cx, ey - cy);
-	if (!rate)
-		return 0;
-	/* dg = (-gy, gx); df = w3 R90 (f - b) with (f - g) . (df - dg) = 0 */
-	rx = -(fy - by);
-	ry = fx - bx;
-	w3 = ((fx - gx) * -gy + (fy - gy) * gx) / ((fx - gx) * rx + (fy - gy) * ry);
-	dfx = w3 * rx;
-	dfy = w3 * ry;
-	dth2 = ((fx - gx) * (dfy - gx) - (fy - gy) * (dfx + gy)) /
-	       (dc[BKD_D2] * dc[BKD_D2]);
-	dex = dfx + dc[BKD_D6] * sin(a6) * dth2;
-	dey = dfy - dc[BKD_D6] * cos(a6) * dth2;
-	*rate = ((ex - cx) * dex + (ey - cy) * dey) / *d5;
-	return 0;
-}
-
-static int boom_loop(const struct bkd_linkage *m, const struct bkd_params *p,
-		     double th1, double th[BKD_NTH], double *d5)
-{
-	return boom_loop_rate(m, p, th1, th, d5, NULL);
-}
-
-/* Stick loop given theta1 and d10: theta9, theta10. */
-static int stick_loop_c(const struct bkd_linkage *m, const struct bkd_params *p,
-			double d10, enum past past, double th[BKD_NTH])
-{
-	const double *dc = p->dc, *ph = p->phi;
-	double a8 = th[BKD_TH1] + ph[BKD_PHI8_1], a11 = th[BKD_TH1] + ph[BKD_PHI11_1];
-	double ix = dc[BKD_D8] * cos(a8), iy = dc[BKD_D8] * sin(a8);
-	double dx = -dc[BKD_D11] * cos(a11), dy = -dc[BKD_D11] * sin(a11);
-	double jx, jy;
-	int rc = circles_past(ix, iy, dc[BKD_D9], dx, dy, d10, m->sign[BKD_LOOP_STICK],
-			      past, &jx, &jy);
-
-	if (rc < 0)
-		return -1;
-	th[BKD_TH9] = atan2(jy - iy, jx - ix);
-	th[BKD_TH10] = atan2(dy - jy, dx - jx);
-	return rc;
-}
-
-static int stick_loop(const struct bkd_linkage *m, const struct bkd_params *p,
-		      double d10, double th[BKD_NTH])
-{
-	return stick_loop_c(m, p, d10, PAST_FAIL, th);
-}
-
-/* Pins k and h given theta1, theta2, theta9. */
-static void pins_kh(const struct bkd_params *p, const double th[BKD_NTH],
-		    double *kx, double *ky, double *hx, double *hy)
-{
-	const double *dc = p->dc, *ph = p->phi;
-	double a8 = th[BKD_TH1] + ph[BKD_PHI8_1], a13 = th[BKD_TH9] + ph[BKD_PHI13_9];
-	double a16 = th[BKD_TH2] + ph[BKD_PHI16_2];
-
-	*kx = dc[BKD_D8] * cos(a8) + dc[BKD_D13] * cos(a13);
-	*ky = dc[BKD_D8] * sin(a8) + dc[BKD_D13] * sin(a13);
-	*hx = dc[BKD_D1] * cos(th[BKD_TH1]) + dc[BKD_D16] * cos(a16);
-	*hy = dc[BKD_D1] * sin(th[BKD_TH1]) + dc[BKD_D16] * sin(a16);
-}
-
-/* Bucket loop given theta1, theta2, theta9 and d15: theta14, theta15. */
-static int bucket_loop_c(const struct bkd_linkage *m, const struct bkd_params *p,
-			 double d15, enum past past, double th[BKD_NTH])
-{
-	double kx, ky, hx, hy, lx, ly;
-	int rc;
-
-	pins_kh(p, th, &kx, &ky, &hx, &hy);
-	rc = circles_past(kx, ky, p->dc[BKD_D14], hx, hy, d15, m->sign[BKD_LOOP_BUCKET],
-			  past, &lx, &ly);
-	if (rc < 0)
-		return -1;
-	th[BKD_TH14] = atan2(ly - ky, lx - kx);
-	th[BKD_TH15] = atan2(hy - ly, hx - lx);
-	return rc;
-}
-
-static int bucket_loop(const struct bkd_linkage *m, const struct bkd_params *p,
-		       double d15, double th[BKD_NTH])
-{
-	return bucket_loop_c(m, p, d15, PAST_FAIL, th);
-}
-
-int assembly_prepare(struct bkd_linkage *m, char *err, size_t errlen)
-{
-	const struct bkd_params *p = &m->nominal;
-	double th[BKD_NTH], th1 = m->theta_pin[BKD_TH1], d5, dlo, dhi, dir;
-	double ends[2], dends[2];
-
-	m->house[BKD_PIN_B][0] = -p->dc[BKD_D4] * cos(p->phi[BKD_PHI4]);
-	m->house[BKD_PIN_B][1] = -p->dc[BKD_D4] * sin(p->phi[BKD_PHI4]);
-	m->house[BKD_PIN_C][0] = m->house[BKD_PIN_B][0] + p->dc[BKD_D7] * cos(p->phi[BKD_PHI7]);
-	m->house[BKD_PIN_C][1] = m->house[BKD_PIN_B][1] + p->dc[BKD_D7] * sin(p->phi[BKD_PHI7]);
-	if (boom_loop(m, p, th1 - BOOM_SCAN_STEP, th, &dlo) ||
-	    boom_loop(m, p, th1 + BOOM_SCAN_STEP, th, &dhi)) {
-		snprintf(err, errlen, "[pins]: the boom four-bar is at its limit at the pin pose");
-		return -1;
+		b->x[h][0] = m->house[h][0];
+		b->x[h][1] = m->house[h][1];
 	}
-	dir = dhi > dlo ? 1.0 : -1.0;
-	/*
-	 * Walk away from the pin pose in both directions while the four-bar
-	 * assembles and d5 stays monotone: beyond either end the boom
-	 * cylinder cannot tell the boom angle apart in this closure.
-	 */
-	for (int side = 0; side < 2; side++) {
-		double step = side ? BOOM_SCAN_STEP : -BOOM_SCAN_STEP;
-		double x = th1, prev;
+	b->rates = col >= 0;
+	if (b->rates) {
+		/* the plans write every other pin's velocity before reading it */
+		for (int i = 0; i < f->nhouse; i++)
+			b->v[f->house_pin[i]][0] = b->v[f->house_pin[i]][1] = 0.0;
+		memset(b->w, 0, sizeof(b->w));
+		b->w[col] = 1.0;
+	}
+}
 
-		boom_loop(m, p, x, th, &prev);
-		for (int n = 0; n < (int)(3.1 / BOOM_SCAN_STEP); n++) {
-			if (boom_loop(m, p, x + step, th, &d5))
-				break;
-			if ((d5 - prev) * dir * (step > 0 ? 1.0 : -1.0) <= 0.0)
-				break;
-			x += step;
-			prev = d5;
+/* PLACE: a pin along a fixed vector (or chord) of a body whose angle is
+ * known; its velocity turns with that body. */
+static void step_place(const struct bkd_linkage *m, const struct bkd_params *p,
+		       const struct bkd_step *st, struct build *b)
+{
+	const struct bkd_front *f = &m->front;
+	int from, to, col;
+	double d, a, c, s, w;
+
+	if (st->chord) {
+		const struct bkd_output *ch = &f->chord[st->vec];
+
+		from = ch->from, to = ch->to, col = ch->col, d = ch->len;
+		a = b->th[col] + ch->off;
+	} else {
+		const struct bkd_vec *v = &f->vec[st->vec];
+
+		from = v->from, to = v->to, col = v->col;
+		d = linkage_vec_len(p, v);
+		a = linkage_vec_angle(p, b->th, v);
+	}
+	c = cos(a);
+	s = sin(a);
+	w = b->rates ? b->w[col] : 0.0;
+	if (st->back) {
+		b->x[from][0] = b->x[to][0] - d * c;
+		b->x[from][1] = b->x[to][1] - d * s;
+		if (b->rates) {
+			b->v[from][0] = b->v[to][0] + d * s * w;
+			b->v[from][1] = b->v[to][1] - d * c * w;
 		}
-		ends[side] = x;
-		dends[side] = prev;
+	} else {
+		b->x[to][0] = b->x[from][0] + d * c;
+		b->x[to][1] = b->x[from][1] + d * s;
+		if (b->rates) {
+			b->v[to][0] = b->v[from][0] - d * s * w;
+			b->v[to][1] = b->v[from][1] + d * c * w;
+		}
 	}
-	m->search_lo = ends[0];
-	m->search_hi = ends[1];
-	m->search_len_lo = dends[0];
-	m->search_len_hi = dends[1];
+}
+
+/* The angle of vector v, which joins pin x to pin o, from their places:
+ * its body's (or cylinder's) angle. */
+static double vec_body_angle(const struct bkd_params *p, const struct bkd_vec *v, int o,
+			     const double x[2], const double po[2])
+{
+	double a = v->from == o ? atan2(x[1] - po[1], x[0] - po[0])
+				: atan2(po[1] - x[1], po[0] - x[0]);
+
+	return v->phi >= 0 ? a - p->phi[v->phi] : a;
+}
+
+/* The rate of the vector from po to x, moving at vo and vx. */
+static double vec_rate(const double po[2], const double vo[2], const double x[2],
+		       const double vx[2], double len)
+{
+	return ((x[0] - po[0]) * (vx[1] - vo[1]) - (x[1] - po[1]) * (vx[0] - vo[0])) /
+	       (len * len);
+}
+
+/* DYAD i: its pin where the circles about p and q meet, the angles of
+ * both vectors' bodies, and (with rates) the velocity loop: x moves with
+ * q plus a turn about it that keeps |x - p|. 0, 1 (past, as past says)
+ * or -1. */
+static int step_dyad(const struct bkd_linkage *m, const struct bkd_params *p, int i,
+		     enum past past, struct build *b)
+{
+	const struct bkd_front *f = &m->front;
+	const struct bkd_dyad *dy = &f->dyad[i];
+	const struct bkd_vec *vp = &f->vec[dy->vp], *vq = &f->vec[dy->vq];
+	const double *P = b->x[dy->p], *Q = b->x[dy->q];
+	double r1 = linkage_vec_len(p, vp), r2 = linkage_vec_len(p, vq), *X = b->x[dy->x];
+	int rc = circles_past(P[0], P[1], r1, Q[0], Q[1], r2, m->sign[i], past, &X[0], &X[1]);
+
+	if (rc < 0)
+		return -1;
+	b->th[vp->col] = vec_body_angle(p, vp, dy->p, X, P);
+	b->th[vq->col] = vec_body_angle(p, vq, dy->q, X, Q);
+	if (b->rates) {
+		const double *vP = b->v[dy->p], *vQ = b->v[dy->q];
+		double *vX = b->v[dy->x];
+		double rx = -(X[1] - Q[1]), ry = X[0] - Q[0];
+		double w = ((X[0] - P[0]) * (vP[0] - vQ[0]) + (X[1] - P[1]) * (vP[1] - vQ[1])) /
+			   ((X[0] - P[0]) * rx + (X[1] - P[1]) * ry);
+
+		vX[0] = vQ[0] + w * rx;
+		vX[1] = vQ[1] + w * ry;
+		b->w[vp->col] = vec_rate(P, vP, X, vX, r1);
+		b->w[vq->col] = vec_rate(Q, vQ, X, vX, r2);
+	}
+	return rc;
+}
+
+/* CLOSE cylinder c: its angle and length from its pins (and its rate). */
+static void step_close(const struct bkd_linkage *m, int c, struct build *b)
+{
+	const struct bkd_vec *v = &m->front.vec[m->front.cyl_vec[c]];
+	double dx = b->x[v->to][0] - b->x[v->from][0], dy = b->x[v->to][1] - b->x[v->from][1];
+
+	b->th[v->col] = atan2(dy, dx);
+	b->dv[c] = hypot(dx, dy);
+	if (b->rates)
+		b->rate = (dx * (b->v[v->to][0] - b->v[v->from][0]) +
+			   dy * (b->v[v->to][1] - b->v[v->from][1])) / b->dv[c];
+}
+
+/* Steps [from, to) of plan pl (those of mask, if not 0): 0, 1 if a dyad
+ * went past (as past says), -1 if one cannot close. */
+static int run_steps(const struct bkd_linkage *m, const struct bkd_params *p,
+		     const struct bkd_plan *pl, int from, int to, unsigned mask, enum past past,
+		     struct build *b)
+{
+	int clamped = 0;
+
+	for (int i = from; i < to; i++) {
+		const struct bkd_step *st = &pl->step[i];
+		int rc = 0;
+
+		if (mask && !(mask & (1u << i)))
+			continue;
+		if (st->kind == BKD_STEP_PLACE)
+			step_place(m, p, st, b);
+		else if (st->kind == BKD_STEP_DYAD)
+			rc = step_dyad(m, p, st->i, past, b);
+		else
+			step_close(m, st->i, b);
+		if (rc < 0)
+			return -1;
+		clamped |= rc;
+	}
+	return clamped;
+}
+
+/* The searched angle at x: the steps it implies, the closing cylinder's
+ * length *len and, if rate is not NULL, its rate. */
+static int search_at(const struct bkd_linkage *m, const struct bkd_params *p, double x,
+		     struct build *b, double *len, double *rate)
+{
+	const struct bkd_plan *pl = &m->front.plan;
+
+	build_start(m, b, rate ? pl->search : -1);
+	b->th[pl->search] = x;
+	if (run_steps(m, p, pl, 0, pl->search_end, 0, PAST_FAIL, b))
+		return -1;
+	*len = b->dv[pl->search_cyl];
+	if (rate)
+		*rate = b->rate;
 	return 0;
 }
 
@@ -247,6 +276,152 @@ bool assembly_in_stroke(const struct bkd_linkage *m, const double dv[BKD_NDV],
 		    dv[i] > m->dv_max[i] + tol)
 			return false;
 	return true;
+}
+
+/* The search branch: walk away from the pin pose in both directions
+ * while the searched steps assemble and the closing length stays
+ * monotone; beyond either end that cylinder cannot tell the angle apart
+ * in this closure. */
+static int search_branch(struct bkd_linkage *m, char *err, size_t errlen)
+{
+	const struct bkd_params *p = &m->nominal;
+	int col = m->front.plan.search;
+	double x0 = m->theta_pin[col], len, lo, hi, dir, ends[2], lends[2];
+	struct build b;
+
+	if (search_at(m, p, x0 - SEARCH_SCAN_STEP, &b, &lo, NULL) ||
+	    search_at(m, p, x0 + SEARCH_SCAN_STEP, &b, &hi, NULL)) {
+		snprintf(err, errlen, "[pins]: the searched loop is at its limit at the pin pose");
+		return -1;
+	}
+	dir = hi > lo ? 1.0 : -1.0;
+	for (int side = 0; side < 2; side++) {
+		double step = side ? SEARCH_SCAN_STEP : -SEARCH_SCAN_STEP;
+		double x = x0, prev = 0.0;
+
+		search_at(m, p, x, &b, &prev, NULL);
+		for (int n = 0; n < (int)(3.1 / SEARCH_SCAN_STEP); n++) {
+			if (search_at(m, p, x + step, &b, &len, NULL))
+				break;
+			if ((len - prev) * dir * (step > 0 ? 1.0 : -1.0) <= 0.0)
+				break;
+			x += step;
+			prev = len;
+		}
+		ends[side] = x;
+		lends[side] = prev;
+	}
+	m->search_lo = ends[0];
+	m->search_hi = ends[1];
+	m->search_len_lo = lends[0];
+	m->search_len_hi = lends[1];
+	return 0;
+}
+
+/* The steps of the inverse plan that place the pins of cylinder c, as a
+ * mask; and whether the cylinder turns rigidly with its output (one end
+ * placed on that output's body from a pivot, neither of them moved by
+ * it): then its slopes are turning_length()'s. */
+static void slope_plan(struct bkd_linkage *m, int c)
+{
+	const struct bkd_front *f = &m->front;
+	const struct bkd_plan *pl = &f->inverse;
+	const struct bkd_vec *cv = &f->vec[f->cyl_vec[c]];
+	bool want[BKD_NPINS] = { false }, moved[BKD_NPINS] = { false }, turns[BKD_NTH] = { false };
+	int placed_by[BKD_NPINS];
+	struct bkd_slope *sl = &m->slope[c];
+
+	memset(placed_by, -1, sizeof(placed_by));
+	turns[f->out[c].col] = true;
+	for (int i = 0; i < pl->nstep; i++) {
+		const struct bkd_step *st = &pl->step[i];
+
+		if (st->kind == BKD_STEP_PLACE) {
+			const struct bkd_output *ch = st->chord ? &f->chord[st->vec] : NULL;
+			int from = ch ? ch->from : f->vec[st->vec].from;
+			int to = ch ? ch->to : f->vec[st->vec].to;
+			int col = ch ? ch->col : f->vec[st->vec].col;
+			int src = st->back ? to : from, dst = st->back ? from : to;
+
+			moved[dst] = moved[src] || turns[col];
+			placed_by[dst] = i;
+		} else if (st->kind == BKD_STEP_DYAD) {
+			const struct bkd_dyad *dy = &f->dyad[st->i];
+
+			placed_by[dy->x] = i;
+			if (moved[dy->p] || moved[dy->q]) {
+				moved[dy->x] = true;
+				turns[f->vec[dy->vp].col] = turns[f->vec[dy->vq].col] = true;
+			}
+		}
+	}
+	sl->turn = false;
+	for (int e = 0; e < 2; e++) {
+		int x = e ? cv->to : cv->from, o = e ? cv->from : cv->to, i = placed_by[x];
+		const struct bkd_step *st = i >= 0 ? &pl->step[i] : NULL;
+
+		if (!st || st->kind != BKD_STEP_PLACE || moved[o])
+			continue;
+		int col = st->chord ? f->chord[st->vec].col : f->vec[st->vec].col;
+		int from = st->chord ? f->chord[st->vec].from : f->vec[st->vec].from;
+		int to = st->chord ? f->chord[st->vec].to : f->vec[st->vec].to;
+		int pivot = st->back ? to : from;
+
+		if (col == f->out[c].col && !moved[pivot]) {
+			sl->turn = true;
+			sl->fixed = o, sl->pivot = pivot, sl->moving = x;
+		}
+	}
+	/* the steps the cylinder's pins need, backwards from its CLOSE */
+	sl->mask = 0;
+	want[cv->from] = want[cv->to] = true;
+	for (int i = pl->nstep - 1; i >= 0; i--) {
+		const struct bkd_step *st = &pl->step[i];
+		int need[2] = { -1, -1 }, out = -1;
+
+		if (st->kind == BKD_STEP_CLOSE) {
+			if (st->i == c)
+				sl->mask |= 1u << i;
+			continue;
+		}
+		if (st->kind == BKD_STEP_PLACE) {
+			int from = st->chord ? f->chord[st->vec].from : f->vec[st->vec].from;
+			int to = st->chord ? f->chord[st->vec].to : f->vec[st->vec].to;
+
+			out = st->back ? from : to;
+			need[0] = st->back ? to : from;
+		} else {
+			out = f->dyad[st->i].x;
+			need[0] = f->dyad[st->i].p;
+			need[1] = f->dyad[st->i].q;
+		}
+		if (!want[out])
+			continue;
+		sl->mask |= 1u << i;
+		for (int k = 0; k < 2; k++)
+			if (need[k] >= 0)
+				want[need[k]] = true;
+	}
+}
+
+int assembly_prepare(struct bkd_linkage *m, char *err, size_t errlen)
+{
+	const struct bkd_front *f = &m->front;
+	double pins[BKD_NPINS][2];
+	struct bkd_trig tr;
+
+	/* the house pins as the state places them (linkage_pins_trig()) */
+	memset(pins, 0, sizeof(pins));
+	linkage_trig(&m->nominal, m->theta_pin, &tr);
+	linkage_pins_trig(&tr, pins);
+	memset(m->house, 0, sizeof(m->house));
+	for (const char *h = f->desc->house; *h; h++)
+		memcpy(m->house[front_pin_index(*h)], pins[front_pin_index(*h)], sizeof(pins[0]));
+	for (int c = 0; c < BKD_NDV; c++)
+		slope_plan(m, c);
+	if (f->plan.search < 0)
+		return 0;
+	return search_branch(m, err, errlen);
 }
 
 /* Newton on C(nominal, dv, theta) = 0 from th; keeps the closure. */
@@ -283,50 +458,53 @@ static int polish(const struct bkd_linkage *m, const struct bkd_params *p,
 }
 
 /*
- * The boom equation d5(theta1) = d5 on the boom branch of m: safeguarded
- * Newton from the guess (theta1 unwrapped next to the pin pose; the
- * middle of the branch if outside it), keeping a bracket and bisecting
- * when a step leaves it. Returns 0 with *th1 the root, 1 with *th1 the
- * branch end when d5 lies past it, or -1 if the four-bar cannot assemble.
+ * The searched angle whose closing cylinder has length len, on the
+ * search branch of m: safeguarded Newton from the guess (unwrapped next
+ * to the pin pose; the middle of the branch if outside it), keeping a
+ * bracket and bisecting when a step leaves it. Returns 0 with *x the
+ * root, 1 with *x the branch end when len lies past it, or -1 if the
+ * searched steps cannot assemble.
  */
-static int boom_angle(const struct bkd_linkage *m, const struct bkd_params *p, double d5,
-		      double guess, double *th1)
+static int search_angle(const struct bkd_linkage *m, const struct bkd_params *p, double len,
+			double guess, double *root)
 {
+	int col = m->front.plan.search;
 	double lo = m->search_lo, hi = m->search_hi, dlo = m->search_len_lo;
 	double dir = m->search_len_hi > dlo ? 1.0 : -1.0;
-	double th[BKD_NTH], x, f, df;
+	double x, fx, df;
+	struct build b;
 
-	if ((d5 - dlo) * dir < 0.0) {
-		*th1 = lo;
+	if ((len - dlo) * dir < 0.0) {
+		*root = lo;
 		return 1;
 	}
-	if ((d5 - m->search_len_hi) * dir > 0.0) {
-		*th1 = hi;
+	if ((len - m->search_len_hi) * dir > 0.0) {
+		*root = hi;
 		return 1;
 	}
-	x = m->theta_pin[BKD_TH1] + linkage_wrap(guess - m->theta_pin[BKD_TH1]);
+	x = m->theta_pin[col] + linkage_wrap(guess - m->theta_pin[col]);
 	if (!(x > lo && x < hi))
 		x = 0.5 * (lo + hi);
-	for (int it = 0; it < BISECT_ITERS; it++) {
+	for (int it = 0; it < SEARCH_ITERS; it++) {
 		double xn;
 
-		if (boom_loop_rate(m, p, x, th, &f, &df))
+		if (search_at(m, p, x, &b, &fx, &df))
 			return -1;
-		f -= d5;
-		if (fabs(f) < 1e-13)
+		fx -= len;
+		if (fabs(fx) < 1e-13)
 			break;
-		if (f * dir > 0.0)
+		if (fx * dir > 0.0)
 			hi = x;
 		else
 			lo = x;
-		xn = x - f / df;
+		xn = x - fx / df;
 		if (!(xn > lo && xn < hi))
 			xn = 0.5 * (lo + hi);
 		if (fabs(xn - x) < 1e-15)
 			break;
 		x = xn;
 	}
-	*th1 = x;
+	*root = x;
 	return 0;
 }
 
@@ -344,46 +522,60 @@ static int set_lengths(const struct bkd_linkage *m, const double dv[BKD_NDV],
 	return 0;
 }
 
+/* The assembly plan for the lengths of p: theta_v into b->th. The
+ * searched angle from guess (1 past its branch is -1 unless clamp). 0, 1
+ * (a dyad or the search clamped or mirrored, as past says) or -1. */
+static int solve_plan(const struct bkd_linkage *m, const struct bkd_params *p, double guess,
+		      enum past past, struct build *b)
+{
+	const struct bkd_plan *pl = &m->front.plan;
+	int clamped = 0, rc, start = 0;
+
+	if (pl->search >= 0) {
+		double x, len;
+
+		clamped = search_angle(m, p, p->dv[pl->search_cyl], guess, &x);
+		if (clamped < 0 || (clamped && past == PAST_FAIL) || search_at(m, p, x, b, &len, NULL))
+			return -1;
+		start = pl->search_end;
+	} else {
+		build_start(m, b, -1);
+	}
+	rc = run_steps(m, p, pl, start, pl->nstep, 0, past, b);
+	return rc < 0 ? -1 : (clamped | rc);
+}
+
 int assembly_solve(const struct bkd_linkage *m, const double dv[BKD_NDV],
 		   double th[BKD_NTH])
 {
+	const struct bkd_plan *pl = &m->front.plan;
 	struct bkd_params p;
-	double out[BKD_NTH], th1, d5;
+	struct build b;
 
-	if (set_lengths(m, dv, &p) || boom_angle(m, &p, dv[BKD_D5], m->theta_pin[BKD_TH1], &th1))
+	if (set_lengths(m, dv, &p) ||
+	    solve_plan(m, &p, pl->search >= 0 ? m->theta_pin[pl->search] : 0.0, PAST_FAIL, &b))
 		return -1;
-	if (boom_loop(m, &p, th1, out, &d5))
+	if (polish(m, &p, b.th))
 		return -1;
-	if (stick_loop(m, &p, dv[BKD_D10], out) || bucket_loop(m, &p, dv[BKD_D15], out))
-		return -1;
-	if (polish(m, &p, out))
-		return -1;
-	memcpy(th, out, sizeof(out));
+	memcpy(th, b.th, sizeof(b.th));
 	return 0;
 }
 
 static int solve_past(const struct bkd_linkage *m, const double dv[BKD_NDV],
 		      const double guess[BKD_NTH], enum past past, double th[BKD_NTH])
 {
+	const struct bkd_plan *pl = &m->front.plan;
 	struct bkd_params p;
-	double out[BKD_NTH], th1, d5;
-	int clamped, rc;
+	struct build b;
+	int rc;
 
 	if (set_lengths(m, dv, &p))
 		return -1;
-	clamped = boom_angle(m, &p, dv[BKD_D5], guess[BKD_TH1], &th1);
-	if (clamped < 0 || boom_loop(m, &p, th1, out, &d5))
-		return -1;
-	rc = stick_loop_c(m, &p, dv[BKD_D10], past, out);
+	rc = solve_plan(m, &p, pl->search >= 0 ? guess[pl->search] : 0.0, past, &b);
 	if (rc < 0)
 		return -1;
-	clamped |= rc;
-	rc = bucket_loop_c(m, &p, dv[BKD_D15], past, out);
-	if (rc < 0)
-		return -1;
-	clamped |= rc;
-	memcpy(th, out, sizeof(out));
-	return clamped;
+	memcpy(th, b.th, sizeof(b.th));
+	return rc;
 }
 
 int assembly_solve_near(const struct bkd_linkage *m, const double dv[BKD_NDV],
@@ -398,79 +590,94 @@ int assembly_solve_virtual(const struct bkd_linkage *m, const double dv[BKD_NDV]
 	return solve_past(m, dv, guess, PAST_MIRROR, th);
 }
 
-/*
- * The pose with the given angles on the boom branch of m: its lengths dv,
- * tracked angles t and each loop's cross product (linkage_closure_cross_pins()).
- * 0, or -1 if an angle is not finite, the boom angle lies off the branch or
- * the four-bar does not assemble.
- */
-static int inverse_cross(const struct bkd_linkage *m, double boom_angle, double stick_angle,
-			 double bucket_angle, double dv[BKD_NDV], double t[BKD_NTH],
-			 double cross[BKD_LOOP_COUNT], double out[BKD_NPINS][2])
+/* The angles of the output bodies for the output angles q into b->th:
+ * -1 if one is not finite or the searched one lies off its branch. */
+static int output_bodies(const struct bkd_linkage *m, const double q[3], struct build *b)
 {
+	const struct bkd_front *f = &m->front;
+
+	for (int o = 0; o < 3; o++) {
+		const struct bkd_output *out = &f->out[o];
+		int col = out->col, ph = out->vec >= 0 ? f->vec[out->vec].phi : -1;
+		double off = out->vec >= 0 ? (ph >= 0 ? m->nominal.phi[ph] : 0.0) : out->off;
+
+		if (!isfinite(q[o]))
+			return -1;
+		if (col == f->plan.search) {
+			/* unwrapped next to the pin pose, and on the branch */
+			b->th[col] = m->theta_pin[col] + linkage_wrap(q[o] - off - m->theta_pin[col]);
+			if (b->th[col] < m->search_lo || b->th[col] > m->search_hi)
+				return -1;
+		} else {
+			b->th[col] = linkage_wrap(q[o] - off);
+		}
+	}
+	return 0;
+}
+
+/*
+ * The pose with output angles q: its lengths dv, tracked angles t, its
+ * pins and each closure dyad's cross product (linkage_closure_cross_pins(),
+ * with each intersection's pin placed from its first pin along its
+ * vector, as the trigonometry of the state has it). 0, or -1 if an angle
+ * is not finite, the searched angle lies off its branch or a loop does
+ * not assemble.
+ */
+static int inverse_cross(const struct bkd_linkage *m, const double q[3], double dv[BKD_NDV],
+			 double t[BKD_NTH], double cross[BKD_LOOP_COUNT], struct build *b)
+{
+	const struct bkd_front *f = &m->front;
+	const struct bkd_plan *pl = &f->inverse;
 	const struct bkd_params *p = &m->nominal;
-	const double *dc = p->dc, *ph = p->phi;
-	double d5, kx, ky, hx, hy, lx, ly;
-	double a8, a11, ix, iy, dx, dy, jx, jy;
 	double pins[BKD_NPINS][2];
 
-	if (!isfinite(boom_angle) || !isfinite(stick_angle) || !isfinite(bucket_angle))
+	build_start(m, b, -1);
+	if (output_bodies(m, q, b) || run_steps(m, p, pl, 0, pl->nstep, 0, PAST_FAIL, b))
 		return -1;
-	/* theta1 unwrapped next to the pin pose, and on the boom branch */
-	a8 = m->theta_pin[BKD_TH1] +
-	     linkage_wrap(boom_angle - ph[BKD_PHI8_1] - m->theta_pin[BKD_TH1]);
-	if (a8 < m->search_lo || a8 > m->search_hi)
-		return -1;
-	if (boom_loop(m, p, a8, t, &d5))
-		return -1;
-	/* stick: j rides on the stick, so d10 is the distance j-d */
-	t[BKD_TH9] = linkage_wrap(stick_angle - ph[BKD_PHI13_9]);
-	a8 = t[BKD_TH1] + ph[BKD_PHI8_1];
-	a11 = t[BKD_TH1] + ph[BKD_PHI11_1];
-	ix = dc[BKD_D8] * cos(a8);
-	iy = dc[BKD_D8] * sin(a8);
-	dx = -dc[BKD_D11] * cos(a11);
-	dy = -dc[BKD_D11] * sin(a11);
-	jx = ix + dc[BKD_D9] * cos(t[BKD_TH9]);
-	jy = iy + dc[BKD_D9] * sin(t[BKD_TH9]);
-	t[BKD_TH10] = atan2(dy - jy, dx - jx);
-	/* bucket: l rides on the bucket, d15 is the distance l-h */
-	t[BKD_TH14] = linkage_wrap(bucket_angle - m->front.out[2].off);
-	pins_kh(p, t, &kx, &ky, &hx, &hy);
-	lx = kx + dc[BKD_D14] * cos(t[BKD_TH14]);
-	ly = ky + dc[BKD_D14] * sin(t[BKD_TH14]);
-	t[BKD_TH15] = atan2(hy - ly, hx - lx);
+	memcpy(dv, b->dv, sizeof(b->dv));
+	memcpy(t, b->th, sizeof(b->th));
+	memcpy(pins, b->x, sizeof(pins));
+	for (int i = 0; i < pl->nstep; i++) {
+		const struct bkd_dyad *dy = &f->dyad[pl->step[i].i];
+		const struct bkd_vec *vp = &f->vec[dy->vp];
+		double d, a, sg;
 
-	dv[BKD_D5] = d5;
-	dv[BKD_D10] = hypot(dx - jx, dy - jy);
-	dv[BKD_D15] = hypot(hx - lx, hy - ly);
-	/* the closure from these pins, and f from theta2 as the trigonometry
-	 * of the state has it (linkage_closure_cross_trig(): the same bits) */
-	pins[BKD_PIN_G][0] = dc[BKD_D1] * cos(t[BKD_TH1]);
-	pins[BKD_PIN_G][1] = dc[BKD_D1] * sin(t[BKD_TH1]);
-	pins[BKD_PIN_F][0] = pins[BKD_PIN_G][0] + dc[BKD_D2] * cos(t[BKD_TH2]);
-	pins[BKD_PIN_F][1] = pins[BKD_PIN_G][1] + dc[BKD_D2] * sin(t[BKD_TH2]);
-	memcpy(pins[BKD_PIN_B], m->house[BKD_PIN_B], sizeof(pins[0]));
-	pins[BKD_PIN_I][0] = ix, pins[BKD_PIN_I][1] = iy, pins[BKD_PIN_J][0] = jx, pins[BKD_PIN_J][1] = jy;
-	pins[BKD_PIN_D][0] = dx, pins[BKD_PIN_D][1] = dy, pins[BKD_PIN_K][0] = kx, pins[BKD_PIN_K][1] = ky;
-	pins[BKD_PIN_L][0] = lx, pins[BKD_PIN_L][1] = ly, pins[BKD_PIN_H][0] = hx, pins[BKD_PIN_H][1] = hy;
-	linkage_closure_cross_pins(&m->front, (const double (*)[2])pins, cross);
-	if (out)
-		memcpy(out, pins, sizeof(pins));
+		if (pl->step[i].kind != BKD_STEP_DYAD)
+			continue;
+		d = linkage_vec_len(p, vp);
+		a = linkage_vec_angle(p, b->th, vp);
+		sg = vp->from == dy->p ? 1.0 : -1.0;
+		if (sg > 0) {
+			pins[dy->x][0] = pins[dy->p][0] + d * cos(a);
+			pins[dy->x][1] = pins[dy->p][1] + d * sin(a);
+		} else {
+			pins[dy->x][0] = pins[dy->p][0] - d * cos(a);
+			pins[dy->x][1] = pins[dy->p][1] - d * sin(a);
+		}
+	}
+	linkage_closure_cross_pins(f, (const double (*)[2])pins, cross);
 	return 0;
+}
+
+/* Does every closure dyad of cross keep the side of m? */
+static bool in_closure(const struct bkd_linkage *m, const double cross[BKD_LOOP_COUNT])
+{
+	for (int l = 0; l < m->front.nclosure; l++)
+		if ((cross[l] > 0.0 ? 1 : cross[l] < 0.0 ? -1 : 0) != m->sign[l])
+			return false;
+	return true;
 }
 
 int assembly_inverse(const struct bkd_linkage *m, double boom_angle,
 		     double stick_angle, double bucket_angle,
 		     double dv[BKD_NDV], double th[BKD_NTH])
 {
+	const double q[3] = { boom_angle, stick_angle, bucket_angle };
 	double t[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT];
+	struct build b;
 
-	if (inverse_cross(m, boom_angle, stick_angle, bucket_angle, ldv, t, cross, NULL))
+	if (inverse_cross(m, q, ldv, t, cross, &b) || !in_closure(m, cross))
 		return -1;
-	for (int l = 0; l < m->front.nclosure; l++)
-		if ((cross[l] > 0.0 ? 1 : cross[l] < 0.0 ? -1 : 0) != m->sign[l])
-			return -1;
 	memcpy(dv, ldv, sizeof(ldv));
 	if (th)
 		memcpy(th, t, sizeof(t));
@@ -492,35 +699,57 @@ static void turning_length(const double fixed[2], const double o[2], const doubl
 	*d2l = (rx * rx + ry * ry - (ux * rx + uy * ry) - *dl * *dl) / len;
 }
 
-/* The step of the boom's forward difference of L', rad. */
-#define BOOM_RATE_STEP 1e-4
+
+/* The slopes of a cylinder its output drives through a chain of loops
+ * (the face shovel's boom): L' from the chain's velocities at the angle
+ * of the pose, L'' as the forward difference of L' (L'' matters only
+ * where L' is near 0, and a step's O(h) error is far below what the
+ * undistorted stage's resolution needs there). */
+static int chain_slopes(const struct bkd_linkage *m, int c, const double t[BKD_NTH],
+			double *dl, double *d2l)
+{
+	const struct bkd_plan *pl = &m->front.inverse;
+	int col = m->front.out[c].col;
+	struct build b;
+	double r;
+
+	for (int k = 0; k < 2; k++) {
+		build_start(m, &b, col);
+		memcpy(b.th, t, sizeof(b.th));
+		if (k)
+			b.th[col] = t[col] + RATE_STEP;
+		if (run_steps(m, &m->nominal, pl, 0, pl->nstep, m->slope[c].mask, PAST_FAIL, &b))
+			return -1;
+		if (k)
+			r = b.rate;
+		else
+			*dl = b.rate;
+	}
+	*d2l = (r - *dl) / RATE_STEP;
+	return 0;
+}
 
 int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], double dv[BKD_NDV],
 			   double dl[BKD_NDV], double d2l[BKD_NDV])
 {
-	double t[BKD_NTH], tt[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT], d5, r;
-	double pins[BKD_NPINS][2];
-	int outside = 0;
+	double t[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT];
+	struct build b;
+	int outside;
 
-	if (inverse_cross(m, q[0], q[1], q[2], ldv, t, cross, pins))
+	if (inverse_cross(m, q, ldv, t, cross, &b))
 		return -1;
-	for (int l = 0; l < m->front.nclosure; l++)
-		if ((cross[l] > 0.0 ? 1 : cross[l] < 0.0 ? -1 : 0) != m->sign[l])
-			outside = 1;
+	outside = !in_closure(m, cross);
 	if (!outside && dv)
 		memcpy(dv, ldv, sizeof(ldv));
-	/* the boom: dd5/dtheta1 of the four-bar's velocity loop, and its
-	 * forward difference (the boom's L'' matters only where its L' is
-	 * near 0, and a step's O(h) error is far below what resolution()
-	 * needs there) */
-	if (boom_loop_rate(m, &m->nominal, t[BKD_TH1], tt, &d5, &dl[BKD_D5]) ||
-	    boom_loop_rate(m, &m->nominal, t[BKD_TH1] + BOOM_RATE_STEP, tt, &d5, &r))
-		return -1;
-	d2l[BKD_D5] = (r - dl[BKD_D5]) / BOOM_RATE_STEP;
-	/* the stick cylinder d-j, j turning about i; the bucket cylinder
-	 * h-l, l turning about k */
-	turning_length(pins[BKD_PIN_D], pins[BKD_PIN_I], pins[BKD_PIN_J], &dl[BKD_D10], &d2l[BKD_D10]);
-	turning_length(pins[BKD_PIN_H], pins[BKD_PIN_K], pins[BKD_PIN_L], &dl[BKD_D15], &d2l[BKD_D15]);
+	for (int c = 0; c < BKD_NDV; c++) {
+		const struct bkd_slope *sl = &m->slope[c];
+
+		if (sl->turn)
+			turning_length(b.x[sl->fixed], b.x[sl->pivot], b.x[sl->moving], &dl[c],
+				       &d2l[c]);
+		else if (chain_slopes(m, c, t, &dl[c], &d2l[c]))
+			return -1;
+	}
 	return outside;
 }
 
@@ -528,8 +757,9 @@ double assembly_closure_margin(const struct bkd_linkage *m, const double q[3],
 			       double dv[BKD_NDV])
 {
 	double t[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT], g = INFINITY;
+	struct build b;
 
-	if (inverse_cross(m, q[0], q[1], q[2], ldv, t, cross, NULL))
+	if (inverse_cross(m, q, ldv, t, cross, &b))
 		return -INFINITY;
 	for (int l = 0; l < m->front.nclosure; l++)
 		g = fmin(g, m->sign[l] * cross[l]);

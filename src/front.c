@@ -350,6 +350,8 @@ static int derive_placement(const struct bkd_front_desc *d, struct bkd_front *f,
 	bool placed[BKD_NPINS] = { false };
 	int more = 1;
 
+	for (const char *h = d->house; *h; h++)
+		f->house_pin[f->nhouse++] = front_pin_index(*h);
 	placed[front_pin_index('a')] = true;
 	for (int pass = 0; pass < 3; pass++) {
 		more = 1;

@@ -33,22 +33,8 @@ double linkage_wrap(double a)
 	return a;
 }
 
-static double vec_len(const struct bkd_params *p, const struct bkd_vec *v)
-{
-	return v->src == BKD_LEN_DV ? p->dv[v->len] : p->dc[v->len];
-}
-
-static double vec_ang(const struct bkd_params *p, const double th[BKD_NTH],
-		      const struct bkd_vec *v)
-{
-	double a = 0.0;
-
-	if (v->col >= 0)
-		a += th[v->col];
-	if (v->phi >= 0)
-		a += p->phi[v->phi];
-	return a;
-}
+#define vec_len linkage_vec_len
+#define vec_ang linkage_vec_angle
 
 /*
  * The length, cosine and sine of every vector, once: C, J, dC/ddv and

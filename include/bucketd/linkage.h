@@ -191,6 +191,7 @@ struct bkd_front {
 	struct bkd_output chord[BKD_NCHORD];
 	int cyl_vec[BKD_NDV];      /* the vector of each cylinder */
 	int th_vec[BKD_NTH];       /* the vector whose angle each theta_v is */
+	int nhouse, house_pin[BKD_NPINS]; /* the house pins */
 	int nplace;
 	struct bkd_place place[BKD_NVEC];  /* all pins of a state, from a */
 	int ndyad;                 /* dyads of both plans */
@@ -233,6 +234,18 @@ struct bkd_params {
 enum bkd_loop { BKD_LOOP_BOOM, BKD_LOOP_STICK, BKD_LOOP_BUCKET };
 #define BKD_LOOP_COUNT BKD_NDYAD
 
+/*
+ * How a cylinder's slopes in its own output's angle are found
+ * (assembly_length_slopes()): turning rigidly (turn: pin moving turns
+ * about pivot, the other end fixed stays) or through the inverse plan's
+ * steps in mask.
+ */
+struct bkd_slope {
+	bool turn;
+	int fixed, pivot, moving;
+	unsigned mask;
+};
+
 /* The machine model derived from the pins (machine_from_config()). */
 struct bkd_linkage {
 	struct bkd_front front;         /* the front's tables (nominal.front points here) */
@@ -253,6 +266,9 @@ struct bkd_linkage {
 	/* the house pins relative to a, from nominal's dc and phi_c
 	 * (assembly_prepare()): assembly always places the house there */
 	double house[BKD_NPINS][2];
+	/* how each cylinder's length changes with its output's angle
+	 * (assembly_prepare()) */
+	struct bkd_slope slope[BKD_NDV];
 };
 
 /* The outputs (docs/model.md, "The tracker", step 5): the directions of
@@ -392,6 +408,24 @@ void linkage_pins_trig(const struct bkd_trig *tr, double pins[BKD_NPINS][2]);
  * them computed as linkage_pins_trig() does gets the same bits. */
 void linkage_closure_cross_pins(const struct bkd_front *f, const double pins[BKD_NPINS][2],
 				double cross[BKD_LOOP_COUNT]);
+
+/* The length and the angle of vector v of p's front at theta th. */
+static inline double linkage_vec_len(const struct bkd_params *p, const struct bkd_vec *v)
+{
+	return v->src == BKD_LEN_DV ? p->dv[v->len] : p->dc[v->len];
+}
+
+static inline double linkage_vec_angle(const struct bkd_params *p, const double th[BKD_NTH],
+				       const struct bkd_vec *v)
+{
+	double a = 0.0;
+
+	if (v->col >= 0)
+		a += th[v->col];
+	if (v->phi >= 0)
+		a += p->phi[v->phi];
+	return a;
+}
 
 /* Wrap an angle to (-pi, pi]. */
 double linkage_wrap(double a);
