@@ -616,46 +616,55 @@ static int output_bodies(const struct bkd_linkage *m, const double q[3], struct 
 }
 
 /*
- * The pose with output angles q: its lengths dv, tracked angles t, its
- * pins and each closure dyad's cross product (linkage_closure_cross_pins(),
- * with each intersection's pin placed from its first pin along its
- * vector, as the trigonometry of the state has it). 0, or -1 if an angle
- * is not finite, the searched angle lies off its branch or a loop does
- * not assemble.
+ * The pose with output angles q, built into b (its lengths b->dv, tracked
+ * angles b->th, pins b->x), and each closure dyad's cross product
+ * (linkage_closure_cross_pins(), with each intersection's pin placed from
+ * its first pin along its vector, as the trigonometry of the state has
+ * it). 0, or -1 if an angle is not finite, the searched angle lies off
+ * its branch or a loop does not assemble.
  */
-static int inverse_cross(const struct bkd_linkage *m, const double q[3], double dv[BKD_NDV],
-			 double t[BKD_NTH], double cross[BKD_LOOP_COUNT], struct build *b)
+static int inverse_cross(const struct bkd_linkage *m, const double q[3],
+			 double cross[BKD_LOOP_COUNT], struct build *b)
 {
 	const struct bkd_front *f = &m->front;
 	const struct bkd_plan *pl = &f->inverse;
 	const struct bkd_params *p = &m->nominal;
-	double pins[BKD_NPINS][2];
+	double keep[BKD_NSTEP][2];
+	int nkeep = 0;
 
 	build_start(m, b, -1);
 	if (output_bodies(m, q, b) || run_steps(m, p, pl, 0, pl->nstep, 0, PAST_FAIL, b))
 		return -1;
-	memcpy(dv, b->dv, sizeof(b->dv));
-	memcpy(t, b->th, sizeof(b->th));
-	memcpy(pins, b->x, sizeof(pins));
 	for (int i = 0; i < pl->nstep; i++) {
 		const struct bkd_dyad *dy = &f->dyad[pl->step[i].i];
 		const struct bkd_vec *vp = &f->vec[dy->vp];
-		double d, a, sg;
+		double d, a, *x = b->x[dy->x];
 
 		if (pl->step[i].kind != BKD_STEP_DYAD)
 			continue;
 		d = linkage_vec_len(p, vp);
 		a = linkage_vec_angle(p, b->th, vp);
-		sg = vp->from == dy->p ? 1.0 : -1.0;
-		if (sg > 0) {
-			pins[dy->x][0] = pins[dy->p][0] + d * cos(a);
-			pins[dy->x][1] = pins[dy->p][1] + d * sin(a);
+		keep[nkeep][0] = x[0];
+		keep[nkeep++][1] = x[1];
+		if (vp->from == dy->p) {
+			x[0] = b->x[dy->p][0] + d * cos(a);
+			x[1] = b->x[dy->p][1] + d * sin(a);
 		} else {
-			pins[dy->x][0] = pins[dy->p][0] - d * cos(a);
-			pins[dy->x][1] = pins[dy->p][1] - d * sin(a);
+			x[0] = b->x[dy->p][0] - d * cos(a);
+			x[1] = b->x[dy->p][1] - d * sin(a);
 		}
 	}
-	linkage_closure_cross_pins(f, (const double (*)[2])pins, cross);
+	linkage_closure_cross_pins(f, (const double (*)[2])b->x, cross);
+	/* the pins as the plan placed them again */
+	for (int i = pl->nstep - 1; i >= 0; i--) {
+		double *x = b->x[f->dyad[pl->step[i].i].x];
+
+		if (pl->step[i].kind != BKD_STEP_DYAD)
+			continue;
+		nkeep--;
+		x[0] = keep[nkeep][0];
+		x[1] = keep[nkeep][1];
+	}
 	return 0;
 }
 
@@ -673,14 +682,14 @@ int assembly_inverse(const struct bkd_linkage *m, double boom_angle,
 		     double dv[BKD_NDV], double th[BKD_NTH])
 {
 	const double q[3] = { boom_angle, stick_angle, bucket_angle };
-	double t[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT];
+	double cross[BKD_LOOP_COUNT];
 	struct build b;
 
-	if (inverse_cross(m, q, ldv, t, cross, &b) || !in_closure(m, cross))
+	if (inverse_cross(m, q, cross, &b) || !in_closure(m, cross))
 		return -1;
-	memcpy(dv, ldv, sizeof(ldv));
+	memcpy(dv, b.dv, sizeof(b.dv));
 	if (th)
-		memcpy(th, t, sizeof(t));
+		memcpy(th, b.th, sizeof(b.th));
 	return 0;
 }
 
@@ -732,22 +741,22 @@ static int chain_slopes(const struct bkd_linkage *m, int c, const double t[BKD_N
 int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], double dv[BKD_NDV],
 			   double dl[BKD_NDV], double d2l[BKD_NDV])
 {
-	double t[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT];
+	double cross[BKD_LOOP_COUNT];
 	struct build b;
 	int outside;
 
-	if (inverse_cross(m, q, ldv, t, cross, &b))
+	if (inverse_cross(m, q, cross, &b))
 		return -1;
 	outside = !in_closure(m, cross);
 	if (!outside && dv)
-		memcpy(dv, ldv, sizeof(ldv));
+		memcpy(dv, b.dv, sizeof(b.dv));
 	for (int c = 0; c < BKD_NDV; c++) {
 		const struct bkd_slope *sl = &m->slope[c];
 
 		if (sl->turn)
 			turning_length(b.x[sl->fixed], b.x[sl->pivot], b.x[sl->moving], &dl[c],
 				       &d2l[c]);
-		else if (chain_slopes(m, c, t, &dl[c], &d2l[c]))
+		else if (chain_slopes(m, c, b.th, &dl[c], &d2l[c]))
 			return -1;
 	}
 	return outside;
@@ -756,14 +765,14 @@ int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], doubl
 double assembly_closure_margin(const struct bkd_linkage *m, const double q[3],
 			       double dv[BKD_NDV])
 {
-	double t[BKD_NTH], ldv[BKD_NDV], cross[BKD_LOOP_COUNT], g = INFINITY;
+	double cross[BKD_LOOP_COUNT], g = INFINITY;
 	struct build b;
 
-	if (inverse_cross(m, q, ldv, t, cross, &b))
+	if (inverse_cross(m, q, cross, &b))
 		return -INFINITY;
 	for (int l = 0; l < m->front.nclosure; l++)
 		g = fmin(g, m->sign[l] * cross[l]);
 	if (dv && g > 0.0)
-		memcpy(dv, ldv, sizeof(ldv));
+		memcpy(dv, b.dv, sizeof(b.dv));
 	return g;
 }
