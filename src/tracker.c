@@ -91,22 +91,6 @@ void tracker_need_sigma(struct bkd_tracker *t, bool need)
 	t->need_sigma = need;
 }
 
-int tracker_sigma(struct bkd_tracker *t, const double j[N * N], bool vectors, double *sigma,
-		  double u[N], double v[N])
-{
-	if (smallest_sv_warm(&t->sv, j, vectors, sigma, u, v)) {
-		t->sv_bound = false;
-		return -1;
-	}
-	t->sigma_last = *sigma;
-	t->sv_bound = t->sv.cert_lo > 0.0;
-	if (t->sv_bound) {
-		t->sv_lo = t->sv.cert_lo;
-		memcpy(t->sv_j, j, sizeof(t->sv_j));
-	}
-	return 0;
-}
-
 void tracker_reset(struct bkd_tracker *t)
 {
 	t->seeded = false;

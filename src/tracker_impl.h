@@ -1,8 +1,10 @@
 /* SPDX-License-Identifier: MIT */
 /*
  * tracker_impl.h - what the tracker's modules share, private to them:
- * tracker.c (the step, seeding, recovery and the table of algorithms),
- * tracker_newton.c (Algorithm 1) and tracker_robust.c (Algorithms 2+3).
+ * tracker.c (the step, seeding, recovery and the table of algorithms)
+ * calls tracker_newton.c (Algorithm 1) and tracker_robust.c (Algorithms
+ * 2+3); both call tracker_shared.c (the Newton step, sigma) and
+ * tracker_start() here, which call neither.
  */
 #ifndef BUCKETD_TRACKER_IMPL_H
 #define BUCKETD_TRACKER_IMPL_H
