@@ -44,6 +44,7 @@
 #include <lapacke.h>
 
 #include "bucketd/assembly.h"
+#include "bucketd/config.h"
 #include "bucketd/machine.h"
 #include "bucketd/smallest_sv.h"
 #include "bucketd/tracker.h"
@@ -187,6 +188,8 @@ IR_WRAPPER(ir_alg23_other)
 IR_WRAPPER(ir_undistorted)
 IR_WRAPPER(ir_undistorted_other)
 IR_WRAPPER(ir_reseed)
+IR_WRAPPER(ir_backhoe_alg1)
+IR_WRAPPER(ir_backhoe_alg23)
 
 typedef void (*ir_fn)(struct bkd_tracker *, const double[3], struct bkd_estimate *);
 
@@ -237,6 +240,37 @@ static void ir_case(const char *name, const struct bkd_config *cfg, const struct
 	else
 		printf("%-18s %8zu steps\n", name, want);
 	free(flagged);
+}
+
+/* The backhoe's dig cycle (etc/reference-backhoe.ini, the same stroke
+ * fractions as the shovel's) through Algorithm 1 and Algorithms 2+3. */
+static int backhoe_ir(size_t want)
+{
+	struct bkd_config cfg;
+	struct bkd_linkage m;
+	struct trace_key dig[16];
+	struct samples sd;
+	char err[BKD_ERR_MAX];
+	size_t nd;
+
+	if (config_load("etc/reference-backhoe.ini", &cfg, err, sizeof(err)) ||
+	    machine_from_config(&cfg, &m, err, sizeof(err))) {
+		fprintf(stderr, "bench_tracker: %s\n", err);
+		return 1;
+	}
+	cfg.rate_hz = RATE_HZ;
+	nd = trace_dig_cycle(&m, dig, 16);
+	if (nd < 2 || gen(&m, dig, nd, dig[nd - 1].t, 1, &sd)) {
+		fprintf(stderr, "bench_tracker: backhoe trace generation failed\n");
+		return 1;
+	}
+	cfg.algorithm = BKD_ALG_NEWTON;
+	cfg.output = BKD_OUTPUT_DEFORMED;
+	ir_case("ir_backhoe_alg1", &cfg, &sd, want, 0, ir_backhoe_alg1, NULL);
+	cfg.algorithm = BKD_ALG_ROBUST;
+	ir_case("ir_backhoe_alg23", &cfg, &sd, want, 0, ir_backhoe_alg23, NULL);
+	free(sd.dv);
+	return 0;
 }
 
 int main(int argc, char **argv)
@@ -300,7 +334,7 @@ int main(int argc, char **argv)
 		ir_case("ir_reseed", &cfg, &sd, want, 1, ir_reseed, NULL);
 		free(sd.dv);
 		free(st.dv);
-		return 0;
+		return backhoe_ir(want);
 	}
 	ns = malloc(want * sizeof(*ns));
 	if (!ns)

@@ -182,6 +182,39 @@ static void test_load_prefixes_path(void **state)
 	}
 }
 
+/* [machine] front: the default is the face shovel; a backhoe file has
+ * its own pins, and a pin its front does not use is refused, as is a
+ * front without a name in the table. */
+static void test_front_key(void **state)
+{
+	char text[sizeof(ref_text)], bh[8192];
+	struct bkd_config cfg;
+	char err[BKD_ERR_MAX];
+	const char *const unknown[] = { "[machine] front", "face_shovel", "backhoe", NULL };
+	const char *const notpin[] = { "[pins] l", "backhoe", NULL };
+	const char *const missing[] = { "[pins] l", "missing", NULL };
+
+	(void)state;
+	assert_int_equal(config_parse(ref_text, &cfg, err, sizeof(err)), 0);
+	assert_int_equal(cfg.front, BKD_FRONT_FACE_SHOVEL);
+	insert_after(text, sizeof(text), "[machine]", "front = excavator");
+	expect_refusal(text, unknown);
+	/* the shovel's file read as a backhoe's: l is not a backhoe pin */
+	insert_after(text, sizeof(text), "[machine]", "front = backhoe");
+	expect_refusal(text, notpin);
+	/* the backhoe's own file, and with its front said to be a shovel's */
+	assert_int_equal(read_text_file("etc/reference-backhoe.ini", bh, sizeof(bh)), 0);
+	assert_int_equal(config_parse(bh, &cfg, err, sizeof(err)), 0);
+	assert_int_equal(cfg.front, BKD_FRONT_BACKHOE);
+	assert_false(config_pin_used(&cfg, BKD_PIN_L));
+	assert_true(config_pin_used(&cfg, BKD_PIN_K));
+	assert_non_null(strstr(bh, "front = backhoe\n"));
+	snprintf(text, sizeof(text), "%.*sfront = face_shovel\n%s",
+		 (int)(strstr(bh, "front = backhoe\n") - bh), bh,
+		 strstr(bh, "front = backhoe\n") + strlen("front = backhoe\n"));
+	expect_refusal(text, missing);
+}
+
 static void test_missing_keys(void **state)
 {
 	static const struct edit_case cases[] = {
@@ -595,6 +628,7 @@ int main(void)
 		cmocka_unit_test(test_load_reference_and_bad_path),
 		cmocka_unit_test(test_load_prefixes_path),
 		cmocka_unit_test(test_missing_keys),
+		cmocka_unit_test(test_front_key),
 		cmocka_unit_test(test_unknown_and_duplicate),
 		cmocka_unit_test(test_syntax_errors),
 		cmocka_unit_test(test_bad_numbers),

@@ -94,7 +94,8 @@ def main(argv=None):
         print("tracker_ir: no ir_* wrappers in the profile", file=sys.stderr)
         return 1
     for name in ("ir_alg1", "ir_alg23", "ir_alg23_other", "ir_alg23_singular",
-                 "ir_undistorted_other", "ir_undistorted", "ir_reseed"):
+                 "ir_undistorted_other", "ir_undistorted", "ir_reseed",
+                 "ir_backhoe_alg1", "ir_backhoe_alg23"):
         if name in got:
             ir, calls = got[name]
             print(f"  {name:<22} {calls:>6} steps  {ir / calls:>9,.0f} instructions/step")
