@@ -318,6 +318,8 @@ static int search_branch(struct bkd_linkage *m, char *err, size_t errlen)
 	return 0;
 }
 
+static unsigned slope_mask(const struct bkd_front *f, int c);
+
 /* The steps of the inverse plan that place the pins of cylinder c, as a
  * mask; and whether the cylinder turns rigidly with its output (one end
  * placed on that output's body from a pivot, neither of them moved by
@@ -327,7 +329,7 @@ static void slope_plan(struct bkd_linkage *m, int c)
 	const struct bkd_front *f = &m->front;
 	const struct bkd_plan *pl = &f->inverse;
 	const struct bkd_vec *cv = &f->vec[f->cyl_vec[c]];
-	bool want[BKD_NPINS] = { false }, moved[BKD_NPINS] = { false }, turns[BKD_NTH] = { false };
+	bool moved[BKD_NPINS] = { false }, turns[BKD_NTH] = { false };
 	int placed_by[BKD_NPINS];
 	struct bkd_slope *sl = &m->slope[c];
 
@@ -372,8 +374,18 @@ static void slope_plan(struct bkd_linkage *m, int c)
 			sl->fixed = o, sl->pivot = pivot, sl->moving = x;
 		}
 	}
-	/* the steps the cylinder's pins need, backwards from its CLOSE */
-	sl->mask = 0;
+	sl->mask = slope_mask(f, c);
+}
+
+/* The steps of the inverse plan the pins of cylinder c need, backwards
+ * from its CLOSE, as a mask. */
+static unsigned slope_mask(const struct bkd_front *f, int c)
+{
+	const struct bkd_plan *pl = &f->inverse;
+	const struct bkd_vec *cv = &f->vec[f->cyl_vec[c]];
+	bool want[BKD_NPINS] = { false };
+	unsigned mask = 0;
+
 	want[cv->from] = want[cv->to] = true;
 	for (int i = pl->nstep - 1; i >= 0; i--) {
 		const struct bkd_step *st = &pl->step[i];
@@ -381,7 +393,7 @@ static void slope_plan(struct bkd_linkage *m, int c)
 
 		if (st->kind == BKD_STEP_CLOSE) {
 			if (st->i == c)
-				sl->mask |= 1u << i;
+				mask |= 1u << i;
 			continue;
 		}
 		if (st->kind == BKD_STEP_PLACE) {
@@ -397,11 +409,12 @@ static void slope_plan(struct bkd_linkage *m, int c)
 		}
 		if (!want[out])
 			continue;
-		sl->mask |= 1u << i;
+		mask |= 1u << i;
 		for (int k = 0; k < 2; k++)
 			if (need[k] >= 0)
 				want[need[k]] = true;
 	}
+	return mask;
 }
 
 int assembly_prepare(struct bkd_linkage *m, char *err, size_t errlen)

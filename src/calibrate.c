@@ -50,6 +50,12 @@ int calib_zero_par(enum bkd_cyl c)
 	return BKD_CAL_NPIN_PAR + (int)c;
 }
 
+bool calib_par_used(const struct bkd_config *cfg, int par)
+{
+	return par >= BKD_CAL_NPIN_PAR ||
+	       (par >= 0 && config_pin_used(cfg, (enum bkd_pin)(par / 2 + 1)));
+}
+
 const char *calib_par_name(int par, char *buf, size_t len)
 {
 	if (par < 0 || par >= BKD_CAL_NPAR)
@@ -153,6 +159,9 @@ int calib_check(const struct bkd_cal_problem *pb, char *err, size_t errlen)
 		if (q->pin <= BKD_PIN_A || q->pin >= BKD_PIN_COUNT)
 			return bkd_fail(err, errlen, "point %d: pin a is the frame's origin, "
 					"not a survey point", i);
+		if (!config_pin_used(&pb->nominal, q->pin))
+			return bkd_fail(err, errlen, "point %d: pin %s is not a pin of this "
+					"front", i, bkd_pin_to_string(q->pin));
 		if (!isfinite(q->x) || !isfinite(q->y))
 			return bkd_fail(err, errlen, "point %d: not finite", i);
 	}

@@ -74,6 +74,11 @@ struct bkd_cal_result {
 /* A cylinder's name as the configuration's keys begin: "boom". */
 const char *calib_cyl_name(enum bkd_cyl c);
 
+/* Is parameter par one of cfg's front (a pin it uses, or a zero)? The
+ * others (a pin the front does not use) are kept at nominal by their
+ * prior, and not reported. */
+bool calib_par_used(const struct bkd_config *cfg, int par);
+
 /* Index of a parameter: pin p (BKD_PIN_B..BKD_PIN_T), coordinate 0 (x) or 1 (y). */
 int calib_pin_par(enum bkd_pin p, int coord);
 /* Index of cylinder c's retracted length. */

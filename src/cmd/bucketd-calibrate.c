@@ -403,6 +403,8 @@ static void report(const struct opts *o)
 	for (int j = 0; j < BKD_CAL_NPAR; j++) {
 		bool und = res.sd[j] > BKD_CAL_UNDETERMINED * res.prior_sd[j];
 
+		if (!calib_par_used(&pb.nominal, j))
+			continue;
 		nund += und;
 		printf("  %-17s %9.4f -> %9.4f m (%+6.1f mm)  sd %5.1f / %4.1f mm%s\n",
 		       calib_par_name(j, name, sizeof(name)), res.nominal[j], res.par[j],
@@ -412,7 +414,8 @@ static void report(const struct opts *o)
 	printf("\nnot determined by this survey (sd above %.0f %% of the prior's; the prior "
 	       "keeps them near nominal):", 100.0 * BKD_CAL_UNDETERMINED);
 	for (int j = 0; j < BKD_CAL_NPAR; j++)
-		if (res.sd[j] > BKD_CAL_UNDETERMINED * res.prior_sd[j])
+		if (calib_par_used(&pb.nominal, j) &&
+		    res.sd[j] > BKD_CAL_UNDETERMINED * res.prior_sd[j])
 			printf(" %s", calib_par_name(j, name, sizeof(name)));
 	printf("%s\n", nund ? "" : " none");
 	for (int c = 0; c < BKD_CYL_COUNT; c++) {

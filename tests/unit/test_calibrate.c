@@ -212,6 +212,36 @@ static void test_prior_keeps_the_unseen(void **state)
 		    2.0 * sd5[calib_zero_par(BKD_CYL_BUCKET)]);
 }
 
+/* The backhoe (etc/reference-backhoe.ini): every pin it uses surveyed at
+ * 12 poses of a machine 5 mm off, without noise, comes back as for the
+ * shovel; its pin l is no parameter (kept, not reported), and a survey
+ * point at l is refused. */
+static void test_backhoe_recovery(void **state)
+{
+	struct bkd_config nominal, truth;
+	char err[BKD_ERR_MAX];
+
+	(void)state;
+	assert_int_equal(config_load("etc/reference-backhoe.ini", &nominal, err, sizeof(err)), 0);
+	truth = nominal;
+	perturb(&truth, 0.005, 11);
+	survey(&nominal, &truth, 12, "bcdefghijkt", 12);
+	pb.survey_sd = 1e-6;
+	assert_int_equal(calib_fit(&pb, &res, err, sizeof(err)), 0);
+	print_message("backhoe: rms %.2e m after %d iterations\n", res.rms, res.iterations);
+	assert_true(res.rms < 1e-8);
+	for (int p = BKD_PIN_B; p < BKD_PIN_COUNT; p++)
+		if (config_pin_used(&nominal, (enum bkd_pin)p))
+			assert_true(worst_pin(&res.fitted, &truth, (enum bkd_pin)p, 13) < 1e-6);
+	for (int c = 0; c < BKD_CYL_COUNT; c++)
+		assert_close(res.fitted.retracted[c], truth.retracted[c], 1e-7);
+	assert_false(calib_par_used(&nominal, calib_pin_par(BKD_PIN_L, 0)));
+	assert_true(calib_par_used(&nominal, calib_pin_par(BKD_PIN_K, 1)));
+	pb.point[0].pin = BKD_PIN_L;
+	assert_int_equal(calib_check(&pb, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "not a pin of this front"));
+}
+
 static void test_check_refuses(void **state)
 {
 	struct bkd_config nominal;
@@ -257,6 +287,7 @@ int main(void)
 		cmocka_unit_test(test_exact_recovery_tip),
 		cmocka_unit_test(test_prior_keeps_the_unseen),
 		cmocka_unit_test(test_check_refuses),
+		cmocka_unit_test(test_backhoe_recovery),
 		cmocka_unit_test(test_names),
 	};
 
