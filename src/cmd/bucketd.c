@@ -58,6 +58,7 @@ static void print_summary(FILE *f, const struct bkd_config *c, const char *sourc
 	fprintf(f, "configuration: %s\n", source);
 	fprintf(f, "machine:       %s (%s)\n", c->name,
 		c->calibrated ? "calibrated" : "NOT calibrated: every output Valid=0");
+	fprintf(f, "front:         %s\n", front_names_table(&(size_t){ 0 })[c->front]);
 	for (i = 0; i < BKD_CYL_COUNT; i++)
 		fprintf(f, "%-6s cyl.:   %.3f m retracted, %.3f m stroke\n",
 			bkd_cyl_to_string((enum bkd_cyl)i),
