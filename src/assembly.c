@@ -90,6 +90,7 @@ struct build {
 	double x[BKD_NPINS][2];
 	double th[BKD_NTH];
 	double dv[BKD_NDV];
+	bool lean;             /* only the pins and lengths: angles no step needs left out */
 	bool rates;
 	double v[BKD_NPINS][2];
 	double w[BKD_NTH];
@@ -108,6 +109,7 @@ static void build_start(const struct bkd_linkage *m, struct build *b, int col)
 		b->x[h][0] = m->house[h][0];
 		b->x[h][1] = m->house[h][1];
 	}
+	b->lean = false;
 	b->rates = col >= 0;
 	if (b->rates) {
 		/* the plans write every other pin's velocity before reading it */
@@ -183,7 +185,7 @@ static double vec_rate(const double po[2], const double vo[2], const double x[2]
  * q plus a turn about it that keeps |x - p|. 0, 1 (past, as past says)
  * or -1. */
 static int step_dyad(const struct bkd_linkage *m, const struct bkd_params *p, int i,
-		     enum past past, struct build *b)
+		     bool vq_used, enum past past, struct build *b)
 {
 	const struct bkd_front *f = &m->front;
 	const struct bkd_dyad *dy = &f->dyad[i];
@@ -195,7 +197,8 @@ static int step_dyad(const struct bkd_linkage *m, const struct bkd_params *p, in
 	if (rc < 0)
 		return -1;
 	b->th[vp->col] = vec_body_angle(p, vp, dy->p, X, P);
-	b->th[vq->col] = vec_body_angle(p, vq, dy->q, X, Q);
+	if (!b->lean || vq_used)
+		b->th[vq->col] = vec_body_angle(p, vq, dy->q, X, Q);
 	if (b->rates) {
 		const double *vP = b->v[dy->p], *vQ = b->v[dy->q];
 		double *vX = b->v[dy->x];
@@ -217,7 +220,8 @@ static void step_close(const struct bkd_linkage *m, int c, struct build *b)
 	const struct bkd_vec *v = &m->front.vec[m->front.cyl_vec[c]];
 	double dx = b->x[v->to][0] - b->x[v->from][0], dy = b->x[v->to][1] - b->x[v->from][1];
 
-	b->th[v->col] = atan2(dy, dx);
+	if (!b->lean)
+		b->th[v->col] = atan2(dy, dx);
 	b->dv[c] = hypot(dx, dy);
 	if (b->rates)
 		b->rate = (dx * (b->v[v->to][0] - b->v[v->from][0]) +
@@ -241,7 +245,7 @@ static int run_steps(const struct bkd_linkage *m, const struct bkd_params *p,
 		if (st->kind == BKD_STEP_PLACE)
 			step_place(m, p, st, b);
 		else if (st->kind == BKD_STEP_DYAD)
-			rc = step_dyad(m, p, st->i, past, b);
+			rc = step_dyad(m, p, st->i, st->vq_used, past, b);
 		else
 			step_close(m, st->i, b);
 		if (rc < 0)
@@ -259,6 +263,8 @@ static int search_at(const struct bkd_linkage *m, const struct bkd_params *p, do
 	const struct bkd_plan *pl = &m->front.plan;
 
 	build_start(m, b, rate ? pl->search : -1);
+	/* a step of the search wants the length and its rate, no angles */
+	b->lean = rate != NULL;
 	b->th[pl->search] = x;
 	if (run_steps(m, p, pl, 0, pl->search_end, 0, PAST_FAIL, b))
 		return -1;
@@ -633,10 +639,12 @@ static int output_bodies(const struct bkd_linkage *m, const double q[3], struct 
  * angles b->th, pins b->x), and each closure dyad's cross product
  * (linkage_closure_cross_pins(), with each intersection's pin placed from
  * its first pin along its vector, as the trigonometry of the state has
- * it). 0, or -1 if an angle is not finite, the searched angle lies off
- * its branch or a loop does not assemble.
+ * it). lean: the angles of cylinders and of bodies no later step needs
+ * are left out (b->th is then incomplete). 0, or -1 if an angle is not
+ * finite, the searched angle lies off its branch or a loop does not
+ * assemble.
  */
-static int inverse_cross(const struct bkd_linkage *m, const double q[3],
+static int inverse_cross(const struct bkd_linkage *m, const double q[3], bool lean,
 			 double cross[BKD_LOOP_COUNT], struct build *b)
 {
 	const struct bkd_front *f = &m->front;
@@ -646,6 +654,7 @@ static int inverse_cross(const struct bkd_linkage *m, const double q[3],
 	int nkeep = 0;
 
 	build_start(m, b, -1);
+	b->lean = lean;
 	if (output_bodies(m, q, b) || run_steps(m, p, pl, 0, pl->nstep, 0, PAST_FAIL, b))
 		return -1;
 	for (int i = 0; i < pl->nstep; i++) {
@@ -698,7 +707,7 @@ int assembly_inverse(const struct bkd_linkage *m, double boom_angle,
 	double cross[BKD_LOOP_COUNT];
 	struct build b;
 
-	if (inverse_cross(m, q, cross, &b) || !in_closure(m, cross))
+	if (inverse_cross(m, q, th == NULL, cross, &b) || !in_closure(m, cross))
 		return -1;
 	memcpy(dv, b.dv, sizeof(b.dv));
 	if (th)
@@ -737,6 +746,7 @@ static int chain_slopes(const struct bkd_linkage *m, int c, const double t[BKD_N
 
 	for (int k = 0; k < 2; k++) {
 		build_start(m, &b, col);
+		b.lean = true;
 		memcpy(b.th, t, sizeof(b.th));
 		if (k)
 			b.th[col] = t[col] + RATE_STEP;
@@ -758,7 +768,8 @@ int assembly_length_slopes(const struct bkd_linkage *m, const double q[3], doubl
 	struct build b;
 	int outside;
 
-	if (inverse_cross(m, q, cross, &b))
+	/* the chains recompute every angle they need from the output bodies' */
+	if (inverse_cross(m, q, true, cross, &b))
 		return -1;
 	outside = !in_closure(m, cross);
 	if (!outside && dv)
@@ -781,7 +792,7 @@ double assembly_closure_margin(const struct bkd_linkage *m, const double q[3],
 	double cross[BKD_LOOP_COUNT], g = INFINITY;
 	struct build b;
 
-	if (inverse_cross(m, q, cross, &b))
+	if (inverse_cross(m, q, true, cross, &b))
 		return -INFINITY;
 	for (int l = 0; l < m->front.nclosure; l++)
 		g = fmin(g, m->sign[l] * cross[l]);

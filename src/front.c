@@ -423,7 +423,7 @@ static int place_rigid(struct planner *s)
 			    s->placed[v->from] == s->placed[v->to])
 				continue;
 			if (add_step(s, (struct bkd_step){ BKD_STEP_PLACE, 0, (signed char)k,
-							    (signed char)s->placed[v->to], 0 }))
+							    (signed char)s->placed[v->to], 0, 0 }))
 				return -1;
 			s->placed[v->from] = s->placed[v->to] = true;
 			any = more = 1;
@@ -434,7 +434,7 @@ static int place_rigid(struct planner *s)
 			if (!s->known[c->col] || s->placed[c->from] == s->placed[c->to])
 				continue;
 			if (add_step(s, (struct bkd_step){ BKD_STEP_PLACE, 0, (signed char)k,
-							    (signed char)s->placed[c->to], 1 }))
+							    (signed char)s->placed[c->to], 1, 0 }))
 				return -1;
 			s->placed[c->from] = s->placed[c->to] = true;
 			any = more = 1;
@@ -489,7 +489,7 @@ static int add_dyad(struct planner *s)
 			idx = (*s->ndyad)++;
 			s->dyads[idx] = dy;
 		}
-		if (add_step(s, (struct bkd_step){ BKD_STEP_DYAD, (signed char)idx, 0, 0, 0 }))
+		if (add_step(s, (struct bkd_step){ BKD_STEP_DYAD, (signed char)idx, 0, 0, 0, 0 }))
 			return -1;
 		s->placed[x] = true;
 		s->known[f->vec[dy.vp].col] = s->known[f->vec[dy.vq].col] = true;
@@ -518,7 +518,7 @@ static int close_cylinders(struct planner *s)
 				return -1;
 			pl->search_cyl = c;
 		}
-		if (add_step(s, (struct bkd_step){ BKD_STEP_CLOSE, (signed char)c, 0, 0, 0 }))
+		if (add_step(s, (struct bkd_step){ BKD_STEP_CLOSE, (signed char)c, 0, 0, 0, 0 }))
 			return -1;
 		if (!s->inverse)
 			pl->search_end = pl->nstep;
@@ -586,6 +586,29 @@ static void prune_search(const struct bkd_front *f, const struct bkd_dyad *dyads
 		}
 }
 
+/* Whether each dyad's second body's angle places a later pin (a caller
+ * that wants no angles may then leave it out). */
+static void mark_used_angles(const struct bkd_front *f, const struct bkd_dyad *dyads,
+			     struct bkd_plan *pl)
+{
+	for (int i = 0; i < pl->nstep; i++) {
+		struct bkd_step *st = &pl->step[i];
+		int col;
+
+		if (st->kind != BKD_STEP_DYAD)
+			continue;
+		col = f->vec[dyads[st->i].vq].col;
+		st->vq_used = 0;
+		for (int k = i + 1; k < pl->nstep; k++) {
+			const struct bkd_step *sk = &pl->step[k];
+
+			if (sk->kind == BKD_STEP_PLACE &&
+			    (sk->chord ? f->chord[sk->vec].col : f->vec[sk->vec].col) == col)
+				st->vq_used = 1;
+		}
+	}
+}
+
 /* The first body (in column order) with an unknown angle and a placed
  * pin: the angle to search. -1 if none. */
 static int search_col(const struct planner *s)
@@ -647,6 +670,7 @@ static int front_plan(const struct bkd_front *f, bool inverse, struct bkd_plan *
 		return fail(err, errlen, "nothing closes the searched angle");
 	if (plan->search >= 0)
 		prune_search(f, dyads, plan);
+	mark_used_angles(f, dyads, plan);
 	return 0;
 }
 

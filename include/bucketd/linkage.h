@@ -165,6 +165,7 @@ struct bkd_step {
 	signed char i;         /* index into place[] / the front's dyads / the cylinders */
 	signed char vec, back; /* PLACE: the vector, and whether from = to - d z */
 	signed char chord;     /* PLACE: vec is a chord */
+	signed char vq_used;   /* DYAD: a later step places a pin by its q body's angle */
 };
 
 struct bkd_plan {
