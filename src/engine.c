@@ -114,10 +114,18 @@ uint64_t engine_tick_index_at_or_after(const struct bkd_engine *e, uint64_t t_us
 
 /* ------------------------------------------------------------ frames */
 
-/* Is a sample stored at t_last no longer fresh at time t? */
+/* How far apart two times are, either way. */
+static uint64_t apart(uint64_t a, uint64_t b)
+{
+	return a > b ? a - b : b - a;
+}
+
+/* Is a sample no longer fresh at time t? A sample is fed before the tick
+ * it belongs to, so one stamped ahead of t by more than stale_after is
+ * not of this clock (a step the engine was not told of): stale too. */
 static bool is_stale(const struct bkd_engine *e, const struct bkd_sample *s, uint64_t t)
 {
-	return !s->seen || (t > s->t_us && t - s->t_us > e->stale_us);
+	return !s->seen || apart(t, s->t_us) > e->stale_us;
 }
 
 /* One period of the tick grid, rounded down. */
@@ -132,7 +140,7 @@ static bool is_overdue(const struct bkd_engine *e, const struct bkd_sample *s, u
 {
 	uint64_t limit = e->stale_us;
 
-	if (!s->seen || s->fault || s->held)
+	if (is_stale(e, s, t) || s->fault || s->held)
 		return true;
 	if (s->period_us && BKD_OVERDUE_PERIODS * s->period_us < limit)
 		limit = BKD_OVERDUE_PERIODS * s->period_us;
@@ -156,9 +164,12 @@ static void note_arrival(const struct bkd_engine *e, struct bkd_sample *s, uint6
 	uint64_t dt = t - s->arrival_us;
 
 	if (s->arrival_us) {
-		if (t <= s->arrival_us)
+		/* not after the last arrival: a frame out of order, unless it
+		 * lies more than stale_after before it (the last is of another
+		 * clock): a gap, as a dropout is */
+		if (t <= s->arrival_us && s->arrival_us - t <= e->stale_us)
 			return;
-		if (dt >= e->stale_us)
+		if (apart(t, s->arrival_us) >= e->stale_us)
 			dt = s->period_us; /* 0 before the first period: not counted */
 		if (dt) {
 			if (s->intervals == BKD_PERIOD_WINDOW)
@@ -289,9 +300,15 @@ static void store(struct bkd_engine *e, struct bkd_sample *s, uint64_t t, double
 	struct bkd_stroke_hist *h = hist_of(e, s);
 
 	/* A frame stamped earlier than the stored one (a reordered log) is
-	 * valid but not newer; keep the newest. */
-	if (s->seen && t < s->t_us)
-		return;
+	 * valid but not newer; keep the newest, unless the stored one lies
+	 * more than stale_after ahead: it is of another clock, forget it. */
+	if (s->seen && t < s->t_us) {
+		if (s->t_us - t <= e->stale_us)
+			return;
+		s->seen = false;
+		if (h)
+			h->n = 0;
+	}
 	if (h && s->seen && t == s->t_us && h->n) {
 		/* a second sample at the same instant replaces the first */
 		h->n--;
@@ -420,14 +437,42 @@ static void accept_swing(struct bkd_engine *e, uint64_t t, double angle)
 	speed_rule(e, &e->swing, &rule, t, angle);
 }
 
-void engine_clock_step(struct bkd_engine *e)
+/* The sample that input i (BKD_INPUT_*) feeds. */
+static struct bkd_sample *input_sample(struct bkd_engine *e, int i)
+{
+	if (i < BKD_CYL_COUNT)
+		return &e->cyl[i];
+	return i == BKD_INPUT_SWING ? &e->swing : &e->tilt[i - BKD_INPUT_PITCH];
+}
+
+/* Everything of a sample that is a time or was measured against one goes:
+ * the sample, a held frame, the speed it followed, the arrivals its period
+ * came from. What its last frame said of the sensor (fault, out of range,
+ * bad length: trouble codes) stays until a sample is accepted. */
+static void forget_sample(struct bkd_sample *s)
+{
+	const struct bkd_sample was = *s;
+
+	memset(s, 0, sizeof(*s));
+	s->fault = was.fault;
+	s->out_of_range = was.out_of_range;
+	s->bad_frame = was.bad_frame;
+}
+
+void engine_clock_step(struct bkd_engine *e, uint64_t t_us)
 {
 	e->counters.clock_steps++;
-	for (int c = 0; c < BKD_CYL_COUNT; c++) {
-		e->cyl[c].seen = false;
-		e->hist[c].n = 0;
-	}
-	e->swing.seen = false;
+	for (int i = 0; i < BKD_INPUT_COUNT; i++)
+		forget_sample(input_sample(e, i));
+	memset(e->hist, 0, sizeof(e->hist));
+	/* the tracker's state and the undistorted stage's history are a
+	 * series of those samples: it re-seeds from the first set */
+	tracker_reset(&e->tracker);
+	e->stale_mask = BKD_STALE_BIT(BKD_CYL_BOOM) | BKD_STALE_BIT(BKD_CYL_STICK) |
+			BKD_STALE_BIT(BKD_CYL_BUCKET);
+	/* the claim's and the diagnostics' timers run on from the new time */
+	if (e->any_tick)
+		j1939_clock_step(&e->ac, &e->diag, e->last_tick_us, t_us);
 	/* the sensors have stale_after on the new clock to speak again before
 	 * their silence is a trouble code */
 	e->ticked = false;
@@ -468,14 +513,6 @@ static void on_swing(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 		return;
 	}
 	accept_swing(e, sf->t_us, d.u.swing.angle);
-}
-
-/* The sample that mapped input i feeds. */
-static struct bkd_sample *input_sample(struct bkd_engine *e, int i)
-{
-	if (i < BKD_CYL_COUNT)
-		return &e->cyl[i];
-	return i == BKD_INPUT_SWING ? &e->swing : &e->tilt[i - BKD_INPUT_PITCH];
 }
 
 /* One accepted reading of mapped input i: cylinders and the swing by
@@ -650,7 +687,7 @@ static uint8_t stale_at(const struct bkd_engine *e, uint64_t t, bool *expired, b
 			*all_seen = false;
 		if (is_overdue(e, s, t)) {
 			stale |= BKD_STALE_BIT(c);
-			if (!s->seen || (t > s->t_us && t - s->t_us > e->stale_us + e->invalid_us))
+			if (!s->seen || apart(t, s->t_us) > e->stale_us + e->invalid_us)
 				*expired = true;
 		}
 	}
@@ -723,7 +760,7 @@ static void level_tip(double r, double h, double pitch, double roll, double swin
  * was never seen): then it is no longer held. */
 static bool is_expired(const struct bkd_engine *e, const struct bkd_sample *s, uint64_t t)
 {
-	return is_stale(e, s, t) && (!s->seen || t - s->t_us > e->stale_us + e->invalid_us);
+	return is_stale(e, s, t) && (!s->seen || apart(t, s->t_us) > e->stale_us + e->invalid_us);
 }
 
 /* BucketTip3D: the swing's 3-D tip, levelled when [inputs] maps the
@@ -949,6 +986,8 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 		e->ticked = true;
 		e->first_tick_us = t;
 	}
+	e->any_tick = true;
+	e->last_tick_us = t;
 	/* The claim goes first; nothing else leaves before it holds. */
 	n = j1939_ac_on_tick(&e->ac, t, out, &note);
 	keep_note(e, &note, t);

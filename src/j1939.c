@@ -839,3 +839,23 @@ unsigned j1939_diag_on_tick(struct j1939_diag *d, uint64_t t_us, bool may_send, 
 		;
 	return n;
 }
+
+void j1939_clock_step(struct j1939_ac *ac, struct j1939_diag *d, uint64_t from_us,
+		      uint64_t to_us)
+{
+	uint64_t *at[4 + J1939_DTC_MAX] = { &ac->settle_us, &ac->cc_due_us, &d->dm1_last_us,
+					    &d->bam.due_us };
+	size_t n = 4;
+
+	for (unsigned i = 0; i < d->nrec && i < J1939_DTC_MAX; i++)
+		at[n++] = &d->rec[i].change_sent_us;
+	/* each moves by to - from, clamped to the clock's range */
+	for (size_t i = 0; i < n; i++) {
+		uint64_t v = *at[i];
+
+		if (v >= from_us)
+			*at[i] = v - from_us > UINT64_MAX - to_us ? UINT64_MAX : to_us + (v - from_us);
+		else
+			*at[i] = from_us - v > to_us ? 0 : to_us - (from_us - v);
+	}
+}

@@ -151,11 +151,11 @@ static void op_tick(void *ctx, uint64_t k)
 	}
 }
 
-static void op_clock_step(void *ctx)
+static void op_clock_step(void *ctx, uint64_t t_us)
 {
 	struct live *l = ctx;
 
-	engine_clock_step(l->engine);
+	engine_clock_step(l->engine, t_us);
 }
 
 static const struct bkd_sched_ops live_ops = {

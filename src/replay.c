@@ -150,11 +150,11 @@ static void op_tick(void *ctx, uint64_t k)
 	w->frames += n;
 }
 
-static void op_clock_step(void *ctx)
+static void op_clock_step(void *ctx, uint64_t t_us)
 {
 	struct replay *r = ctx;
 
-	engine_clock_step(r->e);
+	engine_clock_step(r->e, t_us);
 }
 
 static const struct bkd_sched_ops replay_ops = {

@@ -150,7 +150,7 @@ void sched_clock_step(struct bkd_sched *s, uint64_t t_us)
 	s->steps++;
 	sched_flush_held(s);
 	if (s->ops->clock_step)
-		s->ops->clock_step(s->ctx);
+		s->ops->clock_step(s->ctx, t_us);
 	s->newest_t = 0;
 	s->started = true;
 	s->next_k = s->ops->tick_index_at_or_after(s->ctx, t_us);

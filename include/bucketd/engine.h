@@ -68,10 +68,16 @@ int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, s
 uint64_t engine_tick_index_at_or_after(const struct bkd_engine *e, uint64_t t_us);
 uint64_t engine_tick_time(const struct bkd_engine *e, uint64_t k);
 
-/* The clock stepped (sched.h): every stored sample is stamped on the old
- * clock, so none can be judged fresh or stale on the new one; forget them
- * (the outputs go invalid until each sensor has spoken again). */
-void engine_clock_step(struct bkd_engine *e);
+/* The clock stepped to t_us (sched.h), either way: every stored sample is
+ * stamped on the old clock, so none can be judged fresh or stale on the
+ * new one. Each input's sample (cylinders, swing, tilt, mapped or not), a
+ * frame held by the speed rule, the stroke history of the rates and the
+ * sensors' periods are forgotten, and the tracker (with the undistorted
+ * stage) re-seeds: the outputs are invalid until each sensor has spoken
+ * again, as after a start. The stale-sensor trouble codes wait
+ * stale_after on the new clock; the J1939 timers are re-based to t_us
+ * (j1939_clock_step()). */
+void engine_clock_step(struct bkd_engine *e, uint64_t t_us);
 
 /* The shell's bus tally, for the next BusHealth frame (live only). */
 void engine_note_bus(struct bkd_engine *e, const struct bkd_bus_tally *b);

@@ -101,8 +101,11 @@ struct bkd_engine {
 	struct j1939_ac_note note;
 	bool note_new;               /* note not yet taken (engine_take_j1939_note()) */
 	uint64_t note_t_us;          /* the time of the frame or tick that made it */
-	bool ticked;                 /* a tick has run: first_tick_us is valid */
+	bool ticked;                 /* a tick has run since init or the last
+				      * clock step: first_tick_us is valid */
 	uint64_t first_tick_us;
+	bool any_tick;               /* a tick has run since init: last_tick_us */
+	uint64_t last_tick_us;       /* is valid (the clock a step leaves) */
 	bool ticked_faults;          /* faults holds the set the diagnostics have */
 	uint32_t faults;             /* the active faults, engine.c's DTC_BIT()s */
 };

@@ -423,4 +423,12 @@ void j1939_diag_on_request(struct j1939_diag *d, const struct j1939_request *r);
 unsigned j1939_diag_on_tick(struct j1939_diag *d, uint64_t t_us, bool may_send, uint8_t sa,
 			    struct bkd_frame out[J1939_DIAG_OUT_MAX]);
 
+/* The clock stepped from from_us (the last tick's time on the old clock)
+ * to to_us (engine_clock_step()): every time the claim and the
+ * diagnostics hold (the claim's wait, a Cannot Claim's delay, the DM1
+ * period and each code's change limit, the BAM gap) keeps its distance
+ * from now, so each runs on as if the clock had not moved. */
+void j1939_clock_step(struct j1939_ac *ac, struct j1939_diag *d, uint64_t from_us,
+		      uint64_t to_us);
+
 #endif

@@ -61,7 +61,8 @@ struct bkd_sched_ops {
 	uint64_t (*tick_index_at_or_after)(void *ctx, uint64_t t_us);
 	void (*feed)(void *ctx, const struct bkd_stamped_frame *sf);
 	void (*tick)(void *ctx, uint64_t k);
-	void (*clock_step)(void *ctx); /* forget what is stamped on the old clock */
+	void (*clock_step)(void *ctx, uint64_t t_us); /* stepped to t_us: forget what is
+						       * stamped on the old clock */
 };
 
 struct bkd_sched {

@@ -85,9 +85,9 @@ static void op_tick(void *ctx, uint64_t k)
 	fuzz_check_estimate(engine_last_estimate(&r->e), "sched tick");
 }
 
-static void op_clock_step(void *ctx)
+static void op_clock_step(void *ctx, uint64_t t_us)
 {
-	engine_clock_step(&((struct rig *)ctx)->e);
+	engine_clock_step(&((struct rig *)ctx)->e, t_us);
 }
 
 static const struct bkd_sched_ops ops = {

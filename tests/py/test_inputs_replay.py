@@ -172,12 +172,10 @@ def level_tip(r, h, pitch, roll, swing):
 	return vx * np.cos(swing) - vy * np.sin(swing), vx * np.sin(swing) + vy * np.cos(swing), vz
 
 
-@pytest.mark.parametrize("pitch_deg,roll_deg", [(4.0, -2.5), (-6.0, 3.0)])
-def test_tilt_through_slope_sensor(tmp_path, built, pitch_deg, roll_deg):
+def tilt_config(tmp_path):
 	"""An MH cylinder set, bucketd's Swing and a J1939 slope sensor (SSI,
 	dbc/sensors/j1939-slope-sensor.dbc) merged into one DBC as an integrator
-	would: BucketTip3D is levelled (TiltApplied 1) and its height agrees
-	with the generator's truth levelled by the documented convention."""
+	would, and its configuration (checked)."""
 	import cantools
 	db = cantools.database.load_file(os.path.join(ROOT, "dbc", "sensors", "temposonics-mh-j1939.dbc"))
 	db.add_dbc_file(os.path.join(ROOT, "dbc", "sensors", "j1939-slope-sensor.dbc"))
@@ -192,6 +190,15 @@ def test_tilt_through_slope_sensor(tmp_path, built, pitch_deg, roll_deg):
 		       "pitch = SSI.PitchAngle\npitch_status = SSI.PitchAngleFigureOfMerit\npitch_match = pgn_sa\n"
 		       "roll = SSI.RollAngle\nroll_status = SSI.RollAngleFigureOfMerit\nroll_match = pgn_sa\n")
 	run([BUCKETD, "--check-config", "-c", str(cfg)])
+	return cfg
+
+
+@pytest.mark.parametrize("pitch_deg,roll_deg", [(4.0, -2.5), (-6.0, 3.0)])
+def test_tilt_through_slope_sensor(tmp_path, built, pitch_deg, roll_deg):
+	"""tilt_config()'s machine: BucketTip3D is levelled (TiltApplied 1) and
+	its height agrees with the generator's truth levelled by the documented
+	convention."""
+	cfg = tilt_config(tmp_path)
 	log = str(tmp_path / "tilt.log")
 	run([TRACEGEN, "--config", str(cfg), "--inputs", str(cfg), "--scenario", "swing", "--duration", "6",
 	     "--seed", "21", "--swing", f"--tilt={pitch_deg},{roll_deg}", "-o", log])
@@ -219,6 +226,43 @@ def test_tilt_through_slope_sensor(tmp_path, built, pitch_deg, roll_deg):
 	lim = 2.0 * float(np.sqrt(np.mean(tip["err"] ** 2))) + 0.002
 	assert np.sqrt(np.mean(err ** 2)) <= lim
 	assert np.sqrt(np.mean(flat ** 2)) > 10 * lim  # the tilt is not a detail
+
+
+def test_tilt_after_clock_step_back(tmp_path, built):
+	"""issue 23: 10 s at tilt 0/0, then a log stamped 50 s earlier at pitch
+	10 deg, roll 5 deg (the recording's clock stepped back; replay restarts
+	its virtual clock). The step forgets every sample, the tilt with the
+	rest, and re-seeds: from the second log's first BucketTip3D on, every
+	one is the frame the second log alone gives at that tick. (Before the
+	fix the old tilt stayed, stamped 50 s ahead and so "fresh": the new
+	tilt samples were refused as older, and the tip was Valid, TiltApplied
+	and metres off.)"""
+	cfg = tilt_config(tmp_path)
+	t0 = 1765584050
+	logs = []
+	for name, start, tilt, seed in (("a", t0, "0,0", 21), ("b", t0 - 50, "10,5", 22)):
+		logs.append(str(tmp_path / f"{name}.log"))
+		run([TRACEGEN, "--config", str(cfg), "--inputs", str(cfg), "--scenario", "swing", "--duration", "10",
+		     "--seed", str(seed), "--swing", f"--tilt={tilt}", "--start-time", str(start), "-o", logs[-1]])
+	joined = str(tmp_path / "joined.log")
+	with open(joined, "w", encoding="ascii") as f:
+		for log in logs:
+			f.write(open(log, encoding="ascii").read())
+	both = replay(joined, str(cfg), str(tmp_path / "joined.out"))
+	alone = replay(logs[1], str(cfg), str(tmp_path / "b.out"))
+	t3, t3b = both.table("BucketTip3D"), alone.table("BucketTip3D")
+	assert len(t3b["t"]) > 1000 and t3b["Valid"][-1] == 1 and t3b["TiltApplied"][-1] == 1
+	after = t3["t"] < t0  # the second log's ticks
+	assert after.sum() >= len(t3b["t"])
+	at = {round(t, 6): i for i, t in enumerate(t3["t"]) if t < t0}
+	same = 0
+	for i, t in enumerate(t3b["t"]):
+		j = at.get(round(t, 6))
+		assert j is not None, f"no BucketTip3D at {t:.6f} after the step"
+		for sig in ("Valid", "Stale", "TiltApplied", "TipX3D", "TipY3D", "TipZ3D"):
+			assert t3[sig][j] == t3b[sig][i], f"{sig} at {t:.6f}: {t3[sig][j]} after the step, {t3b[sig][i]} alone"
+		same += 1
+	print(f"{same} BucketTip3D frames after the step, each the second log's own")
 
 
 def load_machine_ini():

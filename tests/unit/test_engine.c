@@ -332,7 +332,7 @@ static void test_clock_step_forgets_samples(void **state)
 	feed_steady(r, T0 + 1 * MS, T0 + 101 * MS, 0);
 	run_before(r, T0 + 102 * MS);
 	assert_true(last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL).u.status.valid);
-	engine_clock_step(&r->e);
+	engine_clock_step(&r->e, T0 - 1000 * MS);
 	r->k = engine_tick_index_at_or_after(&r->e, T0 - 1000 * MS);
 	run_before(r, T0 - 900 * MS);
 	st = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
@@ -384,8 +384,8 @@ static void test_bus_health(void **state)
 	feed_frame(r, T0 + 303 * MS, &err);
 	run_before(r, T0 + 352 * MS);
 	assert_true(last_msg(&r->cap, BKD_MSG_BUS_HEALTH, NULL).u.bus.trouble);
-	engine_clock_step(&r->e);
-	engine_clock_step(&r->e);
+	engine_clock_step(&r->e, T0 + 352 * MS);
+	engine_clock_step(&r->e, T0 + 352 * MS);
 	run_before(r, T0 + 402 * MS);
 	assert_int_equal(last_msg(&r->cap, BKD_MSG_BUS_HEALTH, NULL).u.bus.clock_steps, 2);
 	free(r);
@@ -1521,7 +1521,7 @@ static void test_j1939_no_dm1_for_a_clock_step(void **state)
 		rig_init_cfg(r, T0);
 		feed_steady(r, T0 + 1 * MS, T0 + 300 * MS, 0);
 		run_before(r, T0 + 301 * MS);
-		engine_clock_step(&r->e);
+		engine_clock_step(&r->e, t1);
 		r->k = engine_tick_index_at_or_after(&r->e, t1);
 		jn = r->cap.nj;
 		feed_steady(r, t1 + 1 * MS, t1 + 496 * MS, 0);  /* the boom's last at t1 + 496 ms */

@@ -72,14 +72,14 @@ static void fake_tick(void *ctx, uint64_t k)
 	f->ev[f->n++].value = k;
 }
 
-/* The engine forgetting its samples: event 's0'. */
-static void fake_clock_step(void *ctx)
+/* The engine forgetting its samples: event 's', the new time. */
+static void fake_clock_step(void *ctx, uint64_t t_us)
 {
 	struct fake *f = ctx;
 
 	assert_true(f->n < MAX_EVENTS);
 	f->ev[f->n].kind = 's';
-	f->ev[f->n++].value = 0;
+	f->ev[f->n++].value = t_us;
 }
 
 static const struct bkd_sched_ops fake_ops = {
@@ -451,7 +451,7 @@ static void test_live_step_back(void **state)
 	/* The step: real time 1000 s back, monotonic 20 ms on. */
 	assert_int_equal(sched_run_live(&sc, real + 20000 - back, mono + 20000, 5000), 0);
 	assert_int_equal(sc.steps, 1);
-	expect_events("f1700000000012000 s0");
+	expect_events("f1700000000012000 s1699999000020000");
 	fk.n = 0;
 	/* A frame queued before the step, stamped on the old clock: dropped. */
 	offer(real + 15000);
@@ -514,7 +514,7 @@ static void test_live_step_forward_and_drift(void **state)
 	mono += 1000 * 100000;
 	assert_int_equal(sched_run_live(&sc, real + 5000000, mono + 5000, 5000), 0);
 	assert_int_equal(sc.steps, 1);
-	expect_events("s0");
+	expect_events("s1700000105050000");
 	assert_int_equal(sched_next_time(&sc), real + 5000000);
 }
 
