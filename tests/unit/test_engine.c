@@ -134,6 +134,13 @@ static void feed_steady(struct rig *r, uint64_t t0, uint64_t t1, unsigned skip)
 	}
 }
 
+/* All three cylinders at the pin pose at t, except cylinder c at v. */
+static void feed_pose(struct rig *r, uint64_t t, int c, double v, uint8_t status)
+{
+	for (int i = 0; i < BKD_CYL_COUNT; i++)
+		feed(r, i, t, i == c ? v : r->pin_stroke[i], i == c ? status : 0);
+}
+
 static size_t count_msg(const struct capture *c, enum bkd_msg m)
 {
 	size_t n = 0;
@@ -339,6 +346,100 @@ static void test_clock_step_forgets_samples(void **state)
 	assert_false(st.u.status.valid);
 	assert_int_equal(st.u.status.stale_sensors, 7);
 	free(r);
+}
+
+/* The sensors' periods are of the old clock's arrivals: after a step back
+ * to sensors at another rate (logs joined), each period is measured again
+ * on the new clock, so a 50 Hz sensor is not overdue by the 200 Hz
+ * period it had (kept, the old arrivals lie ahead of every new frame and
+ * none of these would count until the clock caught up with them). */
+static void test_clock_step_measures_periods_again(void **state)
+{
+	struct rig *r = rig_new();
+	const uint64_t t1 = T0 - 50000 * MS;
+	size_t from, stale = 0, tips = 0;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 1000 * MS, 0);
+	run_before(r, T0 + 1001 * MS);
+	engine_clock_step(&r->e, t1);
+	r->k = engine_tick_index_at_or_after(&r->e, t1);
+	from = 0;
+	for (uint64_t t = t1 + 1 * MS; t <= t1 + 1000 * MS; t += 20 * MS) {
+		if (!from && t > t1 + 500 * MS)
+			from = r->cap.n;
+		for (int c = 0; c < BKD_CYL_COUNT; c++)
+			feed(r, c, t, r->pin_stroke[c], 0);
+	}
+	run_before(r, t1 + 1001 * MS);
+	for (size_t i = from; i < r->cap.n; i++) {
+		struct bkd_decoded d;
+
+		if (frames_lookup(r->cap.f[i].id, r->cap.f[i].extended) != BKD_MSG_BUCKET_TIP)
+			continue;
+		assert_int_equal(frames_decode(&r->cap.f[i], &d, NULL, 0), 0);
+		tips++;
+		stale += d.u.tip.bits.stale || !d.u.tip.bits.valid;
+	}
+	assert_true(tips >= 90);
+	assert_int_equal(stale, 0);
+	free(r);
+}
+
+/* Frames on the new clock before its first tick: the tracker re-seeds
+ * from them all the same, its state (and the undistorted stage's
+ * history) being a series of the old samples. */
+static void test_clock_step_reseeds(void **state)
+{
+	struct rig *r = rig_new();
+	const uint64_t t1 = T0 - 50000 * MS;
+	uint32_t reseeds;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 101 * MS, 0);
+	run_before(r, T0 + 102 * MS);
+	reseeds = engine_counters(&r->e)->reseeds;
+	assert_int_equal(reseeds, 1);
+	engine_clock_step(&r->e, t1);
+	r->k = engine_tick_index_at_or_after(&r->e, t1);
+	for (int c = 0; c < BKD_CYL_COUNT; c++)
+		feed(r, c, t1 - 2 * MS, r->pin_stroke[c], 0);
+	run_before(r, t1 + 1 * MS);
+	assert_int_equal(engine_counters(&r->e)->reseeds, reseeds + 1);
+	assert_true(last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL).u.status.reseeded);
+	free(r);
+}
+
+/* Samples stamped far ahead of the clock, the engine not told of a step
+ * (a log joined out of order, a frame fed directly): they are stale, so
+ * never held as fresh, and the frames of the new clock replace them. The
+ * tip then is the one a fresh engine gives for the new frames. */
+static void test_samples_far_ahead_are_stale(void **state)
+{
+	struct rig *r = rig_new(), *fresh = rig_new();
+	const uint64_t t1 = T0 - 50000 * MS;
+	struct bkd_decoded a, b;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	rig_init_cfg(fresh, t1);
+	feed_steady(r, T0 + 1 * MS, T0 + 201 * MS, 0);
+	run_before(r, T0 + 202 * MS);
+	r->k = engine_tick_index_at_or_after(&r->e, t1);
+	for (uint64_t t = t1 + 1 * MS; t <= t1 + 201 * MS; t += 5 * MS) {
+		feed_pose(r, t, BKD_CYL_BOOM, r->pin_stroke[BKD_CYL_BOOM] + 0.05, 0);
+		feed_pose(fresh, t, BKD_CYL_BOOM, fresh->pin_stroke[BKD_CYL_BOOM] + 0.05, 0);
+	}
+	run_before(r, t1 + 202 * MS);
+	run_before(fresh, t1 + 202 * MS);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL);
+	b = last_msg(&fresh->cap, BKD_MSG_BUCKET_TIP, NULL);
+	assert_true(a.u.tip.bits.valid && !a.u.tip.bits.stale && b.u.tip.bits.valid);
+	assert_true(fabs(a.u.tip.x - b.u.tip.x) < 1e-3 && fabs(a.u.tip.y - b.u.tip.y) < 1e-3);
+	free(r);
+	free(fresh);
 }
 
 /* BusHealth: the shell's counts as given, mod 65536; BusTrouble in the
@@ -615,13 +716,6 @@ static void test_glitch_after_dropout_recovers(void **state)
 }
 
 /* ------------------------------------------------------------ issue 15 */
-
-/* All three cylinders at the pin pose at t, except cylinder c at v. */
-static void feed_pose(struct rig *r, uint64_t t, int c, double v, uint8_t status)
-{
-	for (int i = 0; i < BKD_CYL_COUNT; i++)
-		feed(r, i, t, i == c ? v : r->pin_stroke[i], i == c ? status : 0);
-}
 
 /* A bucket dump faster than max_speed (2 m/s, 10 mm per 5 ms frame) is
  * real motion: after the first frame is held, every frame is accepted,
@@ -1542,6 +1636,75 @@ static void test_j1939_no_dm1_for_a_clock_step(void **state)
 	}
 }
 
+/* The DM1 period across a clock step either way: the next DM1 comes a
+ * period after the last one as the time passed says (not 50 s late, or
+ * at once), the code (not calibrated) being active throughout. */
+static void test_clock_step_keeps_the_dm1_period(void **state)
+{
+	static const int64_t step_s[] = { -50, 50 };
+
+	(void)state;
+	for (size_t s = 0; s < 2; s++) {
+		struct rig *r = rig_new();
+		const uint64_t t1 = (uint64_t)((int64_t)T0 + step_s[s] * 1000000);
+		uint64_t last = 0, gone, first = 0;
+		size_t jn, n = 0;
+
+		r->cfg.calibrated = false;
+		rig_init_cfg(r, T0);
+		feed_steady(r, T0 + 1 * MS, T0 + 2301 * MS, 0);
+		run_before(r, T0 + 2302 * MS);
+		for (size_t i = 0; i < r->cap.nj; i++)
+			if (r->cap.j[i].id == DM1_ID(0x2B))
+				last = engine_tick_time(&r->e, r->cap.jk[i]);
+		assert_true(last > T0 + 1000 * MS);
+		gone = engine_tick_time(&r->e, r->k - 1) - last;
+		engine_clock_step(&r->e, t1);
+		r->k = engine_tick_index_at_or_after(&r->e, t1);
+		jn = r->cap.nj;
+		feed_steady(r, t1 + 1 * MS, t1 + 2301 * MS, 0);
+		run_before(r, t1 + 2302 * MS);
+		for (size_t i = jn; i < r->cap.nj; i++) {
+			if (r->cap.j[i].id != DM1_ID(0x2B))
+				continue;
+			if (!n++)
+				first = engine_tick_time(&r->e, r->cap.jk[i]);
+		}
+		assert_int_equal(first, t1 - gone + 1000 * MS);
+		assert_int_equal(n, 2); /* at 0.7 and 1.7 s */
+		free(r);
+	}
+}
+
+/* A clock step in the 250 ms wait of a claim for 0xB0: the outputs start
+ * when the rest of the wait has passed, not 50 s late nor at once. */
+static void test_clock_step_in_the_claim_wait(void **state)
+{
+	static const int64_t step_s[] = { -50, 50 };
+
+	(void)state;
+	for (size_t s = 0; s < 2; s++) {
+		struct rig *r = rig_new();
+		const uint64_t t1 = (uint64_t)((int64_t)T0 + step_s[s] * 1000000);
+		size_t on;
+
+		r->cfg.source_address = 0xB0;
+		rig_init_cfg(r, T0);
+		feed_steady(r, T0 + 1 * MS, T0 + 96 * MS, 0);
+		run_before(r, T0 + 97 * MS); /* the last tick at 95 ms */
+		assert_int_equal(r->cap.n, 0);
+		engine_clock_step(&r->e, t1);
+		r->k = engine_tick_index_at_or_after(&r->e, t1);
+		on = r->cap.n;
+		feed_steady(r, t1 + 1 * MS, t1 + 400 * MS, 0);
+		run_before(r, t1 + 401 * MS);
+		assert_true(r->cap.n > on);
+		/* claimed at T0, the wait ends at T0 + 250 ms: 155 ms after 95 */
+		assert_int_equal(engine_tick_time(&r->e, r->cap.k[on]), t1 + 155 * MS);
+		free(r);
+	}
+}
+
 /* An error frame saying the controller restarted (bus-off recovered):
  * the address is claimed again, and 0xB0 waits its 250 ms again. */
 static void test_j1939_bus_reset(void **state)
@@ -1576,6 +1739,9 @@ int main(void)
 		cmocka_unit_test(test_before_all_seen_only_status),
 		cmocka_unit_test(test_valid_at_pin_pose),
 		cmocka_unit_test(test_clock_step_forgets_samples),
+		cmocka_unit_test(test_clock_step_measures_periods_again),
+		cmocka_unit_test(test_clock_step_reseeds),
+		cmocka_unit_test(test_samples_far_ahead_are_stale),
 		cmocka_unit_test(test_decimation_and_counters_by_tick),
 		cmocka_unit_test(test_bus_health),
 		cmocka_unit_test(test_source_address),
@@ -1604,6 +1770,8 @@ int main(void)
 		cmocka_unit_test(test_j1939_dm1),
 		cmocka_unit_test(test_j1939_bus_reset),
 		cmocka_unit_test(test_j1939_no_dm1_for_a_clock_step),
+		cmocka_unit_test(test_clock_step_keeps_the_dm1_period),
+		cmocka_unit_test(test_clock_step_in_the_claim_wait),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);

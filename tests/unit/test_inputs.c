@@ -542,6 +542,36 @@ static void test_tilt_rotates_tip(void **state)
 	free(r);
 }
 
+/* A clock step back (issue 23): the tilt is forgotten with every other
+ * sample, so the new clock's tilt is the one applied. Kept, the old tilt
+ * lay ahead of the new ticks, fresh, and every new tilt sample was
+ * refused as older than it: the tip was Valid, TiltApplied, and level. */
+static void test_clock_step_forgets_tilt(void **state)
+{
+	struct rig *r = rig_new(BASE_INPUTS TILT_INPUTS), *fresh = rig_new(BASE_INPUTS TILT_INPUTS);
+	uint64_t t1;
+	struct bkd_decoded a, b;
+
+	(void)state;
+	for (int i = 0; i < 40; i++)
+		step(r, true, 0.0, 0.0);
+	t1 = engine_tick_time(&r->e, r->k) - 50000000ull;
+	engine_clock_step(&r->e, t1);
+	r->k = engine_tick_index_at_or_after(&r->e, t1);
+	for (int i = 0; i < 40; i++) {
+		step(r, true, 10.0, 5.0);
+		step(fresh, true, 10.0, 5.0);
+	}
+	decoded(&r->last3d, &a);
+	decoded(&fresh->last3d, &b);
+	assert_true(a.u.tip3d.bits.valid && a.u.tip3d.tilt_applied && !a.u.tip3d.bits.stale);
+	near(a.u.tip3d.x, b.u.tip3d.x, 1e-9);
+	near(a.u.tip3d.y, b.u.tip3d.y, 1e-9);
+	near(a.u.tip3d.z, b.u.tip3d.z, 1e-9);
+	free(r);
+	free(fresh);
+}
+
 /* No tilt mapped: TiltApplied 0 and the level tip, as without [inputs]. */
 static void test_no_tilt_level(void **state)
 {
@@ -677,6 +707,7 @@ int main(void)
 		cmocka_unit_test(test_read_stroke),
 		cmocka_unit_test(test_matching_and_filters),
 		cmocka_unit_test(test_tilt_rotates_tip),
+		cmocka_unit_test(test_clock_step_forgets_tilt),
 		cmocka_unit_test(test_no_tilt_level),
 		cmocka_unit_test(test_stale_tilt_flagged),
 		cmocka_unit_test(test_engine_counts),
