@@ -10,6 +10,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "bucketd/engine.h"
 #include "bucketd/frames.h"
@@ -129,6 +130,56 @@ static inline void fuzz_check_tick_outputs(const struct bkd_engine *e, uint64_t 
 	/* (while the J1939 address is not bucketd's, nothing but claims) */
 	FUZZ_CHECK(k % e->status_every != 0 || status || !j1939_ac_may_send(&e->ac, t),
 		   "status tick %llu without TrackerStatus", (unsigned long long)k);
+}
+
+/*
+ * After a clock step no output is Valid on a sample from before it: the
+ * target counts the frames of each input (the cylinders, then the swing)
+ * fed since the last step, and a Valid position or rate frame needs a
+ * frame of every cylinder since then, BucketTip3D one of the swing too.
+ */
+struct fuzz_since_step {
+	bool stepped;
+	unsigned fed[BKD_CYL_COUNT + 1];
+};
+
+static inline void fuzz_note_step(struct fuzz_since_step *s)
+{
+	memset(s, 0, sizeof(*s));
+	s->stepped = true;
+}
+
+static inline void fuzz_note_fed(struct fuzz_since_step *s, const struct bkd_engine *e,
+				 const struct bkd_stamped_frame *sf)
+{
+	if (!sf->f.extended || sf->f.rtr || sf->f.error)
+		return;
+	for (int c = 0; c < BKD_CYL_COUNT; c++)
+		s->fed[c] += sf->f.id == e->in_id[c];
+	s->fed[BKD_CYL_COUNT] += sf->f.id == e->swing_id;
+}
+
+static inline void fuzz_check_since_step(const struct fuzz_since_step *s, uint64_t k,
+					 const struct bkd_frame *out, size_t n)
+{
+	for (size_t i = 0; i < n && s->stepped; i++) {
+		struct bkd_decoded d;
+		bool v;
+
+		if (fuzz_is_j1939(&out[i]) || frames_decode(&out[i], &d, NULL, 0) != 0)
+			continue;
+		v = (d.msg == BKD_MSG_BUCKET_ANGLES && d.u.angles.bits.valid) ||
+		    (d.msg == BKD_MSG_BUCKET_RATES && d.u.rates.bits.valid) ||
+		    (d.msg == BKD_MSG_BUCKET_TIP && d.u.tip.bits.valid) ||
+		    (d.msg == BKD_MSG_BUCKET_TIP_3D && d.u.tip3d.bits.valid);
+		for (int c = 0; c < BKD_CYL_COUNT && v; c++)
+			FUZZ_CHECK(s->fed[c] > 0, "tick %llu: %s Valid=1 with no frame of cylinder "
+				   "%d since the clock step", (unsigned long long)k,
+				   frames_name(d.msg), c);
+		FUZZ_CHECK(!v || d.msg != BKD_MSG_BUCKET_TIP_3D || s->fed[BKD_CYL_COUNT] > 0,
+			   "tick %llu: BucketTip3D Valid=1 with no swing frame since the clock step",
+			   (unsigned long long)k);
+	}
 }
 
 #endif

@@ -8,7 +8,8 @@
  *   op     bits 0-1: 0 a frame on one of the engine's own input IDs
  *                    (from engine_filters(), so no DBC knowledge here),
  *                    1 a frame with any identifier, 2 an error frame,
- *                    3 no frame, only time passes;
+ *                    3 no frame, only time passes (with bit 7: the
+ *                      clock steps to the new time, engine_clock_step());
  *          bits 2-5: data length 0..15, cut to 8 (the struct's limit);
  *          bit 6:    flip the extended flag; bit 7: remote request
  *   dt     int16 little-endian, in 100 us: time to this frame (negative:
@@ -23,7 +24,8 @@
  * counters only grow; a position frame with Valid=1 means every cylinder's
  * sample is within stale_after + invalid_after (and within stale_after
  * when Stale=0); Valid=0 carries zeroed values; the position frames' Valid
- * agrees with TrackerStatus's of the same tick.
+ * agrees with TrackerStatus's of the same tick; after a clock step no
+ * output is Valid on a sample from before it (fuzz_check_since_step()).
  */
 #include <stdint.h>
 #include <string.h>
@@ -39,6 +41,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 #define MAX_TICKS 4000 /* per input (20 s of ticks, past invalid_after_s): keeps runs short */
 
 static struct bkd_engine engine;
+static struct fuzz_since_step since;
 
 static void check_counters(const struct bkd_counters *now, struct bkd_counters *before)
 {
@@ -124,6 +127,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	memset(&seen, 0, sizeof(seen));
 	check_counters(engine_counters(&engine), &seen);
 	k = engine_tick_index_at_or_after(&engine, t);
+	memset(&since, 0, sizeof(since));
 
 	for (size_t at = 0; at + 3 <= size && ticks < MAX_TICKS;) {
 		const uint8_t op = data[at];
@@ -138,6 +142,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		else
 			t += (int64_t)dt * 100;
 
+		/* A clock step: the grid restarts at the new time. */
+		if (kind == 3 && (op & 0x80)) {
+			engine_clock_step(&engine, t);
+			fuzz_note_step(&since);
+			k = engine_tick_index_at_or_after(&engine, t);
+			continue;
+		}
 		/* Every tick before the frame, as replay does. */
 		while (engine_tick_time(&engine, k) < t && ticks < MAX_TICKS) {
 			struct bkd_frame out[BKD_ENGINE_MAX_OUT];
@@ -148,6 +159,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 			FUZZ_CHECK(n <= BKD_ENGINE_MAX_OUT, "tick %llu gave %zu frames",
 				   (unsigned long long)k, n);
 			check_tick(out, n, engine_tick_time(&engine, k), &cfg);
+			fuzz_check_since_step(&since, k, out, n);
 			fuzz_check_estimate(engine_last_estimate(&engine), "engine tick");
 			check_counters(engine_counters(&engine), &seen);
 			k++;
@@ -189,6 +201,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		memcpy(sf.f.data, data + at, len);
 		at += len;
 		engine_on_frame(&engine, &sf);
+		fuzz_note_fed(&since, &engine, &sf);
 		check_counters(engine_counters(&engine), &seen);
 	}
 	return 0;

@@ -23,8 +23,9 @@
  * Properties: no sanitizer report; ticks run in increasing order except
  * across a counted step or gap; after a wake-up the next pending tick is
  * never further ahead of the clock than the step tolerance and a period
- * (a step cannot silence the outputs); and fuzz_check_tick_outputs() on
- * every tick.
+ * (a step cannot silence the outputs); fuzz_check_tick_outputs() on
+ * every tick; after a clock step no output is Valid on a frame fed
+ * before it (fuzz_check_since_step()).
  */
 #include <stdint.h>
 #include <string.h>
@@ -48,6 +49,7 @@ struct rig {
 	bool ran_any;
 	uint64_t last_k, steps_gaps;
 	long ticks;
+	struct fuzz_since_step since;
 };
 
 static struct rig rig;
@@ -64,7 +66,10 @@ static uint64_t op_index(void *ctx, uint64_t t)
 
 static void op_feed(void *ctx, const struct bkd_stamped_frame *sf)
 {
-	engine_on_frame(&((struct rig *)ctx)->e, sf);
+	struct rig *r = ctx;
+
+	engine_on_frame(&r->e, sf);
+	fuzz_note_fed(&r->since, &r->e, sf);
 }
 
 static void op_tick(void *ctx, uint64_t k)
@@ -82,12 +87,16 @@ static void op_tick(void *ctx, uint64_t k)
 	r->steps_gaps = r->s.steps + r->s.gaps;
 	r->ticks++;
 	fuzz_check_tick_outputs(&r->e, k, engine_tick_time(&r->e, k), out, n, BKD_SCHED_STEP_US);
+	fuzz_check_since_step(&r->since, k, out, n);
 	fuzz_check_estimate(engine_last_estimate(&r->e), "sched tick");
 }
 
 static void op_clock_step(void *ctx, uint64_t t_us)
 {
-	engine_clock_step(&((struct rig *)ctx)->e, t_us);
+	struct rig *r = ctx;
+
+	engine_clock_step(&r->e, t_us);
+	fuzz_note_step(&r->since);
 }
 
 static const struct bkd_sched_ops ops = {

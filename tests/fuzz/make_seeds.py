@@ -94,6 +94,20 @@ def engine_seeds():
             rec.append(engine_frame((2, 0), 0, bytes([0, 4, 0, 0, 0, 0, 0, 0])))
     write("engine", "faults", b"".join(rec))
 
+    # A clock step back by 3 s, sensors on, then one forward by 3 s (op 3
+    # with bit 7: engine_clock_step() at the new time).
+    rec = []
+    for part, step in ((0, -30000), (1, 30000), (2, None)):
+        for i in range(150):
+            for c in range(3):
+                s = STROKE[c] * (0.5 + 0.2 * math.sin((part * 150 + i) / 60.0 + c))
+                rec.append(engine_frame((0, c), 50 if c == 0 else 0, cyl(s)))
+            if i % 4 == 0:
+                rec.append(engine_frame((0, 3), 0, struct.pack("<iB3x", int(0.3e6), 0)))
+        if step is not None:
+            rec.append(engine_frame((3, 0), step, b"", length=0, flags=0x80))
+    write("engine", "clock-steps", b"".join(rec))
+
 
 def frames_seeds():
     # Decode (byte 0 even): each of bucketd's messages by index, source
