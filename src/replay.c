@@ -165,10 +165,12 @@ static const struct bkd_sched_ops replay_ops = {
 	.clock_step = op_clock_step,
 };
 
-static void bad_line(struct bkd_replay_stats *st, const char *why)
+/* A corrupt line (number line; a frame's stamp is judged a line later,
+ * so the first is the lowest number). */
+static void bad_line(struct bkd_replay_stats *st, uint64_t line, const char *why)
 {
-	if (!st->bad_lines++) {
-		st->first_bad_line = st->lines;
+	if (!st->bad_lines++ || line < st->first_bad_line) {
+		st->first_bad_line = line;
 		snprintf(st->first_bad_reason, sizeof(st->first_bad_reason), "%s", why);
 	}
 }
@@ -188,8 +190,7 @@ enum bkd_replay_verdict replay_judge_stamp(bool have_last, uint64_t last_us, uin
 	if (t_us < last_us)
 		return have_next && next_us >= t_us && next_us < last_us ? BKD_REPLAY_STEP
 									: BKD_REPLAY_BACKWARDS;
-	if (t_us - last_us > (uint64_t)BKD_REPLAY_OUTLIER_S * BKD_US_PER_S && have_next &&
-	    next_us >= last_us && next_us < t_us)
+	if (have_next && next_us >= last_us && next_us < t_us)
 		return BKD_REPLAY_OUTLIER;
 	return BKD_REPLAY_ACCEPT;
 }
@@ -246,6 +247,18 @@ static enum line_kind read_line(struct reader *rd, char *line, size_t size)
 	return nul ? LINE_NUL : LINE_OK;
 }
 
+/* A lone stamp off the sequence (replay.h): a corrupt line. */
+static void lone_stamp(struct bkd_replay_stats *st, uint64_t line, uint64_t off_us,
+		       const char *where)
+{
+	char why[96];
+
+	snprintf(why, sizeof(why), "a lone time stamp %llu.%06llu s %s",
+		 (unsigned long long)(off_us / BKD_US_PER_S),
+		 (unsigned long long)(off_us % BKD_US_PER_S), where);
+	bad_line(st, line, why);
+}
+
 /* The frame line waiting for the next one to judge its stamp. */
 struct pending {
 	bool have;
@@ -269,9 +282,11 @@ static void settle(struct replay *r, struct bkd_sched *sched, struct pending *p,
 		/* The virtual clock cannot run backwards; such a frame
 		 * would land before ticks that have already run. */
 		count_first(&st->backwards, &st->first_backwards_line, p->line);
+		lone_stamp(st, p->line, st->last_t_us - cl->sf.t_us, "behind the previous frame");
 		return;
 	case BKD_REPLAY_OUTLIER:
 		count_first(&st->outliers, &st->first_outlier_line, p->line);
+		lone_stamp(st, p->line, cl->sf.t_us - st->last_t_us, "ahead of both neighbours");
 		return;
 	case BKD_REPLAY_STEP:
 		count_first(&st->steps, &st->first_step_line, p->line);
@@ -324,11 +339,11 @@ int replay_run(struct bkd_engine *e, FILE *in, FILE *out, struct bkd_replay_stat
 
 		st->lines++;
 		if (lk == LINE_TOO_LONG) {
-			bad_line(st, "line too long");
+			bad_line(st, st->lines, "line too long");
 			continue;
 		}
 		if (lk == LINE_NUL) {
-			bad_line(st, "a NUL byte in the line");
+			bad_line(st, st->lines, "a NUL byte in the line");
 			continue;
 		}
 		/* Blank lines and '#' comments (trace headers) are not corrupt. */
@@ -338,7 +353,7 @@ int replay_run(struct bkd_engine *e, FILE *in, FILE *out, struct bkd_replay_stat
 			continue;
 		}
 		if (kind != BKD_CANDUMP_FRAME) {
-			bad_line(st, why);
+			bad_line(st, st->lines, why);
 			continue;
 		}
 		settle(&r, &sched, &p, true, cl.sf.t_us, &have_prev);
@@ -371,18 +386,11 @@ int replay_run(struct bkd_engine *e, FILE *in, FILE *out, struct bkd_replay_stat
 void replay_log_summary(const struct bkd_replay_stats *st)
 {
 	if (st->bad_lines)
-		log_warn("replay: skipped %llu corrupt line%s; the first is line %llu: %s",
+		log_warn("replay: skipped %llu corrupt line%s (%llu a lone time stamp behind, "
+			 "%llu ahead); the first is line %llu: %s",
 			 (unsigned long long)st->bad_lines, st->bad_lines == 1 ? "" : "s",
+			 (unsigned long long)st->backwards, (unsigned long long)st->outliers,
 			 (unsigned long long)st->first_bad_line, st->first_bad_reason);
-	if (st->backwards)
-		log_warn("replay: skipped %llu frame%s stamped before the previous frame; the first is line %llu",
-			 (unsigned long long)st->backwards, st->backwards == 1 ? "" : "s",
-			 (unsigned long long)st->first_backwards_line);
-	if (st->outliers)
-		log_warn("replay: skipped %llu frame%s stamped more than %d s ahead of both "
-			 "neighbours; the first is line %llu",
-			 (unsigned long long)st->outliers, st->outliers == 1 ? "" : "s",
-			 BKD_REPLAY_OUTLIER_S, (unsigned long long)st->first_outlier_line);
 	if (st->steps)
 		log_warn("replay: the log's clock stepped back %llu time%s: virtual clock "
 			 "restarted; the first is line %llu",
@@ -402,8 +410,8 @@ void replay_print_stats(FILE *f, const struct bkd_replay_stats *st,
 
 	fprintf(f,
 		"replay stats:\n"
-		"  lines          %llu (%llu blank/comment, %llu corrupt, %llu backwards, "
-		"%llu outliers)\n"
+		"  lines          %llu (%llu blank/comment, %llu corrupt: %llu a lone stamp "
+		"behind, %llu ahead)\n"
 		"  clock steps    %llu back (virtual clock restarted)\n"
 		"  frames in      %llu fed, %u accepted by the engine\n"
 		"  rejected      ",

@@ -31,26 +31,31 @@
 
 /*
  * A frame's stamp is judged by its neighbours, the last frame accepted
- * and the next frame line (a lookahead of one frame line):
+ * and the next frame line (a lookahead of one frame line). A change of
+ * the sequence is a clock step only when the frame after it confirms it;
+ * a lone stamp off the sequence its neighbours agree on, by any amount,
+ * is a corrupt line (counted with them, and by side in backwards and
+ * outliers):
  *   - stamped before the last one, while the next agrees with the last
- *     (is not before it): a lone line out of order, skipped (backwards);
+ *     (is not before it): a lone stamp behind, skipped (backwards);
  *   - stamped before the last one, and the next follows it (stamped at or
  *     after it, before the last): the recording's clock stepped back; the
  *     virtual clock restarts there (steps, sched_clock_step());
- *   - stamped more than BKD_REPLAY_OUTLIER_S after the last one, while the
- *     next lies between the two: a corrupt stamp (a flipped digit), the
- *     line is skipped (outliers);
+ *   - stamped after the last one while the next lies between the two (at
+ *     or after the last, before it): a lone stamp ahead (a flipped digit,
+ *     a stamp from another clock), skipped (outliers);
  *   - else accepted (a forward jump the next line confirms is a pause or
  *     a step forward: ticks run on, or the grid restarts past
  *     BKD_REPLAY_MAX_GAP_S).
+ * A lone stamp next to a step (the next frame already on the new clock)
+ * cannot be told from the last frame before it: it is accepted.
  */
-#define BKD_REPLAY_OUTLIER_S 1
 
 /* What replay_judge_stamp() decides. */
 enum bkd_replay_verdict {
 	BKD_REPLAY_ACCEPT,
-	BKD_REPLAY_BACKWARDS, /* lone line stamped before the last: skip */
-	BKD_REPLAY_OUTLIER,   /* lone line stamped far ahead: skip */
+	BKD_REPLAY_BACKWARDS, /* lone stamp before the last: a corrupt line */
+	BKD_REPLAY_OUTLIER,   /* lone stamp ahead of both neighbours: a corrupt line */
 	BKD_REPLAY_STEP,      /* the clock stepped back: restart, then accept */
 };
 
@@ -62,12 +67,12 @@ enum bkd_replay_verdict replay_judge_stamp(bool have_last, uint64_t last_us, uin
 struct bkd_replay_stats {
 	uint64_t lines;            /* lines read */
 	uint64_t comments;         /* blank and comment lines */
-	uint64_t bad_lines;        /* corrupt lines skipped */
+	uint64_t bad_lines;        /* corrupt lines skipped, lone stamps too */
 	uint64_t first_bad_line;   /* its line number, 0 if none */
 	char first_bad_reason[128];
-	uint64_t backwards;        /* frames stamped before the previous one: skipped */
+	uint64_t backwards;        /* of them, lone stamps behind the previous frame */
 	uint64_t first_backwards_line;
-	uint64_t outliers;         /* lone frames stamped far ahead: skipped */
+	uint64_t outliers;         /* of them, lone stamps ahead of both neighbours */
 	uint64_t first_outlier_line;
 	uint64_t steps;            /* clock steps back: the virtual clock restarted */
 	uint64_t first_step_line;

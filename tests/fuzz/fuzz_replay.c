@@ -9,7 +9,9 @@
  * once (a NUL does not split a line); every output line parses back as a
  * frame, and their number is frames_out; outputs of one stamp (one tick)
  * pass fuzz_check_output_values() (Valid=0 zeroed, one Valid per tick);
- * ticks give outputs; the same input gives the same output, byte for byte.
+ * ticks give outputs; output stamps go back no more often than the clock
+ * stepped back (a lone stamp is a corrupt line, never a step); the same
+ * input gives the same output, byte for byte.
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -87,7 +89,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	size_t outlen = 0, outlen2 = 0, lines = 0, frames = 0;
 	char *out, *out2, *p;
 	struct bkd_frame tick[BKD_ENGINE_MAX_OUT];
-	size_t ntick = 0;
+	size_t ntick = 0, back = 0;
 	uint64_t tick_t = 0;
 
 	if (size > 1 << 16)
@@ -111,6 +113,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		*nl = '\0';
 		parse_out(p, &cl);
 		frames++;
+		back += frames > 1 && cl.sf.t_us < tick_t;
 		if (ntick && (cl.sf.t_us != tick_t || starts_tick(tick, ntick, &cl.sf.f))) {
 			check_tick(tick_t, tick, ntick);
 			ntick = 0;
@@ -126,6 +129,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		check_tick(tick_t, tick, ntick);
 	FUZZ_CHECK(frames == st.frames_out, "%zu output lines, frames_out %llu", frames,
 		   (unsigned long long)st.frames_out);
+	FUZZ_CHECK(back <= st.steps, "output stamps went back %zu times, %llu clock steps", back,
+		   (unsigned long long)st.steps);
 
 	/* An accepted configuration emits outputs: status_every consecutive
 	 * ticks (no step or gap between) hold a status tick. */

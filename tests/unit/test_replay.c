@@ -244,8 +244,10 @@ static void replay_equals_without(const char *inserted, struct bkd_replay_stats 
 	add_line(inserted); /* line 301 */
 	add_samples(100, 100);
 	assert_int_equal(replay_text(logbuf, loglen, &a, &alen, st, err, sizeof(err)), 0);
-	assert_int_equal(st->bad_lines, 0);
+	assert_int_equal(st->bad_lines, 1); /* the inserted line, a corrupt one */
+	assert_int_equal(st->first_bad_line, 301);
 	assert_int_equal(st->frames_in, 600);
+	assert_int_equal(st->steps, 0);
 
 	assert_int_equal(replay_text(clean, cleanlen, &b, &blen, &st_clean, err, sizeof(err)), 0);
 	assert_int_equal(alen, blen);
@@ -262,6 +264,7 @@ static void test_backwards_frame_skipped(void **state)
 	replay_equals_without("(1765584000.100000) vcan7 18FF1081#E803000000000000", &st);
 	assert_int_equal(st.backwards, 1);
 	assert_int_equal(st.first_backwards_line, 301);
+	assert_non_null(strstr(st.first_bad_reason, "a lone time stamp 0.397634 s behind"));
 }
 
 /* The stamp rule of replay.h, case by case. */
@@ -277,13 +280,22 @@ static void test_judge_stamp(void **state)
 	assert_int_equal(replay_judge_stamp(true, 5 * s, 4 * s, false, 0), BKD_REPLAY_BACKWARDS);
 	/* back, the next follows it: a step */
 	assert_int_equal(replay_judge_stamp(true, 5 * s, 4 * s, true, 4 * s + 1), BKD_REPLAY_STEP);
-	/* far ahead, the next between: an outlier; the next confirms: accept */
+	/* ahead, by any amount, the next between: a lone stamp; the next
+	 * confirms: accept (a pause, a step forward) */
 	assert_int_equal(replay_judge_stamp(true, 5 * s, 1005 * s, true, 5 * s + 1), BKD_REPLAY_OUTLIER);
-	assert_int_equal(replay_judge_stamp(true, 5 * s, 1005 * s, true, 1005 * s), BKD_REPLAY_ACCEPT);
-	assert_int_equal(replay_judge_stamp(true, 5 * s, 1005 * s, false, 0), BKD_REPLAY_ACCEPT);
-	/* a little ahead with the next just before it: jitter, accepted */
+	assert_int_equal(replay_judge_stamp(true, 5 * s, 5 * s + 800000, true, 5 * s + 5000),
+			 BKD_REPLAY_OUTLIER);
 	assert_int_equal(replay_judge_stamp(true, 5 * s, 5 * s + 900, true, 5 * s + 800),
+			 BKD_REPLAY_OUTLIER);
+	assert_int_equal(replay_judge_stamp(true, 5 * s, 5 * s + 900, true, 5 * s),
+			 BKD_REPLAY_OUTLIER);
+	assert_int_equal(replay_judge_stamp(true, 5 * s, 1005 * s, true, 1005 * s), BKD_REPLAY_ACCEPT);
+	assert_int_equal(replay_judge_stamp(true, 5 * s, 5 * s + 800000, true, 5 * s + 800000),
 			 BKD_REPLAY_ACCEPT);
+	assert_int_equal(replay_judge_stamp(true, 5 * s, 1005 * s, false, 0), BKD_REPLAY_ACCEPT);
+	/* ahead, the next before the last: a step back follows; the frame
+	 * goes with the last (it cannot be told from the last before a step) */
+	assert_int_equal(replay_judge_stamp(true, 5 * s, 5 * s + 5000, true, 4 * s), BKD_REPLAY_ACCEPT);
 }
 
 /* One line stamped 1000 s ahead (a flipped digit): that line is skipped,
@@ -297,6 +309,76 @@ static void test_lone_jump_ahead_skipped(void **state)
 	assert_int_equal(st.outliers, 1);
 	assert_int_equal(st.first_outlier_line, 301);
 	assert_int_equal(st.backwards, 0);
+}
+
+/* One line stamped 0.8 s ahead: a lone stamp, not a clock step (the
+ * virtual clock used to restart at the next frame: invalid tips, extra
+ * frames, output stamps going back). */
+static void test_lone_stamp_0_8_s_ahead_skipped(void **state)
+{
+	struct bkd_replay_stats st;
+
+	(void)state;
+	replay_equals_without("(1765584001.301234) vcan7 18FF1081#E803000000000000", &st);
+	assert_int_equal(st.outliers, 1);
+	assert_int_equal(st.first_outlier_line, 301);
+	assert_int_equal(st.backwards, 0);
+	assert_non_null(strstr(st.first_bad_reason, "a lone time stamp 0.803600 s ahead"));
+}
+
+static void test_lone_stamp_5_s_ahead_skipped(void **state)
+{
+	struct bkd_replay_stats st;
+
+	(void)state;
+	replay_equals_without("(1765584005.500000) vcan7 18FF1081#E803000000000000", &st);
+	assert_int_equal(st.outliers, 1);
+	assert_int_equal(st.backwards, 0);
+}
+
+/* A step forward the next frames confirm (0.8 s, 5 s): every frame is
+ * fed, the ticks run on through the gap, nothing is corrupt. */
+static void test_step_forward_confirmed(void **state)
+{
+	static const uint64_t ahead_us[] = { 800000u, 5000000u };
+
+	(void)state;
+	for (size_t i = 0; i < 2; i++) {
+		struct bkd_replay_stats st;
+		char err[256], *out = NULL;
+		size_t outlen = 0;
+
+		loglen = 0;
+		t_shift = 0;
+		add_samples(0, 100);
+		t_shift = ahead_us[i];
+		add_samples(100, 100);
+		assert_int_equal(replay_text(logbuf, loglen, &out, &outlen, &st, err, sizeof(err)), 0);
+		assert_int_equal(st.frames_in, 600);
+		assert_int_equal(st.bad_lines + st.steps + st.gaps, 0);
+		/* 1 s of samples and the gap, at 200 Hz */
+		assert_in_range(st.ticks, 199 + ahead_us[i] / 5000u, 200 + ahead_us[i] / 5000u);
+		free(out);
+	}
+}
+
+/* A step back of 0.8 s the next frames confirm: a clock step. */
+static void test_step_back_0_8_s_confirmed(void **state)
+{
+	struct bkd_replay_stats st;
+	char err[256], *out = NULL;
+	size_t outlen = 0;
+
+	(void)state;
+	add_samples(0, 200);
+	t_shift = (uint64_t)0 - 800000u - 1000000u;
+	add_samples(200, 100);
+	assert_int_equal(replay_text(logbuf, loglen, &out, &outlen, &st, err, sizeof(err)), 0);
+	assert_int_equal(st.steps, 1);
+	assert_int_equal(st.first_step_line, 601);
+	assert_int_equal(st.bad_lines, 0);
+	assert_int_equal(st.frames_in, 900);
+	free(out);
 }
 
 /* The recording's clock stepped back 1000 s and stayed there: the virtual
@@ -448,6 +530,10 @@ int main(void)
 		cmocka_unit_test_setup(test_judge_stamp, setup),
 		cmocka_unit_test_setup(test_lone_jump_ahead_skipped, setup),
 		cmocka_unit_test_setup(test_clock_step_back_restarts, setup),
+		cmocka_unit_test_setup(test_lone_stamp_0_8_s_ahead_skipped, setup),
+		cmocka_unit_test_setup(test_lone_stamp_5_s_ahead_skipped, setup),
+		cmocka_unit_test_setup(test_step_forward_confirmed, setup),
+		cmocka_unit_test_setup(test_step_back_0_8_s_confirmed, setup),
 		cmocka_unit_test_setup(test_nul_is_one_corrupt_line, setup),
 		cmocka_unit_test_setup(test_empty_input, setup),
 		cmocka_unit_test_setup(test_long_gap, setup),
