@@ -31,6 +31,10 @@
  * single-turn sensor passing its wrap is not a jump. */
 #define TURN_RAD 6.283185307179586
 
+/* The stale mask before any sample: every cylinder. */
+#define ALL_STALE (BKD_STALE_BIT(BKD_CYL_BOOM) | BKD_STALE_BIT(BKD_CYL_STICK) | \
+		   BKD_STALE_BIT(BKD_CYL_BUCKET))
+
 /* The address claim and the diagnostics of e->cfg: the NAME, the
  * preferred address and the range; the software identification
  * (BKD_SOFTWARE_ID, the version) and the ECU identification (serial
@@ -77,8 +81,7 @@ int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, s
 	for (int c = 0; c < BKD_CYL_COUNT; c++)
 		e->in_id[c] = frames_id(frames_cylinder_msg((enum bkd_cyl)c), 0);
 	e->swing_id = frames_id(BKD_MSG_SWING, 0);
-	e->stale_mask = BKD_STALE_BIT(BKD_CYL_BOOM) | BKD_STALE_BIT(BKD_CYL_STICK) |
-			BKD_STALE_BIT(BKD_CYL_BUCKET);
+	e->stale_mask = ALL_STALE;
 
 	if (tracker_init(&e->tracker, cfg, err, errlen) < 0)
 		return -1;
@@ -468,8 +471,7 @@ void engine_clock_step(struct bkd_engine *e, uint64_t t_us)
 	/* the tracker's state and the undistorted stage's history are a
 	 * series of those samples: it re-seeds from the first set */
 	tracker_reset(&e->tracker);
-	e->stale_mask = BKD_STALE_BIT(BKD_CYL_BOOM) | BKD_STALE_BIT(BKD_CYL_STICK) |
-			BKD_STALE_BIT(BKD_CYL_BUCKET);
+	e->stale_mask = ALL_STALE;
 	/* the claim's and the diagnostics' timers run on from the new time */
 	if (e->any_tick)
 		j1939_clock_step(&e->ac, &e->diag, e->last_tick_us, t_us);
