@@ -319,6 +319,12 @@ static int check_name(const struct key *k, const struct bkd_config *cfg, const c
 		if (c < 0x20 || c == 0x7f)
 			return bkd_fail(err, errlen, "%s[%s] %s: control character in the name", at,
 					section_name[k->sec], k->name);
+		/* the name is the location field of the J1939 ECU
+		 * identification, whose fields '*' ends (docs/j1939.md) */
+		if (c == '*')
+			return bkd_fail(err, errlen, "%s[%s] %s: '*' in the name (it ends a field "
+					"of the J1939 ECU identification)", at,
+					section_name[k->sec], k->name);
 	}
 	return 0;
 }

@@ -244,6 +244,8 @@ static void test_syntax_errors(void **state)
 		{ "[pins]", "[pins", true, { "section header without ']'" } },
 		{ "[pins]", "[pins] x", true, { "trailing garbage after the section header" } },
 		{ "name", "name =", true, { "[machine] name: empty value" } },
+		/* fuzz_config: accepted, then refused by engine_init() */
+		{ "name", "name = re*ference", true, { "[machine] name: '*' in the name" } },
 	};
 
 	(void)state;
