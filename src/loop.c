@@ -424,9 +424,10 @@ static void after_ticks(struct live *l, uint64_t ran, uint64_t now)
 	}
 	if (l->sched.steps != l->logged_steps) {
 		log_warn("CLOCK_REALTIME stepped by more than %u ms: tick grid restarted, samples "
-			 "stamped on the old clock dropped (%llu steps, %llu frames stamped ahead so far)",
+			 "stamped on the old clock dropped (%llu steps, %llu frames stamped ahead, "
+			 "%llu before a step so far)",
 			 BKD_SCHED_STEP_US / 1000u, (unsigned long long)l->sched.steps,
-			 (unsigned long long)l->sched.future);
+			 (unsigned long long)l->sched.future, (unsigned long long)l->sched.before_step);
 		l->logged_steps = l->sched.steps;
 	}
 }
@@ -495,11 +496,12 @@ static void log_stopped(const struct live *l)
 		 (unsigned long long)l->bus.rx_truncated, (unsigned long long)log_dropped());
 	log_info("ticks: %llu run, %llu late wake-ups (at most %llu ticks at once), "
 		 "%llu frames held for a pending tick, %llu late frames, %llu grid restarts, "
-		 "%llu clock steps, %llu frames stamped ahead of the clock",
+		 "%llu clock steps, %llu frames stamped ahead of the clock, %llu before a step",
 		 (unsigned long long)l->sched.ticks, (unsigned long long)l->sched.catchups,
 		 (unsigned long long)l->sched.max_run, (unsigned long long)l->sched.held_total,
 		 (unsigned long long)l->sched.late, (unsigned long long)l->sched.gaps,
-		 (unsigned long long)l->sched.steps, (unsigned long long)l->sched.future);
+		 (unsigned long long)l->sched.steps, (unsigned long long)l->sched.future,
+		 (unsigned long long)l->sched.before_step);
 }
 
 int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const char *source)

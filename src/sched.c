@@ -59,6 +59,10 @@ void sched_offer(struct bkd_sched *s, const struct bkd_stamped_frame *sf)
 		s->future++;
 		return;
 	}
+	if (sf->t_us < s->floor_us) {
+		s->before_step++;
+		return;
+	}
 	if (sf->t_us > s->newest_t)
 		s->newest_t = sf->t_us;
 	if (!s->started)
@@ -166,8 +170,12 @@ bool sched_see_clock(struct bkd_sched *s, uint64_t real_us, uint64_t mono_us)
 	s->clocks_seen = true;
 	s->real_us = real_us;
 	s->offset_us = offset;
-	if (stepped)
+	if (stepped) {
 		sched_clock_step(s, real_us);
+		/* a frame of the new clock is stamped at most a wake-up
+		 * (BKD_SCHED_STEP_US) before this reading */
+		s->floor_us = real_us > BKD_SCHED_STEP_US ? real_us - BKD_SCHED_STEP_US : 0;
+	}
 	return stepped;
 }
 

@@ -27,7 +27,9 @@
  *     new time and the engine forgets its samples (ops->clock_step),
  *     which were stamped on the old clock. A frame stamped more than that
  *     ahead of the clock (queued before a backward step) is dropped and
- *     counted in future. Replay restarts the same way when its reader
+ *     counted in future; one stamped more than that before the new time
+ *     of the last step (queued before a forward step) is dropped and
+ *     counted in before_step. Replay restarts the same way when its reader
  *     finds a step in a log (sched_clock_step).
  */
 #ifndef BUCKETD_SCHED_H
@@ -80,6 +82,8 @@ struct bkd_sched {
 	uint64_t real_us;     /* CLOCK_REALTIME at the last call */
 	uint64_t offset_us;   /* CLOCK_REALTIME - CLOCK_MONOTONIC then, mod 2^64 */
 	uint64_t newest_t;    /* newest stamp offered since the last step, 0: none */
+	uint64_t floor_us;    /* frames stamped before this are of the clock
+			       * before the last step (0: none) */
 
 	/* Counters for the log and --stats. */
 	uint64_t ticks;       /* ticks run */
@@ -92,6 +96,7 @@ struct bkd_sched {
 	uint64_t max_run;     /* most ticks one call ran */
 	uint64_t steps;       /* clock steps: grid restarted, samples forgotten */
 	uint64_t future;      /* frames stamped ahead of the clock: dropped */
+	uint64_t before_step; /* frames stamped before the last step: dropped */
 };
 
 void sched_init(struct bkd_sched *s, const struct bkd_sched_ops *ops, void *ctx,

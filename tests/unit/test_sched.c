@@ -494,7 +494,9 @@ static void test_live_stall_keeps_frames(void **state)
 }
 
 /* A step forward restarts too (no 10 s of catch-up ticks computed from
- * samples stamped on the old clock); slow drift is not a step. */
+ * samples stamped on the old clock), and a frame read after it but stamped
+ * on the old clock is dropped, not taken for a sample 5 s old; slow drift
+ * is not a step. */
 static void test_live_step_forward_and_drift(void **state)
 {
 	uint64_t real = 1700000000000000ull, mono = 5000000000ull;
@@ -516,6 +518,14 @@ static void test_live_step_forward_and_drift(void **state)
 	assert_int_equal(sc.steps, 1);
 	expect_events("s1700000105050000");
 	assert_int_equal(sched_next_time(&sc), real + 5000000);
+	/* a frame queued before the step, stamped on the old clock: dropped;
+	 * one of the new clock stamped before the reading: fed */
+	fk.n = 0;
+	offer(real + 4000);
+	assert_int_equal(sc.before_step, 1);
+	offer(real + 5000000 - 50000);
+	assert_int_equal(sc.before_step, 1);
+	expect_events("f1700000105000000");
 }
 
 int main(void)
