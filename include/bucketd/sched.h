@@ -63,8 +63,8 @@ struct bkd_sched_ops {
 	uint64_t (*tick_index_at_or_after)(void *ctx, uint64_t t_us);
 	void (*feed)(void *ctx, const struct bkd_stamped_frame *sf);
 	void (*tick)(void *ctx, uint64_t k);
-	void (*clock_step)(void *ctx, uint64_t t_us); /* stepped to t_us: forget what is
-						       * stamped on the old clock */
+	/* the clock stepped to t_us: forget or re-base what is of the old one */
+	void (*clock_step)(void *ctx, uint64_t t_us);
 };
 
 struct bkd_sched {
