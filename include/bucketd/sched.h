@@ -27,7 +27,9 @@
  *     new time and the engine forgets its samples (ops->clock_step),
  *     which were stamped on the old clock. A frame stamped more than that
  *     ahead of the clock (queued before a backward step) is dropped and
- *     counted in future. Replay restarts the same way when its reader
+ *     counted in future; one stamped more than that before the new time
+ *     of the last step (queued before a forward step) is dropped and
+ *     counted in before_step. Replay restarts the same way when its reader
  *     finds a step in a log (sched_clock_step).
  */
 #ifndef BUCKETD_SCHED_H
@@ -61,7 +63,8 @@ struct bkd_sched_ops {
 	uint64_t (*tick_index_at_or_after)(void *ctx, uint64_t t_us);
 	void (*feed)(void *ctx, const struct bkd_stamped_frame *sf);
 	void (*tick)(void *ctx, uint64_t k);
-	void (*clock_step)(void *ctx); /* forget what is stamped on the old clock */
+	/* the clock stepped to t_us: forget or re-base what is of the old one */
+	void (*clock_step)(void *ctx, uint64_t t_us);
 };
 
 struct bkd_sched {
@@ -79,6 +82,8 @@ struct bkd_sched {
 	uint64_t real_us;     /* CLOCK_REALTIME at the last call */
 	uint64_t offset_us;   /* CLOCK_REALTIME - CLOCK_MONOTONIC then, mod 2^64 */
 	uint64_t newest_t;    /* newest stamp offered since the last step, 0: none */
+	uint64_t floor_us;    /* frames stamped before this are of the clock
+			       * before the last step (0: none) */
 
 	/* Counters for the log and --stats. */
 	uint64_t ticks;       /* ticks run */
@@ -91,6 +96,7 @@ struct bkd_sched {
 	uint64_t max_run;     /* most ticks one call ran */
 	uint64_t steps;       /* clock steps: grid restarted, samples forgotten */
 	uint64_t future;      /* frames stamped ahead of the clock: dropped */
+	uint64_t before_step; /* frames stamped before the last step: dropped */
 };
 
 void sched_init(struct bkd_sched *s, const struct bkd_sched_ops *ops, void *ctx,
