@@ -885,13 +885,56 @@ static double unit_radians(const char *unit)
 	return 0.0;
 }
 
+/* A signal that shares bits with another of its message: the DBC is
+ * wrong about one of them, and which one is the sensor's value it does
+ * not say. */
+static int check_overlap(const struct bkd_input_map *m, int i, const struct bkd_dbc *db,
+			 const struct bkd_dbc_signal *s, enum bkd_input_key k, char *err,
+			 size_t errlen)
+{
+	const struct bkd_dbc_signal *o = dbc_overlap(db, s);
+	const char *mname = dbc_signal_message(db, s)->name;
+	char why[BKD_ERR_MAX];
+
+	if (!o)
+		return 0;
+	snprintf(why, sizeof(why), "%s.%s (%s:%d) shares bits with %s.%s (%s:%d): correct the DBC",
+		 mname, s->name, db->file, s->line, mname, o->name, db->file, o->line);
+	return input_fail(m, i, k, err, errlen, "%s", why);
+}
+
+/* The *_status_ok values (physical, none given: 0) as the status
+ * signal's raw bits, each one a raw value gives. */
+static int status_ok_to_raw(struct bkd_input_map *m, int i, char *err, size_t errlen)
+{
+	static const struct bkd_real_list none = { { 0.0 }, 1 };
+	const struct bkd_real_list *ok = m->status_ok.n ? &m->status_ok : &none;
+	char why[BKD_ERR_MAX];
+
+	m->n_status_ok_raw = 0;
+	if (!m->has_status)
+		return 0;
+	for (int k = 0; k < ok->n; k++) {
+		if (dbc_raw_of(&m->status, ok->v[k], &m->status_ok_raw[k]))
+			continue;
+		snprintf(why, sizeof(why), "%.15g is no value of %s (raw x %.15g + %.15g, %u bits%s)%s",
+			 ok->v[k], m->status_ref, m->status.factor, m->status.offset,
+			 m->status.length, m->status.is_signed ? " signed" : "",
+			 m->status_ok.n ? "" : ": give the healthy values");
+		return input_fail(m, i, m->status_ok.n ? BKD_IKEY_STATUS_OK : BKD_IKEY_STATUS, err,
+				  errlen, "%s", why);
+	}
+	m->n_status_ok_raw = ok->n;
+	return 0;
+}
+
 /* Copy input i's signals out of db and settle its scale. */
 static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *db, char *err,
 			 size_t errlen)
 {
 	char why[BKD_ERR_MAX];
 	const struct bkd_dbc_signal *sig = dbc_find(db, m->ref, why, sizeof(why));
-	const struct bkd_dbc_signal *st;
+	const struct bkd_dbc_signal *st = NULL;
 
 	if (!sig)
 		return input_fail(m, i, BKD_IKEY_SIGNAL, err, errlen, "%s", why);
@@ -908,6 +951,10 @@ static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *d
 					  m->msg.name);
 		m->status = *st;
 	}
+	if (check_overlap(m, i, db, sig, BKD_IKEY_SIGNAL, err, errlen) ||
+	    (m->has_status && check_overlap(m, i, db, st, BKD_IKEY_STATUS, err, errlen)) ||
+	    status_ok_to_raw(m, i, err, errlen))
+		return -1;
 	if (m->match != BKD_DBC_MATCH_ID && !m->msg.extended) {
 		snprintf(why, sizeof(why), "%s needs a 29-bit identifier; %s has an 11-bit one",
 			 bkd_dbc_match_to_string(m->match), m->msg.name);
@@ -925,6 +972,30 @@ static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *d
 	return 0;
 }
 
+/* No signal is the value of two inputs: one sensor cannot be two
+ * cylinders (a health signal may serve several). */
+static int check_one_input_per_signal(const struct bkd_inputs *in, char *err, size_t errlen)
+{
+	char why[BKD_ERR_MAX];
+
+	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
+		const struct bkd_input_map *a = &in->in[i];
+
+		for (int j = 0; j < i && a->ref[0]; j++) {
+			const struct bkd_input_map *b = &in->in[j];
+
+			if (!b->ref[0] || strcmp(a->msg.name, b->msg.name) != 0 ||
+			    strcmp(a->sig.name, b->sig.name) != 0)
+				continue;
+			snprintf(why, sizeof(why), "%s is already %s's signal (line %d): one signal "
+				 "cannot be two inputs", a->ref, bkd_input_to_string((enum bkd_input)j),
+				 b->line[BKD_IKEY_SIGNAL]);
+			return input_fail(a, i, BKD_IKEY_SIGNAL, err, errlen, "%s", why);
+		}
+	}
+	return 0;
+}
+
 int config_resolve_inputs(struct bkd_config *cfg, const struct bkd_dbc *db, char *err,
 			  size_t errlen)
 {
@@ -936,6 +1007,8 @@ int config_resolve_inputs(struct bkd_config *cfg, const struct bkd_dbc *db, char
 	for (int i = 0; i < BKD_INPUT_COUNT; i++)
 		if (in->in[i].ref[0] && resolve_input(&in->in[i], i, db, err, errlen))
 			return -1;
+	if (check_one_input_per_signal(in, err, errlen))
+		return -1;
 	in->resolved = true;
 	return 0;
 }

@@ -815,12 +815,40 @@ const struct bkd_dbc_message *dbc_signal_message(const struct bkd_dbc *db,
 	return &db->msg[s->message];
 }
 
-/* ----------------------------------------------------------- extraction */
-
 static uint64_t low_mask(unsigned length)
 {
 	return length >= 64 ? ~(uint64_t)0 : ((uint64_t)1 << length) - 1;
 }
+
+/* The frame bits (8 x byte + bit, bit 0 the least significant) s
+ * covers, as a mask: only for signals within the first 8 bytes. */
+static uint64_t signal_mask(const struct bkd_dbc_signal *s)
+{
+	uint64_t mask = 0;
+
+	if (!s->big_endian)
+		return s->start + s->length > 64 ? 0 : low_mask(s->length) << s->start;
+	for (unsigned j = motorola_msb(s->start), n = 0; n < s->length && j < 64; j++, n++)
+		mask |= (uint64_t)1 << ((j / 8) * 8 + 7 - j % 8);
+	return mask;
+}
+
+const struct bkd_dbc_signal *dbc_overlap(const struct bkd_dbc *db, const struct bkd_dbc_signal *s)
+{
+	const struct bkd_dbc_message *m = dbc_signal_message(db, s);
+	uint64_t mask = signal_mask(s);
+
+	for (unsigned k = 0; k < m->signal_count; k++) {
+		const struct bkd_dbc_signal *o = &db->sig[m->first_signal + k];
+
+		if (o != s && (signal_mask(o) & mask) != 0)
+			return o;
+	}
+	return NULL;
+}
+
+/* ----------------------------------------------------------- extraction */
+
 
 bool dbc_raw(const struct bkd_dbc_signal *s, const uint8_t *data, size_t len, uint64_t *raw)
 {
@@ -861,6 +889,26 @@ double dbc_physical(const struct bkd_dbc_signal *s, uint64_t raw)
 	double scaled = v * s->factor;
 
 	return scaled + s->offset;
+}
+
+bool dbc_raw_of(const struct bkd_dbc_signal *s, double phys, uint64_t *raw)
+{
+	double r = nearbyint((phys - s->offset) / s->factor);
+	double lo = 0, hi = ldexp(1.0, s->length) - 1;
+	uint64_t bits;
+
+	*raw = 0;
+	if (s->is_signed) {
+		lo = -ldexp(1.0, s->length - 1);
+		hi = ldexp(1.0, s->length - 1) - 1;
+	}
+	if (!(r >= lo && r <= hi) || s->length > 53)
+		return false;
+	bits = r < 0 ? (uint64_t)(int64_t)r & low_mask(s->length) : (uint64_t)r;
+	if (!(fabs(dbc_physical(s, bits) - phys) <= 1e-6 * fabs(s->factor)))
+		return false;
+	*raw = bits;
+	return true;
 }
 
 enum bkd_j1939_range dbc_j1939_range(const struct bkd_dbc_signal *s, uint64_t raw)

@@ -28,17 +28,13 @@ bool inputs_matches(const struct bkd_input_map *m, const struct bkd_frame *f)
 static bool healthy(const struct bkd_input_map *m, const struct bkd_frame *f)
 {
 	uint64_t raw;
-	double v;
 
 	if (!m->has_status)
 		return true;
 	if (!dbc_raw(&m->status, f->data, f->len, &raw))
 		return false;
-	v = dbc_physical(&m->status, raw);
-	if (m->status_ok.n == 0)
-		return v == 0.0;
-	for (int i = 0; i < m->status_ok.n; i++)
-		if (v == m->status_ok.v[i])
+	for (int i = 0; i < m->n_status_ok_raw; i++)
+		if (raw == m->status_ok_raw[i])
 			return true;
 	return false;
 }

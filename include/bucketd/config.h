@@ -78,7 +78,7 @@ BKD_DECLARE_STRING_TABLE(bkd_algorithm, enum bkd_algorithm);
 BKD_DECLARE_STRING_TABLE(bkd_output_mode, enum bkd_output_mode);
 
 #define BKD_NAME_MAX 64
-#define BKD_ERR_MAX 256
+#define BKD_ERR_MAX 1024
 
 /* Limits of the key table (config.c) that other modules size things by. */
 #define BKD_RATE_HZ_MAX 1000.0      /* [tracker] rate_hz and the [bus] rates */
@@ -144,6 +144,8 @@ struct bkd_input_map {
 	struct bkd_dbc_signal sig;
 	struct bkd_dbc_signal status;       /* valid when has_status */
 	bool has_status;
+	uint64_t status_ok_raw[BKD_INPUT_OK_MAX]; /* status_ok as the status's raw bits */
+	int n_status_ok_raw;
 	double unit_scale;                  /* scale, or the unit's when 0 */
 };
 
@@ -244,7 +246,10 @@ int config_check_keys(const struct bkd_config *cfg, char *err, size_t errlen);
  * named by [inputs] dbc, parsed) into cfg, and check them: each
  * MESSAGE.SIGNAL exists, a health signal is in the same message, the
  * scale is given or follows from the unit (length units for the
- * cylinders, rad or deg for the angles), pgn_sa only on 29-bit messages.
+ * cylinders, rad or deg for the angles), pgn_sa only on 29-bit messages,
+ * no signal is two inputs' nor overlaps another signal of its message,
+ * and each *_status_ok value is one a raw value of the status signal
+ * gives (kept as raw bits: inputs.c compares those).
  * Pure. Returns 0, or -1 with e.g.
  *   "line 40: [inputs] boom: no message MH_Bom in sensors.dbc"
  * config_load() calls it; a config parsed from text alone has

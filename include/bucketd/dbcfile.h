@@ -119,6 +119,10 @@ const struct bkd_dbc_signal *dbc_find(const struct bkd_dbc *db, const char *ref,
 const struct bkd_dbc_message *dbc_signal_message(const struct bkd_dbc *db,
 						 const struct bkd_dbc_signal *s);
 
+/* The first other signal of s's message that shares a bit of the frame
+ * with s (and can be in the same frame as s), or NULL. */
+const struct bkd_dbc_signal *dbc_overlap(const struct bkd_dbc *db, const struct bkd_dbc_signal *s);
+
 /* ---------------------------------------------------------- extraction */
 
 /* The functions below read only the signal or message they are given,
@@ -138,6 +142,12 @@ bool dbc_raw(const struct bkd_dbc_signal *s, const uint8_t *data, size_t len, ui
  * 2^53), times factor plus offset, in double arithmetic without fused
  * multiply-add: the value cantools computes in Python's floats. */
 double dbc_physical(const struct bkd_dbc_signal *s, uint64_t raw);
+
+/* The raw bits (as dbc_raw() gives them) whose dbc_physical() is phys,
+ * within a millionth of a step (a decimal value such as 0.3 is no exact
+ * multiple of a binary factor such as 0.1); false if no raw value of s
+ * is. */
+bool dbc_raw_of(const struct bkd_dbc_signal *s, double phys, uint64_t *raw);
 
 /* raw sign-extended from s->length bits (s signed) or as is (unsigned;
  * then values above INT64_MAX wrap, use raw itself). */

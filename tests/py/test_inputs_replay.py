@@ -225,3 +225,59 @@ def load_machine_ini():
 	from bucketsim.geometry import load_machine
 	m = load_machine(REF)
 	return {"ahead": m.boom_foot_ahead_of_swing, "height": m.boom_foot_height}
+
+
+def test_one_signal_two_inputs_refused(tmp_path, built):
+	"""--check-config refuses a mapping that gives one signal to two
+	inputs, naming the line and both inputs (issue 23, item 4)."""
+	section = inputs_section("mh-j1939", [25.0, 25.0, 25.0]).replace(
+		"stick = MH_Stick.Position", "stick = MH_Boom.Position").replace(
+		"stick_status = MH_Stick.ErrorCode", "stick_status = MH_Boom.ErrorCode")
+	cfg = tmp_path / "twice.ini"
+	cfg.write_text(open(REF, encoding="utf-8").read() + "\n" + section)
+	r = subprocess.run([BUCKETD, "--check-config", "-c", str(cfg)], capture_output=True, text=True)
+	out = r.stdout + r.stderr
+	assert r.returncode != 0
+	assert "[inputs] stick: MH_Boom.Position is already boom's signal (line " in out, out
+	assert str(cfg) in out
+
+
+def test_status_ok_with_a_factor(tmp_path, built):
+	"""A health signal with factor 0.1 and status_ok = 0.3 (raw 3, whose
+	physical value is 0.30000000000000004) is healthy at raw 3: the
+	replay of a normal cycle counts no sensor fault and tracks as the
+	same cycle with ErrorCode 0 does (issue 23, item 5)."""
+	dbc_src = os.path.join(ROOT, "dbc", "sensors", "temposonics-mh-j1939.dbc")
+	text = open(dbc_src, encoding="utf-8").read()
+	assert text.count('SG_ ErrorCode : 40|8@1+ (1,0)') == 3
+	dbc = tmp_path / "factor.dbc"
+	dbc.write_text(text.replace('SG_ ErrorCode : 40|8@1+ (1,0)', 'SG_ ErrorCode : 40|8@1+ (0.1,0)'))
+	section = inputs_section("mh-j1939", [25.0, 25.0, 25.0])
+	plain = tmp_path / "plain.ini"
+	plain.write_text(open(REF, encoding="utf-8").read() + "\n" + section)
+	cfg = tmp_path / "factor.ini"
+	section = section.replace(f"dbc = {dbc_src}", f"dbc = {dbc}").replace("_status_ok = 0", "_status_ok = 0.3")
+	cfg.write_text(open(REF, encoding="utf-8").read() + "\n" + section)
+	log = tmp_path / "plain.log"
+	run([TRACEGEN, "--config", str(plain), "--inputs", str(plain), "--scenario", "normal",
+	     "--duration", "3", "--seed", "5", "--quant", QUANT, "-o", str(log)])
+	lines, changed = [], 0
+	for line in open(log, encoding="ascii"):
+		f = line.split()
+		if len(f) == 3 and f[2][:8] in ("18FF0081", "18FF0082", "18FF0083"):
+			fid, data = f[2].split("#")
+			assert data[10:12] == "00"
+			f[2] = f"{fid}#{data[:10]}03{data[12:]}"
+			line, changed = " ".join(f) + "\n", changed + 1
+		lines.append(line)
+	assert changed > 100
+	shifted = tmp_path / "status3.log"
+	shifted.write_text("".join(lines))
+	o_plain = replay(str(log), str(plain), str(tmp_path / "plain.out"))
+	o_fac = replay(str(shifted), str(cfg), str(tmp_path / "factor.out"))
+	c, c_plain = o_fac.table("TrackerCounters"), o_plain.table("TrackerCounters")
+	assert c["SensorFault"][-1] == 0
+	for sig in ("BadDlc", "OutOfRange", "TooFast", "SensorFault", "UnknownId"):
+		assert np.array_equal(c[sig], c_plain[sig]), sig
+	t_plain, t_fac = o_plain.table("BucketTip"), o_fac.table("BucketTip")
+	assert np.array_equal(t_plain["Valid"], t_fac["Valid"]) and t_fac["Valid"].sum() > 0

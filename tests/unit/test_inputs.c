@@ -50,6 +50,12 @@ static const char test_dbc[] =
 	"BO_ 2364543875 Slope: 8 S\n"      /* 0x0CF01383: PGN 61459 from 0x83 */
 	" SG_ Pitch : 0|16@1+ (0.002,-64) [0|0] \"deg\" BUCKETD\n"
 	" SG_ Roll : 16|16@1+ (0.002,-64) [0|0] \"deg\" BUCKETD\n"
+	"BO_ 512 Lap: 4 S\n"               /* 0x200: B lies inside A */
+	" SG_ A : 0|16@1+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
+	" SG_ B : 8|8@1+ (1,0) [0|0] \"\" BUCKETD\n"
+	"BO_ 513 Fac: 4 S\n"               /* 0x201: a status with a factor */
+	" SG_ P : 7|16@0+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
+	" SG_ St : 16|8@1- (0.1,-0.5) [0|0] \"\" BUCKETD\n"
 	"BA_DEF_ \"ProtocolType\" STRING ;\n"
 	"BA_DEF_DEF_ \"ProtocolType\" \"\";\n"
 	"BA_ \"ProtocolType\" \"J1939\";\n";
@@ -159,6 +165,22 @@ static void test_refusals(void **state)
 		{ "swing = Bucket.Raw\n", false, true,
 		  { "[inputs] swing: unit 'counts' of Bucket.Raw is not an angle", "swing_scale" } },
 		{ "swing = Boom.Pos\n", false, true, { "unit 'mm' of Boom.Pos is not an angle" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Boom.Pos\nstick = Boom.Pos\nbucket = Bucket.Pos\n",
+		  true, true, { "line ", "[inputs] stick: Boom.Pos is already boom's signal (line ",
+				"cannot be two inputs" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Boom.Pos\nstick = Stick.Pos\nbucket = Boom.Pos\n",
+		  true, true, { "[inputs] bucket: Boom.Pos is already boom's signal" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Lap.A\nstick = Stick.Pos\nbucket = Bucket.Pos\n",
+		  true, true, { "[inputs] boom: Lap.A (test.dbc:", "shares bits with Lap.B (test.dbc:",
+				"correct the DBC" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Fac.P\nboom_status = Lap.B\nstick = Stick.Pos\n"
+		  "bucket = Bucket.Pos\n", true, true, { "[inputs] boom_status: must be a signal of Fac" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Fac.P\nboom_status = Fac.St\nboom_status_ok = 0.3, 0.35\n"
+		  "stick = Stick.Pos\nbucket = Bucket.Pos\n", true, true,
+		  { "[inputs] boom_status_ok: 0.35 is no value of Fac.St", "8 bits signed" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Fac.P\nboom_status = Fac.St\nboom_status_ok = 12.3\n"
+		  "stick = Stick.Pos\nbucket = Bucket.Pos\n", true, true,
+		  { "[inputs] boom_status_ok: 12.3 is no value of Fac.St" } },
 	};
 	char inputs[2048], err[BKD_ERR_MAX];
 
@@ -302,6 +324,32 @@ static void test_faults(void **state)
 		struct bkd_frame f = frame(0x18FF0081, true, 8, d);
 
 		assert_int_equal(inputs_read(&cfg.inputs.in[BKD_INPUT_BOOM], &f, &v), cases[i].want);
+	}
+}
+
+/* *_status_ok values are compared as the status signal's raw values:
+ * 0.3 and -0.5 (raw 3 and 0 of factor 0.1, offset -0.5, whose physical
+ * values are no exact decimals) match, raw 4 and -1 do not. */
+static void test_status_ok_by_raw(void **state)
+{
+	static const struct { uint8_t st; int want; } cases[] = {
+		{ 8, -1 }, { 0, -1 }, { 4, BKD_REJECT_SENSOR_FAULT },
+		{ 0xFF, BKD_REJECT_SENSOR_FAULT }, { 0xF8, BKD_REJECT_SENSOR_FAULT },
+	};
+	struct bkd_config cfg;
+	double v;
+
+	(void)state;
+	parse_ok("[inputs]\ndbc = test.dbc\nboom = Fac.P\nboom_status = Fac.St\n"
+		 "boom_status_ok = 0.3, -0.5\nstick = Stick.Pos\nbucket = Bucket.Pos\n", &cfg);
+	assert_int_equal(cfg.inputs.in[BKD_INPUT_BOOM].n_status_ok_raw, 2);
+	for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+		uint8_t d[4] = { 0x27, 0x10, cases[i].st, 0 };
+		struct bkd_frame f = frame(0x201, false, 4, d);
+
+		assert_int_equal(inputs_read(&cfg.inputs.in[BKD_INPUT_BOOM], &f, &v), cases[i].want);
+		if (cases[i].want == -1)
+			near(v, 1.0, 1e-12);
 	}
 }
 
@@ -674,6 +722,7 @@ int main(void)
 		cmocka_unit_test(test_refusal_cites_line),
 		cmocka_unit_test(test_byte_orders_and_signs),
 		cmocka_unit_test(test_faults),
+		cmocka_unit_test(test_status_ok_by_raw),
 		cmocka_unit_test(test_read_stroke),
 		cmocka_unit_test(test_matching_and_filters),
 		cmocka_unit_test(test_tilt_rotates_tip),
