@@ -894,7 +894,7 @@ static int check_overlap(const struct bkd_input_map *m, int i, const struct bkd_
 {
 	const struct bkd_dbc_signal *o = dbc_overlap(db, s);
 	const char *mname = dbc_signal_message(db, s)->name;
-	char why[BKD_ERR_MAX];
+	char why[BKD_ERR_MAX + 4 * BKD_DBC_NAME_MAX];
 
 	if (!o)
 		return 0;
@@ -936,19 +936,29 @@ static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *d
 	const struct bkd_dbc_signal *sig = dbc_find(db, m->ref, why, sizeof(why));
 	const struct bkd_dbc_signal *st = NULL;
 
-	if (!sig)
+	if (!sig || dbc_mappable(db, sig, why, sizeof(why)))
 		return input_fail(m, i, BKD_IKEY_SIGNAL, err, errlen, "%s", why);
 	m->sig = *sig;
 	m->msg = *dbc_signal_message(db, sig);
+	if (sig->mux == BKD_DBC_MULTIPLEXED)
+		m->mux = *dbc_multiplexor(db, dbc_signal_message(db, sig));
 	m->has_status = m->status_ref[0] != '\0';
 	if (m->has_status) {
 		st = dbc_find(db, m->status_ref, why, sizeof(why));
-		if (!st)
+		if (!st || dbc_mappable(db, st, why, sizeof(why)))
 			return input_fail(m, i, BKD_IKEY_STATUS, err, errlen, "%s", why);
 		if (dbc_signal_message(db, st) != dbc_signal_message(db, sig))
 			return input_fail(m, i, BKD_IKEY_STATUS, err, errlen,
 					  "must be a signal of %s, the message of the value",
 					  m->msg.name);
+		if (st->mux == BKD_DBC_MULTIPLEXED &&
+		    (sig->mux != BKD_DBC_MULTIPLEXED || st->mux_value != sig->mux_value)) {
+			snprintf(why, sizeof(why), "%s is sent only when %s.%s is %u: it must be in "
+				 "every frame the value is in", m->status_ref, m->msg.name, m->mux.name[0]
+				 ? m->mux.name : dbc_multiplexor(db, dbc_signal_message(db, st))->name,
+				 (unsigned)st->mux_value);
+			return input_fail(m, i, BKD_IKEY_STATUS, err, errlen, "%s", why);
+		}
 		m->status = *st;
 	}
 	if (check_overlap(m, i, db, sig, BKD_IKEY_SIGNAL, err, errlen) ||
@@ -1000,27 +1010,36 @@ int config_resolve_inputs(struct bkd_config *cfg, const struct bkd_dbc *db, char
 			  size_t errlen)
 {
 	struct bkd_inputs *in = &cfg->inputs;
+	char one[BKD_ERR_MAX];
+	size_t pos = 0;
 
 	in->resolved = false;
 	if (!in->present)
 		return 0;
-	for (int i = 0; i < BKD_INPUT_COUNT; i++)
-		if (in->in[i].ref[0] && resolve_input(&in->in[i], i, db, err, errlen))
-			return -1;
-	if (check_one_input_per_signal(in, err, errlen))
+	/* every input's problems, not only the first one's */
+	for (int i = 0; i <= BKD_INPUT_COUNT; i++) {
+		int rc = i < BKD_INPUT_COUNT ? (in->in[i].ref[0] &&
+			 resolve_input(&in->in[i], i, db, one, sizeof(one)))
+					     : check_one_input_per_signal(in, one, sizeof(one));
+
+		if (rc && pos + 1 < errlen)
+			pos += (size_t)snprintf(err + pos, errlen - pos, "%s%s", pos ? "; " : "", one);
+		if (pos >= errlen)
+			pos = errlen - 1;
+	}
+	if (pos)
 		return -1;
 	in->resolved = true;
 	return 0;
 }
 
 /* The DBC of [inputs], relative to the configuration file's directory,
- * read and resolved. The parsed database (about 310 KiB) and its text
- * live in static storage, only while a configuration loads: config_load()
- * runs in the shell's one thread, and only the copied signals stay. */
+ * read and resolved. The parsed database lives only while the
+ * configuration loads: only the copied signals stay. */
 static int load_inputs_dbc(const char *path, struct bkd_config *cfg, char *err, size_t errlen)
 {
-	static char text[BKD_DBC_FILE_MAX + 1];
-	static struct bkd_dbc db;
+	struct bkd_dbc db = { .msg = NULL };
+	int rc;
 	const char *slash = strrchr(path, '/');
 	char file[2 * BKD_PATH_MAX];
 	char why[BKD_ERR_MAX];
@@ -1032,9 +1051,12 @@ static int load_inputs_dbc(const char *path, struct bkd_config *cfg, char *err, 
 		 (int)sizeof(file))
 		return bkd_fail(err, errlen, "line %d: [inputs] dbc: path too long",
 				cfg->inputs.dbc_line);
-	if (dbc_load(file, text, sizeof(text), &db, why, sizeof(why)))
-		return bkd_fail(err, errlen, "line %d: [inputs] dbc: %s", cfg->inputs.dbc_line, why);
-	return config_resolve_inputs(cfg, &db, err, errlen);
+	if (dbc_load(file, &db, why, sizeof(why)))
+		rc = bkd_fail(err, errlen, "line %d: [inputs] dbc: %s", cfg->inputs.dbc_line, why);
+	else
+		rc = config_resolve_inputs(cfg, &db, err, errlen);
+	dbc_free(&db);
+	return rc;
 }
 
 int config_load(const char *path, struct bkd_config *cfg, char *err, size_t errlen)

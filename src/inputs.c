@@ -21,7 +21,8 @@
 
 bool inputs_matches(const struct bkd_input_map *m, const struct bkd_frame *f)
 {
-	return m->ref[0] && dbc_frame_matches(&m->msg, m->match, f);
+	return m->ref[0] && dbc_frame_matches(&m->msg, m->match, f) &&
+	       dbc_frame_has(&m->sig, &m->mux, f);
 }
 
 /* Whether the health signal says the sensor works. */
@@ -55,6 +56,8 @@ int inputs_read(const struct bkd_input_map *m, const struct bkd_frame *f, double
 
 double inputs_half_step(const struct bkd_input_map *m)
 {
+	if (m->sig.value_type != BKD_DBC_INTEGER)
+		return 0.0; /* a float signal has no step of its own */
 	return 0.5 * fabs(m->sig.factor * m->unit_scale);
 }
 

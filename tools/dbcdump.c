@@ -6,14 +6,19 @@
  *   dbcdump --list FILE.dbc       the tables as parsed, one line each:
  *     M NAME id=0xID ext=0|1 dlc=N j1939=0|1
  *     S MESSAGE.SIGNAL start=N len=N be=0|1 signed=0|1 factor=F offset=F
- *       min=F max=F unit="U"                     (F printed with %.17g)
+ *       min=F max=F unit="U" mux=-|M|mN type=0|1|2 mappable=0|1
+ *                                                (F printed with %.17g)
  *   dbcdump FILE.dbc [LOG]        decode a candump -l log (default stdin):
  *     for each frame and each message it matches exactly, one line per
- *     signal: MESSAGE.SIGNAL raw=R phys=F j1939=valid|indicator|error|na
- *     (R sign-extended for signed signals), or MESSAGE.SIGNAL short when
+ *     signal the frame carries (a multiplexed one only under its
+ *     multiplexor's value): MESSAGE.SIGNAL raw=R phys=F
+ *     j1939=valid|indicator|error|na
+ *     (R sign-extended for signed integer signals, a float's bits), or MESSAGE.SIGNAL short when
  *     the frame is too short for the signal.
  *   dbcdump --pgn FILE.dbc [LOG]  the same, matching by J1939 PGN and
  *     source address.
+ *   dbcdump --frames FILE.dbc [LOG]  as the first, with a line "F N"
+ *     before the signals of the log's Nth frame (1, 2, ...).
  * Exit status 0, 1 on a refused DBC or log line (reason on stderr), 2 on
  * usage.
  */
@@ -26,7 +31,6 @@
 #include "bucketd/dbcfile.h"
 
 static struct bkd_dbc db;
-static char text[BKD_DBC_FILE_MAX];
 
 static const char *range_name(enum bkd_j1939_range r)
 {
@@ -49,10 +53,17 @@ static void list(void)
 		for (unsigned k = 0; k < m->signal_count; k++) {
 			const struct bkd_dbc_signal *s = &db.sig[m->first_signal + k];
 
+			char mux[16] = "-", why[1024];
+
+			if (s->mux == BKD_DBC_MULTIPLEXOR)
+				snprintf(mux, sizeof(mux), "M");
+			else if (s->mux == BKD_DBC_MULTIPLEXED)
+				snprintf(mux, sizeof(mux), "m%u", (unsigned)s->mux_value);
 			printf("S %s.%s start=%u len=%u be=%d signed=%d factor=%.17g offset=%.17g "
-			       "min=%.17g max=%.17g unit=\"%s\"\n", m->name, s->name, s->start,
-			       s->length, s->big_endian, s->is_signed, s->factor, s->offset,
-			       s->minimum, s->maximum, s->unit);
+			       "min=%.17g max=%.17g unit=\"%s\" mux=%s type=%u mappable=%d\n", m->name,
+			       s->name, s->start, s->length, s->big_endian, s->is_signed, s->factor,
+			       s->offset, s->minimum, s->maximum, s->unit, mux, s->value_type,
+			       dbc_mappable(&db, s, why, sizeof(why)) == 0);
 		}
 	}
 }
@@ -68,11 +79,13 @@ static void decode(const struct bkd_frame *f, enum bkd_dbc_match how)
 			const struct bkd_dbc_signal *s = &db.sig[m->first_signal + k];
 			uint64_t raw;
 
+			if (!dbc_frame_has(s, dbc_multiplexor(&db, m), f))
+				continue;
 			if (!dbc_raw(s, f->data, f->len, &raw)) {
 				printf("%s.%s short\n", m->name, s->name);
 				continue;
 			}
-			if (s->is_signed)
+			if (s->is_signed && s->value_type == BKD_DBC_INTEGER)
 				printf("%s.%s raw=%" PRId64, m->name, s->name, dbc_raw_signed(s, raw));
 			else
 				printf("%s.%s raw=%" PRIu64, m->name, s->name, raw);
@@ -85,10 +98,10 @@ static void decode(const struct bkd_frame *f, enum bkd_dbc_match how)
 int main(int argc, char **argv)
 {
 	enum bkd_dbc_match how = BKD_DBC_MATCH_ID;
-	bool listing = false;
+	bool listing = false, frames = false;
 	char err[512], line[1024];
 	FILE *in = stdin;
-	int a = 1, n = 0;
+	int a = 1, n = 0, n_frames = 0;
 
 	if (a < argc && strcmp(argv[a], "--list") == 0) {
 		listing = true;
@@ -96,12 +109,15 @@ int main(int argc, char **argv)
 	} else if (a < argc && strcmp(argv[a], "--pgn") == 0) {
 		how = BKD_DBC_MATCH_PGN_SA;
 		a++;
+	} else if (a < argc && strcmp(argv[a], "--frames") == 0) {
+		frames = true;
+		a++;
 	}
 	if (a >= argc || argc - a > 2 || (listing && argc - a != 1)) {
-		fprintf(stderr, "usage: dbcdump --list FILE.dbc | dbcdump [--pgn] FILE.dbc [LOG]\n");
+		fprintf(stderr, "usage: dbcdump --list FILE.dbc | dbcdump [--pgn|--frames] FILE.dbc [LOG]\n");
 		return 2;
 	}
-	if (dbc_load(argv[a], text, sizeof(text), &db, err, sizeof(err)) != 0) {
+	if (dbc_load(argv[a], &db, err, sizeof(err)) != 0) {
 		fprintf(stderr, "dbcdump: %s\n", err);
 		return 1;
 	}
@@ -119,6 +135,8 @@ int main(int argc, char **argv)
 		n++;
 		switch (candump_parse_line(line, &l, err, sizeof(err))) {
 		case BKD_CANDUMP_FRAME:
+			if (frames)
+				printf("F %d\n", ++n_frames);
 			decode(&l.sf.f, how);
 			break;
 		case BKD_CANDUMP_BLANK:

@@ -139,5 +139,24 @@ if [ $want_python = 1 ]; then
 		.venv/bin/pip install -q --disable-pip-version-check -r tools/requirements.txt
 		cp tools/requirements.txt .venv/.requirements
 	fi
+	# The test DBC files of the cantools release pinned in
+	# tools/requirements.txt, from its source distribution on PyPI (MIT):
+	# tests/py/test_dbc_corpus.py compares bucketd's reader with cantools
+	# on them. Unpacked under build/, never checked in.
+	corpus=build/dbc-corpus/cantools
+	ver=$(sed -n 's/^cantools==//p' tools/requirements.txt)
+	if [ "$(cat "$corpus/.version" 2>/dev/null)" != "$ver" ]; then
+		[ $mode = install ] || { echo "deps: $corpus (cantools $ver's test DBCs) is missing" >&2; exit 1; }
+		echo "deps: cantools $ver's test DBC files into $corpus"
+		tmp=$(mktemp -d)
+		.venv/bin/pip download -q --disable-pip-version-check --no-binary :all: --no-deps \
+			-d "$tmp" "cantools==$ver"
+		tar -xzf "$tmp/cantools-$ver.tar.gz" -C "$tmp"
+		rm -rf "$corpus"
+		mkdir -p "$corpus"
+		cp "$tmp/cantools-$ver/tests/files/dbc/"* "$tmp/cantools-$ver/LICENSE" "$corpus/"
+		rm -rf "$tmp"
+		echo "$ver" > "$corpus/.version"
+	fi
 fi
 exit 0

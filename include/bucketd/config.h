@@ -146,6 +146,8 @@ struct bkd_input_map {
 	bool has_status;
 	uint64_t status_ok_raw[BKD_INPUT_OK_MAX]; /* status_ok as the status's raw bits */
 	int n_status_ok_raw;
+	struct bkd_dbc_signal mux;          /* the message's multiplexor, when sig
+	                                     * (or status) is multiplexed */
 	double unit_scale;                  /* scale, or the unit's when 0 */
 };
 

@@ -8,36 +8,44 @@
  * generates for bucketd's own messages at build time: this reads any DBC at
  * run time, in C, because the gateway has no Python.
  *
- * Pure: dbc_parse() works on a string into a caller-owned struct bkd_dbc of
- * fixed-size tables (no allocation, no globals); dbc_load() is the only
+ * dbc_parse() works on a string, without I/O or globals; it allocates
+ * the tables of the struct bkd_dbc it fills (sized from the text),
+ * which dbc_free() releases: a load-time object, from which a caller
+ * copies the few signals it maps and then frees. dbc_load() is the only
  * function that touches the file system. Extraction works on a frame's
  * bytes and allocates nothing.
  *
- * Accepted: LF or CRLF line ends, a leading UTF-8 byte order mark, and
+ * Every file cantools loads (strict=False) is read: LF, CRLF or CR line
+ * ends, `//` comments, a leading UTF-8 byte order mark, UTF-8 or (a file
+ * that is not valid UTF-8) latin-1 text, whose units are kept as UTF-8;
  * the statements
- *   VERSION, NS_, BS_, BU_        read and ignored
- *   BO_ id name: dlc sender       id bit 31 = 29-bit (extended) identifier;
- *                                 dlc 0..8 (classic CAN)
- *    SG_ name : start|length@order sign (factor,offset) [min|max] "unit" rx
- *                                 start 0..63, length 1..64, @1 Intel
- *                                 (little endian), @0 Motorola (big endian,
- *                                 start = the most significant bit in the
- *                                 DBC's sawtooth numbering, as cantools and
- *                                 Vector tools use it), + unsigned, - signed
- *   BA_DEF_, BA_DEF_DEF_, BA_     read; only the database's "ProtocolType"
- *                                 and the messages' "VFrameFormat" are used
- *   CM_, VAL_, VAL_TABLE_, BO_TX_BU_, SIG_GROUP_, EV_, ENVVAR_DATA_,
- *   BA_DEF_REL_, BA_DEF_DEF_REL_, BA_REL_
- *                                 skipped (strings may span lines)
- *   SIG_VALTYPE_ ... : 0 ;        accepted (it says "integer")
- * Refused, with "FILE:LINE: reason": multiplexed signals (M, mN),
- * SG_MUL_VAL_, floating-point signals (SIG_VALTYPE_ 1 or 2), DLC above 8,
- * a signal that does not fit in its message's DLC, duplicate message names
- * or identifiers, duplicate signal names within a message, message,
- * signal or node names or units longer than the tables hold, more
- * messages or signals than the tables hold, any other statement, and
- * anything malformed. Attribute names and string values are only
- * compared, so a long one is clipped, not refused.
+ *   VERSION, NS_, BS_, BU_        read and ignored (BU_ may span lines)
+ *   BO_ id name: length sender    id bit 31 = 29-bit (extended) identifier;
+ *                                 any length (longer than 8 bytes: a J1939
+ *                                 transport group or a CAN FD frame)
+ *    SG_ name [M|mN|mNM] : start|length@order sign (factor,offset)
+ *        [min|max] "unit" rx      @1 Intel (little endian), @0 Motorola
+ *                                 (big endian, start = the most significant
+ *                                 bit in the DBC's sawtooth numbering, as
+ *                                 cantools and Vector tools use it), +
+ *                                 unsigned, - signed; M the multiplexor,
+ *                                 mN a signal sent when it is N
+ *   BA_DEF_, BA_DEF_DEF_, BA_     "ProtocolType", "VFrameFormat" (ENUM or
+ *                                 INT), "SystemMessageLongSymbol" and
+ *                                 "SystemSignalLongSymbol" (the name
+ *                                 cantools shows replaces the short one)
+ *   SIG_VALTYPE_ id signal : t ;  0 integer, 1 IEEE float, 2 IEEE double
+ *   SG_MUL_VAL_                   marks extended multiplexing
+ *   CM_, VAL_, VAL_TABLE_, BO_TX_BU_, SIG_GROUP_, EV_, ENVVAR_DATA_, the
+ *   *_REL_, *SGTYPE*, CAT*, FILTER, NS_DESC_ statements: skipped
+ * What bucketd cannot use is kept, with the reason in the message's or
+ * the signal's problems (enum bkd_dbc_problem): dbc_mappable() refuses it
+ * when a mapping names it, and only then. The file itself is refused
+ * only for what cantools refuses too: a malformed statement, a
+ * statement without its ';' (the error names the statement's own line,
+ * not the one where a later ';' would have ended it), an unknown
+ * keyword. Every such problem is reported ("FILE:LINE: reason; ..."), not
+ * only the first.
  * The messages of "VECTOR__INDEPENDENT_SIG_MSG" (Vector's holder of
  * signals without a message, identifier 0xC0000000) are read and dropped.
  */
@@ -50,64 +58,100 @@
 
 #include "bucketd/can_frame.h"
 
-/* Tables large enough for a whole machine's DBC (struct bkd_dbc is then
- * about 310 KiB: a load-time object, from which a caller keeps the few
- * signals it uses). */
-#define BKD_DBC_MAX_MESSAGES 256  /* messages per file */
-#define BKD_DBC_MAX_SIGNALS 2048  /* signals per file, all messages together */
-#define BKD_DBC_NAME_MAX 64       /* message or signal name, with the NUL */
-#define BKD_DBC_UNIT_MAX 32       /* unit string, with the NUL */
-#define BKD_DBC_FILE_MAX (1024 * 1024) /* largest file dbc_load() reads */
+#define BKD_DBC_NAME_MAX 128      /* message or signal name, with the NUL */
+#define BKD_DBC_UNIT_MAX 64       /* unit string (UTF-8), with the NUL */
+#define BKD_DBC_FILE_MAX (64 * 1024 * 1024) /* largest file dbc_load() reads */
 #define BKD_DBC_EXTENDED_FLAG 0x80000000u /* BO_ id bit: 29-bit identifier */
+#define BKD_DBC_FRAME_MAX 8       /* bytes of the frames bucketd reads */
+
+/* Why a message or signal cannot be mapped (bits of .problems). */
+enum bkd_dbc_problem {
+	BKD_DBC_P_NOT_IN_FRAME = 1u << 0, /* signal: beyond its message's length */
+	BKD_DBC_P_DUP_SIGNAL = 1u << 1,   /* signal: its name twice in the message */
+	BKD_DBC_P_NAME = 1u << 2,         /* name longer than the table holds (clipped) */
+	BKD_DBC_P_UNIT = 1u << 3,         /* unit longer than the table holds (clipped) */
+	BKD_DBC_P_FLOAT_LENGTH = 1u << 4, /* SIG_VALTYPE_ 1 not 32 bits, or 2 not 64 */
+	BKD_DBC_P_EXT_MUX = 1u << 5,      /* signal: extended multiplexing (mNM, SG_MUL_VAL_) */
+	BKD_DBC_P_NO_MUX = 1u << 6,       /* signal: mN without a multiplexor, or m without N */
+	BKD_DBC_P_LENGTH = 1u << 7,       /* signal: longer than 64 bits */
+	BKD_DBC_P_LONG_FRAME = 1u << 8,   /* message: longer than 8 bytes */
+	BKD_DBC_P_DUP_MESSAGE = 1u << 9,  /* message: its name twice in the file */
+	BKD_DBC_P_DUP_ID = 1u << 10,      /* message: its identifier twice in the file */
+	BKD_DBC_P_MUXES = 1u << 11,       /* message: more than one multiplexor */
+	BKD_DBC_P_BAD_ID = 1u << 12,      /* message: neither 11-bit nor flagged 29-bit */
+};
+
+enum bkd_dbc_mux {
+	BKD_DBC_PLAIN = 0,      /* in every frame of its message */
+	BKD_DBC_MULTIPLEXOR,    /* M: says which multiplexed signals a frame has */
+	BKD_DBC_MULTIPLEXED,    /* mN: in the frames whose multiplexor is N */
+};
+
+enum bkd_dbc_value_type {
+	BKD_DBC_INTEGER = 0,    /* SIG_VALTYPE_ 0, or none */
+	BKD_DBC_FLOAT32 = 1,    /* IEEE 754 single: the 32 raw bits */
+	BKD_DBC_FLOAT64 = 2,    /* IEEE 754 double: the 64 raw bits */
+};
 
 struct bkd_dbc_signal {
-	char name[BKD_DBC_NAME_MAX];
+	char name[BKD_DBC_NAME_MAX]; /* its long name, if it has one */
 	char unit[BKD_DBC_UNIT_MAX];
-	uint16_t message;    /* index of its message in bkd_dbc.msg */
-	uint8_t start;       /* DBC start bit, 0..63 */
-	uint8_t length;      /* bits, 1..64 */
+	uint32_t message;    /* index of its message in bkd_dbc.msg */
+	uint16_t start;      /* DBC start bit */
+	uint16_t length;     /* bits, >= 1 (mappable: 1..64) */
 	bool big_endian;     /* @0 (Motorola); false: @1 (Intel) */
 	bool is_signed;      /* '-': two's complement */
+	uint8_t value_type;  /* enum bkd_dbc_value_type */
+	uint8_t mux;         /* enum bkd_dbc_mux */
+	uint32_t mux_value;  /* the N of mN */
+	uint32_t problems;   /* enum bkd_dbc_problem bits */
 	double factor;       /* physical = raw * factor + offset */
 	double offset;
 	double minimum;      /* [min|max] as written (0|0: none given) */
 	double maximum;
 	int line;            /* of its SG_ line, for messages */
+	size_t long_name_at; /* while parsing: 1 + offset of its long name's string */
 };
 
 struct bkd_dbc_message {
-	char name[BKD_DBC_NAME_MAX];
+	char name[BKD_DBC_NAME_MAX]; /* its long name, if it has one */
 	uint32_t id;         /* 11- or 29-bit identifier, no flag bits */
 	bool extended;       /* 29-bit: bit 31 of the BO_ identifier */
 	bool j1939;          /* a J1939 parameter group: a 29-bit id, and
 	                      * its own BA_ "VFrameFormat" is J1939PG, or it
 	                      * has none and the database's ProtocolType is
 	                      * "J1939" or its VFrameFormat default J1939PG */
-	uint8_t dlc;         /* bytes, 0..8 */
-	uint16_t first_signal; /* its signals: sig[first_signal ..] */
-	uint16_t signal_count;
+	uint32_t dlc;        /* bytes (mappable: 0..8) */
+	uint32_t first_signal; /* its signals: sig[first_signal ..] */
+	uint32_t signal_count;
+	uint32_t problems;   /* enum bkd_dbc_problem bits */
 	int line;            /* of its BO_ line */
+	int vff;             /* while parsing: its BA_ "VFrameFormat" */
 };
 
 struct bkd_dbc {
-	char file[BKD_DBC_NAME_MAX * 2]; /* the name errors carry */
-	struct bkd_dbc_message msg[BKD_DBC_MAX_MESSAGES]; /* [0, n_msg) are set */
-	struct bkd_dbc_signal sig[BKD_DBC_MAX_SIGNALS];   /* [0, n_sig) are set */
-	size_t n_msg;
-	size_t n_sig;
+	char file[256];                /* the name errors carry */
+	struct bkd_dbc_message *msg;   /* [0, n_msg) are set */
+	struct bkd_dbc_signal *sig;    /* [0, n_sig) are set */
+	size_t n_msg, cap_msg;
+	size_t n_sig, cap_sig;
 	bool protocol_j1939; /* BA_ "ProtocolType" "J1939" (or its default) */
 };
 
-/* Parse text (a C string) into db. file names the source in error
- * messages ("FILE:LINE: reason"); NULL means "dbc". Returns 0, or -1 with
- * the reason in err (db is then unusable). */
+/* Parse text (a C string) into db, which must be zeroed or hold an
+ * earlier parse (its tables are reused or freed). file names the source
+ * in error messages ("FILE:LINE: reason"); NULL means "dbc". Returns 0,
+ * or -1 with every problem found in err ("; " between them; db is then
+ * unusable, but still to be dbc_free()d). */
 int dbc_parse(const char *text, const char *file, struct bkd_dbc *db,
 	      char *err, size_t errlen);
 
-/* Read path into buf (at most buflen - 1 bytes; a longer file is refused)
- * and parse it. The one function here with I/O. */
-int dbc_load(const char *path, char *buf, size_t buflen, struct bkd_dbc *db,
-	     char *err, size_t errlen);
+/* Release db's tables (db is then empty and may be parsed into again). */
+void dbc_free(struct bkd_dbc *db);
+
+/* Read path (at most BKD_DBC_FILE_MAX bytes) and parse it; the text is
+ * freed before it returns. The one function here with I/O. */
+int dbc_load(const char *path, struct bkd_dbc *db, char *err, size_t errlen);
 
 /* The signal "MESSAGE.SIGNAL" of db, or NULL with the reason in err
  * ("no message X in FILE", "message X has no signal Y in FILE", "not
@@ -118,6 +162,15 @@ const struct bkd_dbc_signal *dbc_find(const struct bkd_dbc *db, const char *ref,
 /* The message a signal belongs to. */
 const struct bkd_dbc_message *dbc_signal_message(const struct bkd_dbc *db,
 						 const struct bkd_dbc_signal *s);
+
+/* The multiplexor (M) of message m, or NULL (none, or more than one). */
+const struct bkd_dbc_signal *dbc_multiplexor(const struct bkd_dbc *db,
+					     const struct bkd_dbc_message *m);
+
+/* Whether s can be mapped: 0, or -1 with every reason in why, each as
+ * "FILE:LINE: MESSAGE.SIGNAL: what is wrong: what to do". */
+int dbc_mappable(const struct bkd_dbc *db, const struct bkd_dbc_signal *s, char *why,
+		 size_t whylen);
 
 /* The first other signal of s's message that shares a bit of the frame
  * with s (and can be in the same frame as s), or NULL. */
@@ -139,8 +192,9 @@ bool dbc_raw(const struct bkd_dbc_signal *s, const uint8_t *data, size_t len, ui
 
 /* raw as a two's complement number of s->length bits if s is signed, as
  * an unsigned one otherwise, converted to double (correctly rounded above
- * 2^53), times factor plus offset, in double arithmetic without fused
- * multiply-add: the value cantools computes in Python's floats. */
+ * 2^53), or for a float signal the IEEE number its bits are, times
+ * factor plus offset, in double arithmetic without fused multiply-add:
+ * the value cantools computes in Python's floats. */
 double dbc_physical(const struct bkd_dbc_signal *s, uint64_t raw);
 
 /* The raw bits (as dbc_raw() gives them) whose dbc_physical() is phys,
@@ -165,7 +219,7 @@ int64_t dbc_raw_signed(const struct bkd_dbc_signal *s, uint64_t raw);
  * available. Other lengths have no such convention (always VALID), nor
  * have signed signals (J1939 parameters are unsigned with an offset; a
  * two's complement signal's top bit patterns are ordinary negative
- * values). The "indicator" range is J1939-71's "parameter specific
+ * values), nor float signals. The "indicator" range is J1939-71's "parameter specific
  * indicator" block: not a reading either.
  */
 enum bkd_j1939_range {
@@ -200,6 +254,12 @@ enum bkd_dbc_match {
 uint32_t dbc_j1939_pgn(uint32_t id);
 uint8_t dbc_j1939_sa(uint32_t id);
 
+/* Whether f, a frame of s's message, carries s: always for a plain
+ * signal or the multiplexor; for a multiplexed one, when the multiplexor
+ * mux (dbc_multiplexor(), copied) reads s->mux_value. */
+bool dbc_frame_has(const struct bkd_dbc_signal *s, const struct bkd_dbc_signal *mux,
+		   const struct bkd_frame *f);
+
 /* Whether f is a frame of message m under rule how: a data frame (not
  * error, not remote) whose identifier matches. BKD_DBC_MATCH_PGN_SA on
  * a message with an 11-bit identifier is the exact match, and so is
@@ -210,7 +270,7 @@ bool dbc_frame_matches(const struct bkd_dbc_message *m, enum bkd_dbc_match how,
 		       const struct bkd_frame *f);
 
 /* The metres one unit of a length unit is: "m" 1, "cm" 0.01, "mm" 0.001,
- * "um" / "µm" (UTF-8) / "micron" 1e-6; 0 for any other unit (the
+ * "um" / "µm" (UTF-8, micro sign or Greek mu) / "micron" 1e-6; 0 for any other unit (the
  * caller then needs an explicit scale). */
 double dbc_unit_metres(const char *unit);
 

@@ -20,7 +20,8 @@
  * quarter turn the two angles no longer describe an attitude. */
 #define BKD_TILT_LIMIT_RAD (3.14159265358979323846 / 2.0)
 
-/* Whether f is a frame of m's message under m's match rule. */
+/* Whether f is a frame of m's message under m's match rule, and for a
+ * multiplexed signal one whose multiplexor has the signal's value. */
 bool inputs_matches(const struct bkd_input_map *m, const struct bkd_frame *f);
 
 /*

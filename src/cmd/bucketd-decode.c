@@ -66,8 +66,7 @@ struct opts {
 	const char *dbc;          /* --dbc */
 };
 
-/* The sensors' DBC and mapping (-c, --dbc): load-time objects, static
- * because struct bkd_dbc is some 310 KiB. */
+/* The sensors' DBC and mapping (-c, --dbc), loaded once. */
 static struct bkd_config inputs_cfg;
 static struct bkd_dbc foreign_db;
 static bool have_foreign_db;
@@ -135,7 +134,9 @@ static int describe_dbc(const struct bkd_frame *f, char *buf, size_t len)
 		if (!dbc_frame_matches(m, BKD_DBC_MATCH_ID, f))
 			continue;
 		for (unsigned k = 0; k < m->signal_count; k++)
-			put_signal(m, &foreign_db.sig[m->first_signal + k], f, buf, len, &used);
+			if (dbc_frame_has(&foreign_db.sig[m->first_signal + k],
+					  dbc_multiplexor(&foreign_db, m), f))
+				put_signal(m, &foreign_db.sig[m->first_signal + k], f, buf, len, &used);
 		return 0;
 	}
 	return -1;
@@ -143,7 +144,6 @@ static int describe_dbc(const struct bkd_frame *f, char *buf, size_t len)
 
 static int load_foreign(const struct opts *o)
 {
-	static char text[BKD_DBC_FILE_MAX + 1];
 	char err[BKD_ERR_MAX];
 
 	if (o->config && config_load(o->config, &inputs_cfg, err, sizeof(err))) {
@@ -153,7 +153,7 @@ static int load_foreign(const struct opts *o)
 	if (o->config && !inputs_cfg.inputs.present)
 		fprintf(stderr, PROG ": %s has no [inputs]: nothing more to decode\n", o->config);
 	if (o->dbc) {
-		if (dbc_load(o->dbc, text, sizeof(text), &foreign_db, err, sizeof(err))) {
+		if (dbc_load(o->dbc, &foreign_db, err, sizeof(err))) {
 			fprintf(stderr, PROG ": %s\n", err);
 			return -1;
 		}

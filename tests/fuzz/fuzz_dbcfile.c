@@ -6,10 +6,13 @@
  * The integrator's DBC is a file a person (or a vendor's tool) wrote:
  * whatever the text, dbc_parse() returns 0 or -1, leaves a terminated
  * "FILE:LINE: reason" in err, and a database it accepts keeps its own
- * promises: counts within the tables, every signal inside its message's
- * DLC and found again by dbc_find("MESSAGE.SIGNAL"), and dbc_raw() equal
- * to a bit-by-bit walk of the DBC's numbering (Intel upwards, Motorola
- * along the sawtooth) over frame bytes taken from the input.
+ * promises: counts within the tables, every signal dbc_mappable() accepts
+ * inside its message's (classic, at most 8-byte) DLC, found again by
+ * dbc_find("MESSAGE.SIGNAL"), present in a frame exactly when its
+ * multiplexor says so, with dbc_raw() equal to a bit-by-bit walk of the
+ * DBC's numbering (Intel upwards, Motorola along the sawtooth) over frame
+ * bytes taken from the input; what it refuses to map is refused with
+ * FILE:LINE.
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -43,10 +46,52 @@ static uint64_t slow_raw(const struct bkd_dbc_signal *s, const uint8_t *d)
 	return raw;
 }
 
+/* A signal keeps the reader's promises: what dbc_mappable() accepts is
+ * inside its (classic) frame, found by its name, read as the bit walk
+ * reads it, and in its frame exactly when its multiplexor says so. */
+static void check_signal(const struct bkd_dbc_message *m, const struct bkd_dbc_signal *s,
+			 const struct bkd_dbc_signal *mux, size_t i, const uint8_t *frame,
+			 char *err, size_t errlen)
+{
+	char ref[2 * BKD_DBC_NAME_MAX + 2];
+	struct bkd_frame f = { .id = m->id, .extended = m->extended, .len = (uint8_t)m->dlc };
+	uint64_t raw, slow, sel = 0;
+
+	FUZZ_CHECK(s->message == i, "%s: signal of message %u", s->name, s->message);
+	FUZZ_CHECK(memchr(s->name, '\0', sizeof(s->name)) != NULL, "name not terminated");
+	if (dbc_mappable(&db, s, err, errlen) != 0) {
+		FUZZ_CHECK(strncmp(err, "fuzz.dbc:", 9) == 0, "problem without FILE:LINE: %s", err);
+		return;
+	}
+	FUZZ_CHECK(s->length >= 1 && s->length <= 64, "%s: %u|%u", s->name, s->start, s->length);
+	FUZZ_CHECK(dbc_signal_bytes(s) <= m->dlc && m->dlc <= 8, "%s: needs %u of %u bytes",
+		   s->name, dbc_signal_bytes(s), m->dlc);
+	snprintf(ref, sizeof(ref), "%s.%s", m->name, s->name);
+	FUZZ_CHECK(dbc_find(&db, ref, err, errlen) == s, "%s not found: %s", ref, err);
+	FUZZ_CHECK(dbc_raw(s, frame, m->dlc, &raw), "%s: refused a full frame", ref);
+	slow = slow_raw(s, frame);
+	FUZZ_CHECK(raw == slow, "%s: dbc_raw 0x%llx, bit walk 0x%llx", ref,
+		   (unsigned long long)raw, (unsigned long long)slow);
+	if (dbc_signal_bytes(s) > 0)
+		FUZZ_CHECK(!dbc_raw(s, frame, dbc_signal_bytes(s) - 1, &raw),
+			   "%s: accepted a short frame", ref);
+	memcpy(f.data, frame, 8);
+	if (s->mux == BKD_DBC_MULTIPLEXED) {
+		FUZZ_CHECK(mux != NULL, "%s: multiplexed, mappable, no multiplexor", ref);
+		FUZZ_CHECK(dbc_raw(mux, frame, m->dlc, &sel) || !dbc_frame_has(s, mux, &f),
+			   "%s: in a frame without its multiplexor", ref);
+		FUZZ_CHECK(dbc_frame_has(s, mux, &f) == (sel == s->mux_value),
+			   "%s: multiplexor %llu, value %u", ref, (unsigned long long)sel,
+			   (unsigned)s->mux_value);
+	}
+	(void)dbc_physical(s, slow);
+	(void)dbc_j1939_range(s, slow);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	char *text = malloc(size + 1);
-	char err[BKD_DBC_NAME_MAX * 6];
+	char err[2048];
 	uint8_t frame[8] = { 0 };
 	int rc;
 
@@ -68,41 +113,22 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		return 0;
 	}
 
-	FUZZ_CHECK(db.n_msg <= BKD_DBC_MAX_MESSAGES, "%zu messages", db.n_msg);
-	FUZZ_CHECK(db.n_sig <= BKD_DBC_MAX_SIGNALS, "%zu signals", db.n_sig);
 	for (size_t i = 0; i < db.n_msg; i++) {
 		const struct bkd_dbc_message *m = &db.msg[i];
-		char ref[2 * BKD_DBC_NAME_MAX + 2];
+		const struct bkd_dbc_signal *mux = dbc_multiplexor(&db, m);
 
 		FUZZ_CHECK(memchr(m->name, '\0', sizeof(m->name)) != NULL, "name not terminated");
-		FUZZ_CHECK(m->dlc <= 8, "%s: dlc %u", m->name, m->dlc);
-		FUZZ_CHECK(m->extended ? m->id <= 0x1FFFFFFFu : m->id <= 0x7FFu, "%s: id 0x%x",
+		FUZZ_CHECK((m->problems & BKD_DBC_P_LONG_FRAME) || m->dlc <= 8, "%s: dlc %u",
+			   m->name, m->dlc);
+		FUZZ_CHECK((m->problems & BKD_DBC_P_BAD_ID) ||
+			   (m->extended ? m->id <= 0x1FFFFFFFu : m->id <= 0x7FFu), "%s: id 0x%x",
 			   m->name, (unsigned)m->id);
 		FUZZ_CHECK(!m->j1939 || m->extended, "%s: J1939 with an 11-bit id", m->name);
 		FUZZ_CHECK((size_t)m->first_signal + m->signal_count <= db.n_sig,
 			   "%s: signals %u+%u of %zu", m->name, m->first_signal, m->signal_count,
 			   db.n_sig);
-		for (unsigned k = 0; k < m->signal_count; k++) {
-			const struct bkd_dbc_signal *s = &db.sig[m->first_signal + k];
-			uint64_t raw, slow;
-
-			FUZZ_CHECK(s->message == i, "%s: signal of message %u", s->name, s->message);
-			FUZZ_CHECK(s->length >= 1 && s->length <= 64 && s->start <= 63,
-				   "%s: %u|%u", s->name, s->start, s->length);
-			FUZZ_CHECK(dbc_signal_bytes(s) <= m->dlc, "%s: needs %u of %u bytes",
-				   s->name, dbc_signal_bytes(s), m->dlc);
-			snprintf(ref, sizeof(ref), "%s.%s", m->name, s->name);
-			FUZZ_CHECK(dbc_find(&db, ref, err, sizeof(err)) == s, "%s not found: %s", ref, err);
-			FUZZ_CHECK(dbc_raw(s, frame, m->dlc, &raw), "%s: refused a full frame", ref);
-			slow = slow_raw(s, frame);
-			FUZZ_CHECK(raw == slow, "%s: dbc_raw 0x%llx, bit walk 0x%llx", ref,
-				   (unsigned long long)raw, (unsigned long long)slow);
-			if (dbc_signal_bytes(s) > 0)
-				FUZZ_CHECK(!dbc_raw(s, frame, dbc_signal_bytes(s) - 1, &raw),
-					   "%s: accepted a short frame", ref);
-			(void)dbc_physical(s, slow);
-			(void)dbc_j1939_range(s, slow);
-		}
+		for (unsigned k = 0; k < m->signal_count; k++)
+			check_signal(m, &db.sig[m->first_signal + k], mux, i, frame, err, sizeof(err));
 	}
 	free(text);
 	return 0;

@@ -9,11 +9,12 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "bucketd/dbcfile.h"
 
-/* Large: one per test file, as a caller would keep one. */
+/* One per test file, parsed into again by each test. */
 static struct bkd_dbc db;
 
 static const char GOOD[] =
@@ -145,7 +146,7 @@ static void test_find_errors(void **state)
 /* text must be refused with exactly want. */
 static void refused(const char *text, const char *want)
 {
-	char err[256] = "";
+	char err[2048] = "";
 
 	if (dbc_parse(text, "s.dbc", &db, err, sizeof(err)) == 0)
 		fail_msg("accepted, wanted: %s", want);
@@ -155,34 +156,17 @@ static void refused(const char *text, const char *want)
 
 #define MSG "BO_ 100 M: 8 N\n"
 
+/* What cantools refuses too: the file, with each problem's line. */
 static void test_refusals(void **state)
 {
 	(void)state;
-	refused(MSG " SG_ Mux M : 0|8@1+ (1,0) [0|0] \"\" X\n",
-		"s.dbc:2: signal Mux: multiplexed signals (M) are not supported");
-	refused(MSG " SG_ A m0 : 8|8@1+ (1,0) [0|0] \"\" X\n",
-		"s.dbc:2: signal A: multiplexed signals (m0) are not supported");
-	refused(MSG " SG_ A : 0|32@1- (1,0) [0|0] \"\" X\nSIG_VALTYPE_ 100 A : 1;\n",
-		"s.dbc:3: signal A: floating-point signals (SIG_VALTYPE_ 1) are not supported");
-	refused(MSG "SG_MUL_VAL_ 100 A M 0-0;\n",
-		"s.dbc:2: extended multiplexing (SG_MUL_VAL_) is not supported");
-	refused("BO_ 100 M: 12 N\n",
-		"s.dbc:1: message M: length 12 bytes: CAN FD is not supported (at most 8)");
-	refused("BO_ 100 M: 2 N\n SG_ A : 8|9@1+ (1,0) [0|0] \"\" X\n",
-		"s.dbc:2: signal A: 9 bits from bit 8 (Intel) do not fit in M's 2 bytes");
-	refused("BO_ 100 M: 2 N\n SG_ A : 0|10@0+ (1,0) [0|0] \"\" X\n",
-		"s.dbc:2: signal A: 10 bits from bit 0 (Motorola) do not fit in M's 2 bytes");
-	refused(MSG "BO_ 101 M: 8 N\n", "s.dbc:2: message M defined twice (line 1)");
-	refused(MSG "BO_ 100 K: 8 N\n", "s.dbc:2: message K: identifier 100 already used by M");
-	refused(MSG " SG_ A : 0|8@1+ (1,0) [0|0] \"\" X\n SG_ A : 8|8@1+ (1,0) [0|0] \"\" X\n",
-		"s.dbc:3: signal A defined twice in M");
 	refused(" SG_ A : 0|8@1+ (1,0) [0|0] \"\" X\n",
 		"s.dbc:1: SG_ outside a message (it must follow its BO_)");
 	refused(MSG "CM_ \"x\";\n SG_ A : 0|8@1+ (1,0) [0|0] \"\" X\n",
 		"s.dbc:3: SG_ outside a message (it must follow its BO_)");
-	refused(MSG "SGTYPE_ x : 8@1+;\n", "s.dbc:2: unsupported statement SGTYPE_");
+	refused(MSG "UNKNOWN_ x : 8@1+;\n", "s.dbc:2: unknown statement UNKNOWN_");
 	refused(MSG "\nCM_ \"never\nends;\n", "s.dbc:3: unterminated string for CM_");
-	refused(MSG "CM_ \"ok\"\n", "s.dbc:2: CM_ without its ';'");
+	refused(MSG "CM_ \"ok\"\n", "s.dbc:2: CM_ without its ';': add the ';'");
 	refused(MSG " SG_ A : 0|8@1+ (nan,0) [0|0] \"\" X\n",
 		"s.dbc:2: expected a number for the factor");
 	refused(MSG " SG_ A : 0|8@1+ (1e999,0) [0|0] \"\" X\n",
@@ -193,44 +177,204 @@ static void test_refusals(void **state)
 		"s.dbc:2: signal A: byte order must be @0 (Motorola) or @1 (Intel)");
 	refused(MSG " SG_ A : 0|8@1* (1,0) [0|0] \"\" X\n",
 		"s.dbc:2: signal A: expected '+' (unsigned) or '-' (signed) after @1");
-	refused(MSG " SG_ A : 64|8@1+ (1,0) [0|0] \"\" X\n",
-		"s.dbc:2: the start bit out of range (at most 63)");
-	refused(MSG " SG_ A : 0|65@1+ (1,0) [0|0] \"\" X\n",
-		"s.dbc:2: the length out of range (at most 64)");
-	refused(MSG " SG_ A : 0|0@1+ (1,0) [0|0] \"\" X\n", "s.dbc:2: signal A: length 0");
-	refused(MSG " SG_ A : 0|8@1+ (1,0) [0|0] \"\" X Y\n",
-		"s.dbc:2: SG_: unexpected 'Y' in the receivers");
-	refused("BO_ 2048 M: 8 N\n",
-		"s.dbc:1: message M: identifier 2048 is neither 11-bit nor a flagged 29-bit one");
-	refused("BO_ 4294967295 M: 8 N\n",
-		"s.dbc:1: message M: identifier 4294967295 is neither 11-bit nor a flagged 29-bit one");
+	refused(MSG " SG_ A X3 : 0|8@1+ (1,0) [0|0] \"\" X\n",
+		"s.dbc:2: signal A: 'X3' is no multiplexer indicator (M, mN or mNM)");
+	refused(MSG " SG_ A : 0|8@1+ (1,0) [0|0] \"\" X ;\n",
+		"s.dbc:2: SG_: unexpected ';' in the receivers");
 	refused("BO_ 4294967296 M: 8 N\n",
-		"s.dbc:1: the message identifier out of range (at most 4294967295)");
-	refused(MSG "BA_ \"VFrameFormat\" BO_ 7 3;\n",
-		"s.dbc:2: BA_ \"VFrameFormat\" for message identifier 7, which has no BO_");
+		"s.dbc:1: the message identifier 4294967296 out of range (at most 4294967295)");
 	refused(MSG "BA_ \"X\" XX_ 7 3;\n", "s.dbc:2: BA_: unknown object type XX_");
 	refused("BO_ 100 M: 8 N trailing\n", "s.dbc:1: BO_: unexpected 't'");
 	refused("VERSION \"\"\n$\n", "s.dbc:2: unexpected '$' where a statement starts");
-	refused("BO_ 100 AVeryLongMessageNameThatGoesOnAndOnAndOnForMoreThanSixtyFourCharacters: 8 N\n",
-		"s.dbc:1: a message name 'AVeryLongMessageNameThatGoesOnAndOnAndOnForMoreThanSixtyFourCharacters' longer than 63 characters");
+	refused(MSG " SG_ A : 0|32@1- (1,0) [0|0] \"\" X\nSIG_VALTYPE_ 100 A : 3;\n",
+		"s.dbc:3: signal A: SIG_VALTYPE_ 3 is none of 0 (integer), 1 (float), 2 (double)");
 }
 
-static void test_table_limits(void **state)
+/* A statement without its ';' is an error at its own line, not where a
+ * later ';' would end it, and the messages after it are not lost: every
+ * problem of the file is reported, in one pass. */
+static void test_every_problem_reported(void **state)
 {
-	static char text[BKD_DBC_MAX_MESSAGES * 40 + 64];
-	size_t n = 0;
-	char want[64];
+	(void)state;
+	refused("BO_ 1 A: 8 N\n"
+		"CM_ BO_ 1 \"no end\"\n"                                     /* 2 */
+		"BO_ 2 B: 8 N\n"
+		" SG_ S : 0|8@1+ (1,0) [0|0] \"\" X\n"
+		"VAL_ 2 S 0 \"off\" 1 \"on\"\n"                              /* 5 */
+		"BO_ 3 C: 8 N\n"
+		" SG_ T : 0|8@1+ (x,0) [0|0] \"\" X\n"                       /* 7 */
+		"BA_ \"GenMsgCycleTime\" BO_ 3 100\n"                       /* 8 */
+		"CM_ \"later; \";\n",
+		"s.dbc:2: CM_ without its ';' (line 3 starts the next statement): add the ';'; "
+		"s.dbc:5: VAL_ without its ';' (line 6 starts the next statement): add the ';'; "
+		"s.dbc:7: expected a number for the factor; "
+		"s.dbc:8: BA_ without its ';' (line 9 starts the next statement): add the ';'");
+}
+
+/* mapped: 0, or -1 with exactly want from dbc_mappable(). */
+static void mappable(const char *ref, const char *want)
+{
+	char err[2048] = "";
+	const struct bkd_dbc_signal *s = dbc_find(&db, ref, err, sizeof(err));
+
+	if (!s)
+		fail_msg("%s: %s", ref, err);
+	if (!want) {
+		if (dbc_mappable(&db, s, err, sizeof(err)) != 0)
+			fail_msg("%s refused: %s", ref, err);
+		return;
+	}
+	if (dbc_mappable(&db, s, err, sizeof(err)) == 0)
+		fail_msg("%s mappable, wanted: %s", ref, want);
+	if (strcmp(err, want) != 0)
+		fail_msg("%s: \"%s\", wanted \"%s\"", ref, err, want);
+}
+
+/* What cantools reads and bucketd cannot map: the file is read, the
+ * signal refused only when named, with the line, names, reason and
+ * what to do. */
+static void test_unmappable_kept(void **state)
+{
+	(void)state;
+	parse_ok("BO_ 100 M: 2 N\n"
+		 " SG_ A : 8|9@1+ (1,0) [0|0] \"\" X\n"                      /* 2 */
+		 " SG_ B : 0|10@0+ (1,0) [0|0] \"\" X\n"
+		 " SG_ C : 0|0@1+ (1,0) [0|0] \"\" X\n"
+		 " SG_ D : 0|8@1+ (1,0) [0|0] \"\" X\n"                      /* 5 */
+		 " SG_ D : 8|8@1+ (1,0) [0|0] \"\" X\n"
+		 " SG_ E : 0|16@1+ (1,0) [0|0] \"\" X\n"
+		 "BO_ 101 M: 8 N\n"                                          /* 8 */
+		 " SG_ F : 0|8@1+ (1,0) [0|0] \"\" X\n"
+		 "BO_ 2164195073 DM1: 20 N\n"                                /* 10: 0x80FECA01 */
+		 " SG_ G : 0|8@1+ (1,0) [0|0] \"\" X\n"
+		 "BO_ 7 FD: 64 N\n"
+		 " SG_ H : 0|8@1+ (1,0) [0|0] \"a unit of more than 63 characters, which no unit of any sensor ever needs at all\" X\n"
+		 "BO_ 2048 Bad: 8 N\n"                                       /* 14 */
+		 " SG_ I : 0|8@1+ (1,0) [0|0] \"\" X\n"
+		 "BO_ 8 Ext: 8 N\n"
+		 " SG_ Mx M : 0|8@1+ (1,0) [0|0] \"\" X\n"
+		 " SG_ J m1M : 8|8@1+ (1,0) [0|0] \"\" X\n"
+		 " SG_ K m1 : 16|8@1+ (1,0) [0|0] \"\" X\n"
+		 " SG_ F32 : 24|16@1+ (1,0) [0|0] \"\" X\n"                 /* 20 */
+		 "BO_ 9 NoMux: 8 N\n"
+		 " SG_ L m1 : 0|8@1+ (1,0) [0|0] \"\" X\n"
+		 "SG_MUL_VAL_ 8 K Mx 1-1;\n"
+		 "SIG_VALTYPE_ 8 F32 : 1;\n"
+		 "SGTYPE_ x : 8@1+;\n");
+	assert_int_equal(db.n_msg, 7);
+	mappable("M.A", "t.dbc:2: M.A: reaches past the message's 2 bytes: correct its start bit, "
+		 "length or the message's length; t.dbc:1: M.A: the message's name is given twice "
+		 "in the file: rename one");
+	mappable("M.B", "t.dbc:3: M.B: reaches past the message's 2 bytes: correct its start bit, "
+		 "length or the message's length; t.dbc:1: M.B: the message's name is given twice "
+		 "in the file: rename one");
+	mappable("M.C", "t.dbc:4: M.C: length 0 bits, not 1..64: correct it; t.dbc:1: M.C: the "
+		 "message's name is given twice in the file: rename one");
+	mappable("M.D", "t.dbc:5: M.D: defined twice in its message: rename one; t.dbc:1: M.D: the "
+		 "message's name is given twice in the file: rename one");
+	mappable("DM1.G", "t.dbc:10: DM1.G: 20 bytes: a J1939 transport (multi-packet) group, "
+		 "which bucketd does not reassemble: map a signal of a single-frame (at most 8 "
+		 "bytes) message");
+	mappable("FD.H", "t.dbc:13: FD.H: unit longer than 63 bytes: shorten it; t.dbc:12: FD.H: "
+		 "64 bytes: a CAN FD frame; bucketd reads classic CAN (at most 8 bytes): map a "
+		 "signal of a classic frame");
+	mappable("Bad.I", "t.dbc:14: Bad.I: the message's identifier is neither 11-bit nor a "
+		 "flagged 29-bit one: correct it");
+	mappable("Ext.Mx", NULL);
+	mappable("Ext.J", "t.dbc:18: Ext.J: extended multiplexing (mNM or SG_MUL_VAL_), which "
+		 "bucketd does not read: map a signal of a simply multiplexed (M, mN) or plain message");
+	mappable("Ext.K", "t.dbc:19: Ext.K: extended multiplexing (mNM or SG_MUL_VAL_), which "
+		 "bucketd does not read: map a signal of a simply multiplexed (M, mN) or plain message");
+	mappable("Ext.F32", "t.dbc:20: Ext.F32: SIG_VALTYPE_ says float (32 bits) or double (64 "
+		 "bits), and the length is neither: correct one of them");
+	mappable("NoMux.L", "t.dbc:22: NoMux.L: multiplexed (mN) in a message without a "
+		 "multiplexor (M), or without its N: mark the multiplexor, give the N");
+	assert_int_equal(db.msg[1].problems, BKD_DBC_P_DUP_MESSAGE);
+}
+
+/* cantools' other readings: CR line ends, // comments, a BU_ list over
+ * lines, latin-1 text, long names, VFrameFormat INT, floats, simple
+ * multiplexing. */
+static void test_real_world_features(void **state)
+{
+	const struct bkd_dbc_signal *s, *mux;
+	char err[256];
+	uint8_t d[8] = { 2, 0x10, 0x27, 0, 0, 0, 0xC0, 0x3F };
+	struct bkd_frame f = { .id = 0x18FF0001, .extended = true, .len = 8 };
 
 	(void)state;
-	for (int i = 0; i <= BKD_DBC_MAX_MESSAGES; i++)
-		n += (size_t)snprintf(text + n, sizeof(text) - n, "BO_ %d M%d: 1 N\n", i, i);
-	snprintf(want, sizeof(want), "s.dbc:%d: more than %d messages", BKD_DBC_MAX_MESSAGES + 1,
-		 BKD_DBC_MAX_MESSAGES);
-	refused(text, want);
-	/* one fewer is fine */
-	*strrchr(text, 'B') = '\0';
+	memcpy(f.data, d, sizeof(d));
+	parse_ok("VERSION \"\"\r// a comment line\rBU_: A B\r  C\r\tD\r"
+		 "BO_ 2566848513 Short: 8 A // the sensor\r"                  /* 6 */
+		 " SG_ Sel M : 0|8@1+ (1,0) [0|0] \"\" B\r"
+		 " SG_ P m2 : 8|16@1+ (0.1,0) [0|0] \"\xb0\" B\r"
+		 " SG_ Q m3 : 8|16@1+ (1,0) [0|0] \"\xb5m\" B\r"
+		 " SG_ R : 32|32@1+ (1,0) [0|0] \"m\" B\r"                   /* 10 */
+		 "BA_DEF_ BO_ \"VFrameFormat\" INT 0 3;\r"
+		 "BA_DEF_ SG_ \"SystemSignalLongSymbol\" STRING;\r"
+		 "BA_DEF_ BO_ \"SystemMessageLongSymbol\" STRING;\r"
+		 "BA_DEF_DEF_ \"VFrameFormat\" 0;\r"
+		 "BA_ \"VFrameFormat\" BO_ 2566848513 3;\r"                    /* 15 */
+		 "BA_ \"SystemMessageLongSymbol\" BO_ 2566848513 \"A_Message_Name_Longer_Than_32_Characters\";\r"
+		 "BA_ \"SystemSignalLongSymbol\" SG_ 2566848513 R \"Float_Signal_With_A_Long_Name_Too\";\r"
+		 "SIG_VALTYPE_ 2566848513 R : 1;\r");
+	assert_int_equal(db.n_msg, 1);
+	assert_int_equal(db.msg[0].line, 6);
+	assert_true(db.msg[0].j1939);
+	assert_null(dbc_find(&db, "Short.P", err, sizeof(err)));
+	s = dbc_find(&db, "A_Message_Name_Longer_Than_32_Characters.Float_Signal_With_A_Long_Name_Too",
+		     err, sizeof(err));
+	assert_non_null(s);
+	assert_int_equal(s->line, 10);
+	assert_int_equal(s->value_type, BKD_DBC_FLOAT32);
+	assert_true(dbc_physical(s, 0x3FC00000u) == 1.5);
+	assert_int_equal(dbc_j1939_range(s, 0xFFFFFFFFu), BKD_J1939_VALID);
+	mappable("A_Message_Name_Longer_Than_32_Characters.Float_Signal_With_A_Long_Name_Too", NULL);
+	s = dbc_find(&db, "A_Message_Name_Longer_Than_32_Characters.P", err, sizeof(err));
+	assert_non_null(s);
+	assert_string_equal(s->unit, "\xc2\xb0");  /* latin-1 degree sign, as UTF-8 */
+	assert_int_equal(s->mux, BKD_DBC_MULTIPLEXED);
+	assert_int_equal(s->mux_value, 2);
+	mux = dbc_multiplexor(&db, &db.msg[0]);
+	assert_non_null(mux);
+	assert_string_equal(mux->name, "Sel");
+	assert_true(dbc_frame_has(s, mux, &f));
+	assert_true(dbc_frame_has(mux, mux, &f));
+	assert_false(dbc_frame_has(s + 1, mux, &f));
+	assert_true(dbc_unit_metres(s[1].unit) == 1e-6);
+	assert_null(dbc_overlap(&db, s));
+	f.data[0] = 3;
+	assert_false(dbc_frame_has(s, mux, &f));
+	assert_true(dbc_frame_has(s + 1, mux, &f));
+}
+
+/* More messages and signals than a whole J1939 database has (600 and
+ * 5,000, in ~2 MB with comments): read. */
+static void test_large_database(void **state)
+{
+	const size_t size = 2200000;
+	char *text = malloc(size);
+	size_t n = 0;
+	char err[256];
+
+	(void)state;
+	assert_non_null(text);
+	for (int i = 0; i < 600; i++) {
+		n += (size_t)snprintf(text + n, size - n, "BO_ %u Message_%d: 8 N\n",
+				      0x80000000u | (unsigned)(0x18FE0000 + i), i);
+		for (int k = 0; k < 9 - (i % 3 == 0 ? 1 : 0) - (i % 5 == 0); k++)
+			n += (size_t)snprintf(text + n, size - n,
+					      " SG_ Signal_%d_%d : %d|8@1+ (0.5,-10) [0|0] \"mm\" X\n",
+					      i, k, (k % 8) * 8);
+	}
+	for (int i = 0; n + 400 < size - 1000; i++)
+		n += (size_t)snprintf(text + n, size - n, "CM_ BO_ %u \"%0300d\";\n",
+				      0x80000000u | (unsigned)(0x18FE0000 + i % 600), i);
 	parse_ok(text);
-	assert_int_equal(db.n_msg, BKD_DBC_MAX_MESSAGES);
+	assert_int_equal(db.n_msg, 600);
+	assert_true(db.n_sig >= 5000);
+	assert_non_null(dbc_find(&db, "Message_599.Signal_599_0", err, sizeof(err)));
+	free(text);
 }
 
 static void test_independent_signals_dropped(void **state)
@@ -263,8 +407,8 @@ static void test_long_strings(void **state)
 		 "BA_ \"ProtocolType\" \"J1939%s\";\n", longer, longer, longer, longer);
 	parse_ok(text);
 	assert_false(db.protocol_j1939);
-	refused(MSG " SG_ A : 0|8@1+ (1,0) [0|0] \"a unit of more than 31 characters\" X\n",
-		"s.dbc:2: the unit longer than 31 characters");
+	parse_ok(MSG " SG_ A : 0|8@1+ (1,0) [0|0] \"a unit of more than 63 characters, which no unit of any sensor ever needs at all\" X\n");
+	assert_int_equal(db.sig[0].problems, BKD_DBC_P_UNIT);
 }
 
 static struct bkd_dbc_signal sig(unsigned start, unsigned length, bool big, bool is_signed)
@@ -272,8 +416,8 @@ static struct bkd_dbc_signal sig(unsigned start, unsigned length, bool big, bool
 	struct bkd_dbc_signal s;
 
 	memset(&s, 0, sizeof(s));
-	s.start = (uint8_t)start;
-	s.length = (uint8_t)length;
+	s.start = (uint16_t)start;
+	s.length = (uint16_t)length;
 	s.big_endian = big;
 	s.is_signed = is_signed;
 	s.factor = 1;
@@ -451,21 +595,18 @@ static void test_units(void **state)
 
 static void test_sensor_files(void **state)
 {
-	static char buf[BKD_DBC_FILE_MAX];
 	const char *files[] = { "dbc/sensors/temposonics-mh-j1939.dbc",
 				"dbc/sensors/temposonics-e-canopen.dbc", "dbc/bucketd.dbc" };
 	char err[256];
 
 	(void)state;
 	for (size_t i = 0; i < sizeof(files) / sizeof(files[0]); i++) {
-		if (dbc_load(files[i], buf, sizeof(buf), &db, err, sizeof(err)) != 0)
+		if (dbc_load(files[i], &db, err, sizeof(err)) != 0)
 			fail_msg("%s", err);
 		assert_true(db.n_msg > 0);
 	}
-	assert_int_equal(dbc_load("no/such.dbc", buf, sizeof(buf), &db, err, sizeof(err)), -1);
+	assert_int_equal(dbc_load("no/such.dbc", &db, err, sizeof(err)), -1);
 	assert_string_equal(err, "no/such.dbc: No such file or directory");
-	assert_int_equal(dbc_load("dbc/bucketd.dbc", buf, 100, &db, err, sizeof(err)), -1);
-	assert_string_equal(err, "dbc/bucketd.dbc: longer than 99 bytes");
 }
 
 int main(void)
@@ -475,7 +616,10 @@ int main(void)
 		cmocka_unit_test(test_crlf_and_bom),
 		cmocka_unit_test(test_find_errors),
 		cmocka_unit_test(test_refusals),
-		cmocka_unit_test(test_table_limits),
+		cmocka_unit_test(test_every_problem_reported),
+		cmocka_unit_test(test_unmappable_kept),
+		cmocka_unit_test(test_real_world_features),
+		cmocka_unit_test(test_large_database),
 		cmocka_unit_test(test_independent_signals_dropped),
 		cmocka_unit_test(test_long_strings),
 		cmocka_unit_test(test_extraction),
