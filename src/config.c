@@ -994,8 +994,7 @@ static int check_one_input_per_signal(const struct bkd_inputs *in, char *err, si
 		for (int j = 0; j < i && a->ref[0]; j++) {
 			const struct bkd_input_map *b = &in->in[j];
 
-			if (!b->ref[0] || strcmp(a->msg.name, b->msg.name) != 0 ||
-			    strcmp(a->sig.name, b->sig.name) != 0)
+			if (!b->ref[0] || strcmp(a->ref, b->ref) != 0)
 				continue;
 			snprintf(why, sizeof(why), "%s is already %s's signal (line %d): one signal "
 				 "cannot be two inputs", a->ref, bkd_input_to_string((enum bkd_input)j),

@@ -59,6 +59,7 @@ struct cursor {
 	bool latin1;                        /* the text is not valid UTF-8 */
 	struct bkd_dbc *db;
 	int cur_msg;                        /* message SG_ lines belong to */
+	const char *in_signal;              /* the SG_ being read: errors name it */
 	int vff_j1939;                      /* index of "J1939PG" in the enum */
 	int vff_default;                    /* BA_DEF_DEF_ "VFrameFormat" */
 	bool dropped_seen;
@@ -84,8 +85,11 @@ static int fail_at(struct cursor *c, int line, const char *fmt, ...)
 		c->omitted++;
 		return -1;
 	}
-	n = snprintf(c->err + c->errpos, c->errlen - ERR_TAIL - c->errpos, "%s%s:%d: %s",
-		     c->errpos ? "; " : "", c->file, line, why);
+	n = snprintf(c->err + c->errpos, c->errlen - ERR_TAIL - c->errpos, "%s%s:%d: %s%s%s%s%s%s",
+		     c->errpos ? "; " : "", c->file, line, c->in_signal ? "signal " : "",
+		     c->in_signal ? c->in_signal : "", c->in_signal && c->cur_msg >= 0 ? " of " : "",
+		     c->in_signal && c->cur_msg >= 0 ? c->db->msg[c->cur_msg].name : "",
+		     c->in_signal ? ": " : "", why);
 	if (n < 0 || c->errpos + (size_t)n >= c->errlen - ERR_TAIL) {
 		c->err[c->errpos] = '\0';
 		c->omitted++;
@@ -211,6 +215,16 @@ static int read_ident(struct cursor *c, char *buf, size_t size, const char *what
 	return read_name(c, buf, size, what, NULL);
 }
 
+/* The length of the token at p, for messages (at most 24 bytes). */
+static size_t token_len(const char *p)
+{
+	size_t n = 0;
+
+	while (n < 24 && p[n] && !strchr(" \t\r\n,;|()[]:\"", p[n]))
+		n++;
+	return n;
+}
+
 /* A decimal number: [+-]digits[.digits][(e|E)[+-]digits], finite. Not
  * strtod() alone: it would take "inf", "nan" and hexadecimal. */
 static int read_number(struct cursor *c, double *out, const char *what)
@@ -237,7 +251,7 @@ static int read_number(struct cursor *c, double *out, const char *what)
 		}
 	}
 	if (!digits)
-		return fail(c, "expected a number for %s", what);
+		return fail(c, "expected a number for %s, got '%.*s'", what, (int)token_len(s), s);
 	if (s[n] == 'e' || s[n] == 'E') {
 		size_t m = n + 1;
 
@@ -250,7 +264,7 @@ static int read_number(struct cursor *c, double *out, const char *what)
 		n = m;
 	}
 	if (is_ident_char(s[n]) || s[n] == '.')
-		return fail(c, "malformed number for %s", what);
+		return fail(c, "malformed number for %s: '%.*s'", what, (int)token_len(s), s);
 	if (n >= sizeof(buf))
 		return fail(c, "number for %s longer than %zu characters", what, sizeof(buf) - 1);
 	memcpy(buf, s, n);
@@ -609,7 +623,7 @@ static int parse_mux(struct cursor *c, struct bkd_dbc_signal *s)
 			return 0;
 		}
 	}
-	return fail(c, "signal %s: '%s' is no multiplexer indicator (M, mN or mNM)", s->name, mux);
+	return fail(c, "'%s' is no multiplexer indicator (M, mN or mNM)", mux);
 }
 
 /* start|length@order sign (factor,offset) [min|max] "unit" receivers */
@@ -626,12 +640,11 @@ static int parse_layout(struct cursor *c, struct bkd_dbc_signal *s)
 		return -1;
 	order = *c->p;
 	if (order != '0' && order != '1')
-		return fail(c, "signal %s: byte order must be @0 (Motorola) or @1 (Intel)", s->name);
+		return fail(c, "byte order must be @0 (Motorola) or @1 (Intel), got @%c", order);
 	c->p++;
 	sign = *c->p;
 	if (sign != '+' && sign != '-')
-		return fail(c, "signal %s: expected '+' (unsigned) or '-' (signed) after @%c",
-			    s->name, order);
+		return fail(c, "expected '+' (unsigned) or '-' (signed) after @%c", order);
 	c->p++;
 	if (expect(c, '(', "before the factor") != 0 ||
 	    read_number(c, &s->factor, "the factor") != 0 ||
@@ -666,10 +679,15 @@ static int parse_sg(struct cursor *c)
 	s.line = c->line;
 	if (c->cur_msg == MSG_NONE)
 		return fail(c, "SG_ outside a message (it must follow its BO_)");
-	if (read_name(c, s.name, sizeof(s.name), "a signal name", &clipped) != 0 ||
-	    parse_mux(c, &s) != 0 || expect(c, ':', "after the signal name") != 0 ||
-	    parse_layout(c, &s) != 0)
+	if (read_name(c, s.name, sizeof(s.name), "a signal name", &clipped) != 0)
 		return -1;
+	c->in_signal = s.name;
+	if (parse_mux(c, &s) != 0 || expect(c, ':', "after the signal name") != 0 ||
+	    parse_layout(c, &s) != 0) {
+		c->in_signal = NULL;
+		return -1;
+	}
+	c->in_signal = NULL;
 	if (clipped)
 		s.problems |= BKD_DBC_P_NAME;
 	if (c->cur_msg == MSG_DROPPED)
@@ -984,17 +1002,23 @@ static void mark_duplicates(struct bkd_dbc *db)
 		unsigned muxes = 0;
 
 		for (size_t j = 0; j < i; j++) {
+			uint32_t both = 0;
+
 			if (strcmp(db->msg[j].name, m->name) == 0)
-				m->problems |= BKD_DBC_P_DUP_MESSAGE, db->msg[j].problems |= BKD_DBC_P_DUP_MESSAGE;
+				both |= BKD_DBC_P_DUP_MESSAGE;
 			if (db->msg[j].id == m->id && db->msg[j].extended == m->extended)
-				m->problems |= BKD_DBC_P_DUP_ID, db->msg[j].problems |= BKD_DBC_P_DUP_ID;
+				both |= BKD_DBC_P_DUP_ID;
+			m->problems |= both;
+			db->msg[j].problems |= both;
 		}
 		for (uint32_t k = 0; k < m->signal_count; k++) {
 			muxes += sig[k].mux == BKD_DBC_MULTIPLEXOR;
-			for (uint32_t l = 0; l < k; l++)
-				if (strcmp(sig[k].name, sig[l].name) == 0)
-					sig[k].problems |= BKD_DBC_P_DUP_SIGNAL,
-					sig[l].problems |= BKD_DBC_P_DUP_SIGNAL;
+			for (uint32_t l = 0; l < k; l++) {
+				if (strcmp(sig[k].name, sig[l].name) != 0)
+					continue;
+				sig[k].problems |= BKD_DBC_P_DUP_SIGNAL;
+				sig[l].problems |= BKD_DBC_P_DUP_SIGNAL;
+			}
 		}
 		if (muxes > 1)
 			m->problems |= BKD_DBC_P_MUXES;

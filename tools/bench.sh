@@ -12,6 +12,8 @@
 #   1c. instructions per whole replay tick (tools/bench/replay_tick_ir.py:
 #      bucketd --replay of the budgets' tick trace less an empty replay,
 #      over its ticks), with its budget and goal, if valgrind is installed
+#   1d. the DBC reader: load time and memory of a 600-message, 2 MB
+#      database (build/bench/bench_dbc)
 #   2-4. tools/bench/run.sh, if present (alternatives, replay, RSS, bus);
 #      part 3 prints the hour replay's multiple of real time by CPU time
 #      over BENCH_REPLAY_RUNS runs (default 3), part 4 its peak RSS
@@ -44,6 +46,15 @@ if command -v valgrind >/dev/null && command -v callgrind_annotate >/dev/null; t
 	fi
 else
 	echo "== tracker step, instructions: valgrind is not installed, skipped"
+fi
+
+# The DBC reader on a whole machine's J1939 database (600 messages, 5,000
+# signals, 2 MB; tests/dbc/make_large.py).
+if [ -x "$B/bench/bench_dbc" ]; then
+	echo "== DBC reader (core $CPU)"
+	mkdir -p "$B/bench-data"
+	${PYTHON:-.venv/bin/python} tests/dbc/make_large.py "$B/bench-data/large.dbc" >/dev/null
+	taskset -c "$CPU" "$B/bench/bench_dbc" "$B/bench-data/large.dbc" 20
 fi
 
 if [ -x tools/bench/run.sh ]; then

@@ -13,8 +13,9 @@
  *     signal the frame carries (a multiplexed one only under its
  *     multiplexor's value): MESSAGE.SIGNAL raw=R phys=F
  *     j1939=valid|indicator|error|na
- *     (R sign-extended for signed integer signals, a float's bits), or MESSAGE.SIGNAL short when
- *     the frame is too short for the signal.
+ *     (R sign-extended for signed integer signals, a float's bits),
+ *     or MESSAGE.SIGNAL short when the frame is too short for the
+ *     signal.
  *   dbcdump --pgn FILE.dbc [LOG]  the same, matching by J1939 PGN and
  *     source address.
  *   dbcdump --frames FILE.dbc [LOG]  as the first, with a line "F N"

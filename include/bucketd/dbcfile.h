@@ -219,8 +219,8 @@ int64_t dbc_raw_signed(const struct bkd_dbc_signal *s, uint64_t raw);
  * available. Other lengths have no such convention (always VALID), nor
  * have signed signals (J1939 parameters are unsigned with an offset; a
  * two's complement signal's top bit patterns are ordinary negative
- * values), nor float signals. The "indicator" range is J1939-71's "parameter specific
- * indicator" block: not a reading either.
+ * values), nor float signals. The "indicator" range is J1939-71's
+ * "parameter specific indicator" block: not a reading either.
  */
 enum bkd_j1939_range {
 	BKD_J1939_VALID = 0,

@@ -168,19 +168,19 @@ static void test_refusals(void **state)
 	refused(MSG "\nCM_ \"never\nends;\n", "s.dbc:3: unterminated string for CM_");
 	refused(MSG "CM_ \"ok\"\n", "s.dbc:2: CM_ without its ';': add the ';'");
 	refused(MSG " SG_ A : 0|8@1+ (nan,0) [0|0] \"\" X\n",
-		"s.dbc:2: expected a number for the factor");
+		"s.dbc:2: signal A of M: expected a number for the factor, got 'nan'");
 	refused(MSG " SG_ A : 0|8@1+ (1e999,0) [0|0] \"\" X\n",
-		"s.dbc:2: number for the factor out of range: 1e999");
+		"s.dbc:2: signal A of M: number for the factor out of range: 1e999");
 	refused(MSG " SG_ A : 0|8@1+ (0x10,0) [0|0] \"\" X\n",
-		"s.dbc:2: malformed number for the factor");
+		"s.dbc:2: signal A of M: malformed number for the factor: '0x10'");
 	refused(MSG " SG_ A : 0|8@2+ (1,0) [0|0] \"\" X\n",
-		"s.dbc:2: signal A: byte order must be @0 (Motorola) or @1 (Intel)");
+		"s.dbc:2: signal A of M: byte order must be @0 (Motorola) or @1 (Intel), got @2");
 	refused(MSG " SG_ A : 0|8@1* (1,0) [0|0] \"\" X\n",
-		"s.dbc:2: signal A: expected '+' (unsigned) or '-' (signed) after @1");
+		"s.dbc:2: signal A of M: expected '+' (unsigned) or '-' (signed) after @1");
 	refused(MSG " SG_ A X3 : 0|8@1+ (1,0) [0|0] \"\" X\n",
-		"s.dbc:2: signal A: 'X3' is no multiplexer indicator (M, mN or mNM)");
+		"s.dbc:2: signal A of M: 'X3' is no multiplexer indicator (M, mN or mNM)");
 	refused(MSG " SG_ A : 0|8@1+ (1,0) [0|0] \"\" X ;\n",
-		"s.dbc:2: SG_: unexpected ';' in the receivers");
+		"s.dbc:2: signal A of M: SG_: unexpected ';' in the receivers");
 	refused("BO_ 4294967296 M: 8 N\n",
 		"s.dbc:1: the message identifier 4294967296 out of range (at most 4294967295)");
 	refused(MSG "BA_ \"X\" XX_ 7 3;\n", "s.dbc:2: BA_: unknown object type XX_");
@@ -207,7 +207,7 @@ static void test_every_problem_reported(void **state)
 		"CM_ \"later; \";\n",
 		"s.dbc:2: CM_ without its ';' (line 3 starts the next statement): add the ';'; "
 		"s.dbc:5: VAL_ without its ';' (line 6 starts the next statement): add the ';'; "
-		"s.dbc:7: expected a number for the factor; "
+		"s.dbc:7: signal T of C: expected a number for the factor, got 'x'; "
 		"s.dbc:8: BA_ without its ';' (line 9 starts the next statement): add the ';'");
 }
 

@@ -56,9 +56,20 @@ static const char test_dbc[] =
 	"BO_ 513 Fac: 4 S\n"               /* 0x201: a status with a factor */
 	" SG_ P : 7|16@0+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
 	" SG_ St : 16|8@1- (0.1,-0.5) [0|0] \"\" BUCKETD\n"
+	"BO_ 514 Pages: 8 S\n"             /* 0x202: multiplexed, page 1 and 2 */
+	" SG_ Page M : 0|8@1+ (1,0) [0|0] \"\" BUCKETD\n"
+	" SG_ BoomPos m1 : 8|16@1+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
+	" SG_ StickPos m2 : 8|16@1+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
+	" SG_ StickErr m2 : 24|8@1+ (1,0) [0|0] \"\" BUCKETD\n"
+	" SG_ Health : 56|8@1+ (1,0) [0|0] \"\" BUCKETD\n"
+	"BO_ 515 Flt: 8 S\n"               /* 0x203: an IEEE float */
+	" SG_ Pos : 0|32@1- (1,0) [0|0] \"m\" BUCKETD\n"
+	"BO_ 516 Long: 20 S\n"             /* 0x204: longer than a classic frame */
+	" SG_ Pos : 0|16@1+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
 	"BA_DEF_ \"ProtocolType\" STRING ;\n"
 	"BA_DEF_DEF_ \"ProtocolType\" \"\";\n"
-	"BA_ \"ProtocolType\" \"J1939\";\n";
+	"BA_ \"ProtocolType\" \"J1939\";\n"
+	"SIG_VALTYPE_ 515 Pos : 1;\n";
 
 #define BASE_INPUTS                                     \
 	"[inputs]\n"                                    \
@@ -170,6 +181,16 @@ static void test_refusals(void **state)
 				"cannot be two inputs" } },
 		{ "[inputs]\ndbc = test.dbc\nboom = Boom.Pos\nstick = Stick.Pos\nbucket = Boom.Pos\n",
 		  true, true, { "[inputs] bucket: Boom.Pos is already boom's signal" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Boom.Pos\nstick = Stick.Pos\nbucket = Long.Pos\n",
+		  true, true, { "[inputs] bucket: test.dbc:", ": Long.Pos: 20 bytes: a CAN FD frame",
+				"map a signal of a classic frame" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Pages.BoomPos\nboom_status = Pages.StickErr\n"
+		  "stick = Stick.Pos\nbucket = Bucket.Pos\n", true, true,
+		  { "[inputs] boom_status: Pages.StickErr is sent only when Pages.Page is 2" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Boom.Pos\nstick = Stick.Nope\nbucket = Long.Pos\n"
+		  "swing = Nope.Angle\n", true, true,
+		  { "[inputs] stick: message Stick has no signal Nope", "; line ",
+		    "[inputs] swing: no message Nope" } },
 		{ "[inputs]\ndbc = test.dbc\nboom = Lap.A\nstick = Stick.Pos\nbucket = Bucket.Pos\n",
 		  true, true, { "[inputs] boom: Lap.A (test.dbc:", "shares bits with Lap.B (test.dbc:",
 				"correct the DBC" } },
@@ -351,6 +372,43 @@ static void test_status_ok_by_raw(void **state)
 		if (cases[i].want == -1)
 			near(v, 1.0, 1e-12);
 	}
+}
+
+/* A multiplexed signal is an input of the frames whose multiplexor has
+ * its value only; a float signal is read as the IEEE number its bits are. */
+static void test_multiplexed_and_float(void **state)
+{
+	struct bkd_config cfg;
+	const struct bkd_input_map *boom, *stick, *bucket;
+	uint8_t page1[8] = { 1, 0x10, 0x27, 0, 0, 0, 0, 0 };
+	uint8_t page2[8] = { 2, 0x20, 0x4E, 0, 0, 0, 0, 0 };
+	uint8_t flt[8] = { 0x00, 0x00, 0xA0, 0x3F, 0, 0, 0, 0 }; /* 1.25f */
+	struct bkd_frame f1 = frame(0x202, false, 8, page1), f2 = frame(0x202, false, 8, page2);
+	struct bkd_frame f3 = frame(0x203, false, 8, flt);
+	double v;
+
+	(void)state;
+	parse_ok("[inputs]\ndbc = test.dbc\nboom = Pages.BoomPos\nboom_status = Pages.Health\n"
+		 "stick = Pages.StickPos\nstick_status = Pages.StickErr\nbucket = Flt.Pos\n", &cfg);
+	boom = &cfg.inputs.in[BKD_INPUT_BOOM];
+	stick = &cfg.inputs.in[BKD_INPUT_STICK];
+	bucket = &cfg.inputs.in[BKD_INPUT_BUCKET];
+	assert_true(inputs_matches(boom, &f1) && !inputs_matches(stick, &f1));
+	assert_true(inputs_matches(stick, &f2) && !inputs_matches(boom, &f2));
+	assert_int_equal(inputs_read(boom, &f1, &v), -1);
+	near(v, 1.0, 1e-12);
+	assert_int_equal(inputs_read(stick, &f2, &v), -1);
+	near(v, 2.0, 1e-12);
+	page2[3] = 7;                                      /* StickErr: a fault */
+	f2 = frame(0x202, false, 8, page2);
+	assert_int_equal(inputs_read(stick, &f2, &v), BKD_REJECT_SENSOR_FAULT);
+	page1[0] = 3;                                      /* a page of no input */
+	f1 = frame(0x202, false, 8, page1);
+	assert_false(inputs_matches(boom, &f1) || inputs_matches(stick, &f1));
+	assert_true(inputs_matches(bucket, &f3));
+	assert_int_equal(inputs_read(bucket, &f3, &v), -1);
+	assert_true(v == 1.25);
+	assert_true(inputs_half_step(bucket) == 0.0);
 }
 
 /* A stroke by the engine's end-stop band, 0..stroke widened by
@@ -723,6 +781,7 @@ int main(void)
 		cmocka_unit_test(test_byte_orders_and_signs),
 		cmocka_unit_test(test_faults),
 		cmocka_unit_test(test_status_ok_by_raw),
+		cmocka_unit_test(test_multiplexed_and_float),
 		cmocka_unit_test(test_read_stroke),
 		cmocka_unit_test(test_matching_and_filters),
 		cmocka_unit_test(test_tilt_rotates_tip),
