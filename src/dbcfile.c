@@ -817,10 +817,13 @@ static int parse_ba_def_def(struct cursor *c)
 /* A message's long name (BA_ "SystemMessageLongSymbol" BO_ id "name"). */
 static void set_long_name(struct bkd_dbc_message *m, const char *str, size_t len)
 {
+	size_t n = len < sizeof(m->name) ? len : sizeof(m->name) - 1;
+
 	m->problems &= ~(uint32_t)BKD_DBC_P_NAME;
 	if (len >= sizeof(m->name))
 		m->problems |= BKD_DBC_P_NAME;
-	snprintf(m->name, sizeof(m->name), "%s", str);
+	memcpy(m->name, str, n);
+	m->name[n] = '\0';
 }
 
 /* What a BA_ says that bucketd uses; at: where its value's string is. */
