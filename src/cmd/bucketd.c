@@ -39,13 +39,17 @@ static void print_inputs(FILE *f, const struct bkd_inputs *in)
 	fprintf(f, "inputs:        [inputs] of %s\n", in->dbc);
 	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
 		const struct bkd_input_map *m = &in->in[i];
+		char page[BKD_DBC_NAME_MAX + 32] = "";
 
 		if (!m->ref[0])
 			continue;
-		fprintf(f, "  %-6s       %s, id 0x%0*X%s, (reading - %g) x %g%s%s\n",
+		if (m->sig.mux == BKD_DBC_MULTIPLEXED)
+			snprintf(page, sizeof(page), " when %s = %u", m->mux.name,
+				 (unsigned)m->sig.mux_value);
+		fprintf(f, "  %-6s       %s, id 0x%0*X%s%s, (reading - %g) x %g%s%s\n",
 			bkd_input_to_string((enum bkd_input)i), m->ref, m->msg.extended ? 8 : 3,
 			(unsigned)m->msg.id, m->match == BKD_DBC_MATCH_PGN_SA ? " by PGN+SA" :
-			m->match == BKD_DBC_MATCH_PGN ? " by PGN, any address" : "",
+			m->match == BKD_DBC_MATCH_PGN ? " by PGN, any address" : "", page,
 			m->zero, m->unit_scale, m->has_status ? ", health " : "",
 			m->has_status ? m->status_ref : "");
 	}

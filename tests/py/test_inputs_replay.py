@@ -281,3 +281,41 @@ def test_status_ok_with_a_factor(tmp_path, built):
 		assert np.array_equal(c[sig], c_plain[sig]), sig
 	t_plain, t_fac = o_plain.table("BucketTip"), o_fac.table("BucketTip")
 	assert np.array_equal(t_plain["Valid"], t_fac["Valid"]) and t_fac["Valid"].sum() > 0
+
+
+def test_multiplexed_sensor_tracks_as_own(tmp_path, built):
+	"""Three cylinders multiplexed onto one identifier (tests/dbc/
+	multiplexed.dbc: the multiplexor Which, pages 1-3): each input reads
+	only its page's frames, and the replay tracks as the same cycle in
+	bucketd's own frames does, frame for frame (issue 26, item 2)."""
+	dbc = os.path.join(ROOT, "tests", "dbc", "multiplexed.dbc")
+	cfg = tmp_path / "mux.ini"
+	cfg.write_text(open(REF, encoding="utf-8").read() + "\n[inputs]\n"
+		       f"dbc = {dbc}\nboom = CylinderPages.Boom\nboom_zero = 20\n"
+		       "stick = CylinderPages.Stick\nstick_zero = 20\n"
+		       "bucket = CylinderPages.Bucket\nbucket_zero = 20\n")
+	r = run([BUCKETD, "--check-config", "-c", str(cfg)])
+	assert "when Which = 2" in r.stdout + r.stderr
+	common = ["--scenario", "normal", "--duration", "6", "--seed", "26", "--quant", QUANT]
+	own, mux = str(tmp_path / "own.log"), str(tmp_path / "mux.log")
+	run([TRACEGEN, "--config", REF, *common, "-o", own])
+	run([TRACEGEN, "--config", str(cfg), "--inputs", str(cfg), *common, "-o", mux])
+	pages = {line.split("#")[1][:2] for line in open(mux, encoding="ascii") if "18FF1101#" in line}
+	assert pages == {"01", "02", "03"}
+	truth = trace.read_truth(str(tmp_path / "own.truth.csv"))
+	o_own = replay(own, REF, str(tmp_path / "own.out"))
+	o_mux = replay(mux, str(cfg), str(tmp_path / "mux.out"))
+	e_own = compare.tip_errors(o_own, truth, valid_only=False)
+	e_mux = compare.tip_errors(o_mux, truth, valid_only=False)
+	assert np.array_equal(e_own["t"], e_mux["t"])
+	t_own, t_mux = o_own.table("BucketTip"), o_mux.table("BucketTip")
+	for flag in ("Valid", "Distorted", "Stale"):
+		assert np.array_equal(t_own[flag], t_mux[flag]), flag
+	valid = e_own["valid"] == 1
+	assert valid.sum() > 0.8 * len(valid)
+	rms_own = float(np.sqrt(np.mean(e_own["err"][valid] ** 2)))
+	rms_mux = float(np.sqrt(np.mean(e_mux["err"][valid] ** 2)))
+	assert abs(rms_own - rms_mux) <= RMS_TOL
+	c = o_mux.table("TrackerCounters")
+	for sig in ("BadDlc", "OutOfRange", "TooFast", "SensorFault", "UnknownId"):
+		assert c[sig][-1] == o_own.table("TrackerCounters")[sig][-1], sig

@@ -68,6 +68,9 @@ class Mapped:
 		na = self.not_available()
 		for i in range(n):
 			sig = {s.name: 0 for s in self.msg.signals}
+			if self.sig.multiplexer_ids:
+				# a multiplexed signal: its page's frame
+				sig[self.sig.multiplexer_signal] = self.sig.multiplexer_ids[0]
 			sig[self.sig.name] = float(reading[i])
 			faulty = int(status[i]) != 0
 			if self.status is not None:
