@@ -705,15 +705,30 @@ static int parse_sg(struct cursor *c)
 	return 0;
 }
 
-/* NS_ : the new-symbol list, the indented (or blank) lines after it. */
+/* NS_ : the new-symbol list: every token up to the next name followed
+ * by ':' (BS_:, or BU_: where BS_ is left out), as cantools reads it. */
 static int parse_ns(struct cursor *c)
 {
 	if (expect(c, ':', "after NS_") != 0)
 		return -1;
-	skip_line(c);
-	while (*c->p == ' ' || *c->p == '\t' || eol_len(c->p))
-		skip_line(c);
-	return 0;
+	for (;;) {
+		size_t n;
+		const char *q;
+
+		skip_ws(c);
+		if (*c->p == '\0')
+			return 0;
+		n = ident_len(c->p);
+		if (n == 0) {
+			c->p++;
+			continue;
+		}
+		for (q = c->p + n; *q == ' ' || *q == '\t'; q++)
+			;
+		if (*q == ':')
+			return 0;
+		c->p += n;
+	}
 }
 
 static int parse_bs(struct cursor *c)

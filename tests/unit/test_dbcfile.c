@@ -346,6 +346,9 @@ static void test_real_world_features(void **state)
 	f.data[0] = 3;
 	assert_false(dbc_frame_has(s, mux, &f));
 	assert_true(dbc_frame_has(s + 1, mux, &f));
+	/* an NS_ list not indented: up to the name before ':' */
+	parse_ok("NS_ :\nNS_DESC_\nCM_\nBA_DEF_\n\nBS_:\nBU_: A\n" MSG);
+	assert_int_equal(db.n_msg, 1);
 }
 
 /* More messages and signals than a whole J1939 database has (600 and
