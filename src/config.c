@@ -928,6 +928,23 @@ static int status_ok_to_raw(struct bkd_input_map *m, int i, char *err, size_t er
 	return 0;
 }
 
+/* A multiplexed health signal must be in every frame of the value: on
+ * its page. (Both are mappable: a multiplexed one has its multiplexor.) */
+static int check_status_page(const struct bkd_input_map *m, int i, const struct bkd_dbc *db,
+			     const struct bkd_dbc_signal *sig, const struct bkd_dbc_signal *st,
+			     char *err, size_t errlen)
+{
+	char why[BKD_ERR_MAX];
+
+	if (st->mux != BKD_DBC_MULTIPLEXED ||
+	    (sig->mux == BKD_DBC_MULTIPLEXED && st->mux_value == sig->mux_value))
+		return 0;
+	snprintf(why, sizeof(why), "%s is sent only when %s.%s is %u: it must be in every frame "
+		 "the value is in", m->status_ref, m->msg.name,
+		 dbc_multiplexor(db, dbc_signal_message(db, st))->name, (unsigned)st->mux_value);
+	return input_fail(m, i, BKD_IKEY_STATUS, err, errlen, "%s", why);
+}
+
 /* Copy input i's signals out of db and settle its scale. */
 static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *db, char *err,
 			 size_t errlen)
@@ -951,14 +968,8 @@ static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *d
 			return input_fail(m, i, BKD_IKEY_STATUS, err, errlen,
 					  "must be a signal of %s, the message of the value",
 					  m->msg.name);
-		if (st->mux == BKD_DBC_MULTIPLEXED &&
-		    (sig->mux != BKD_DBC_MULTIPLEXED || st->mux_value != sig->mux_value)) {
-			snprintf(why, sizeof(why), "%s is sent only when %s.%s is %u: it must be in "
-				 "every frame the value is in", m->status_ref, m->msg.name, m->mux.name[0]
-				 ? m->mux.name : dbc_multiplexor(db, dbc_signal_message(db, st))->name,
-				 (unsigned)st->mux_value);
-			return input_fail(m, i, BKD_IKEY_STATUS, err, errlen, "%s", why);
-		}
+		if (check_status_page(m, i, db, sig, st, err, errlen))
+			return -1;
 		m->status = *st;
 	}
 	if (check_overlap(m, i, db, sig, BKD_IKEY_SIGNAL, err, errlen) ||
