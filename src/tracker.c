@@ -91,22 +91,6 @@ void tracker_need_sigma(struct bkd_tracker *t, bool need)
 	t->need_sigma = need;
 }
 
-int tracker_sigma(struct bkd_tracker *t, const double j[N * N], bool vectors, double *sigma,
-		  double u[N], double v[N])
-{
-	if (smallest_sv_warm(&t->sv, j, vectors, sigma, u, v)) {
-		t->sv_bound = false;
-		return -1;
-	}
-	t->sigma_last = *sigma;
-	t->sv_bound = t->sv.cert_lo > 0.0;
-	if (t->sv_bound) {
-		t->sv_lo = t->sv.cert_lo;
-		memcpy(t->sv_j, j, sizeof(t->sv_j));
-	}
-	return 0;
-}
-
 void tracker_reset(struct bkd_tracker *t)
 {
 	t->seeded = false;
@@ -140,7 +124,7 @@ static bool closure_kept(const struct bkd_tracker *t, const struct bkd_trig *tr)
 	int sign[BKD_LOOP_COUNT];
 
 	linkage_closure_trig(tr, sign);
-	for (int l = 0; l < BKD_LOOP_COUNT; l++)
+	for (int l = 0; l < t->model.front.nclosure; l++)
 		if (sign[l] != t->model.sign[l])
 			return false;
 	return true;
@@ -355,6 +339,6 @@ int tracker_rates(const struct bkd_tracker *t, const double dlen[BKD_NDV], doubl
 	}
 	if (lu_solve(f, 'N', x))
 		return -1;
-	linkage_angle_rates(x, rate);
+	linkage_angle_rates(&t->model.front, x, rate);
 	return 0;
 }
