@@ -923,29 +923,97 @@ static double unit_radians(const char *unit)
 	return 0.0;
 }
 
+/* A signal that shares bits with another of its message: the DBC is
+ * wrong about one of them, and which one is the sensor's value it does
+ * not say. */
+static int check_overlap(const struct bkd_input_map *m, int i, const struct bkd_dbc *db,
+			 const struct bkd_dbc_signal *s, enum bkd_input_key k, char *err,
+			 size_t errlen)
+{
+	const struct bkd_dbc_signal *o = dbc_overlap(db, s);
+	const char *mname = dbc_signal_message(db, s)->name;
+	char why[BKD_ERR_MAX + 4 * BKD_DBC_NAME_MAX];
+
+	if (!o)
+		return 0;
+	snprintf(why, sizeof(why), "%s.%s (%s:%d) shares bits with %s.%s (%s:%d): correct the DBC",
+		 mname, s->name, db->file, s->line, mname, o->name, db->file, o->line);
+	return input_fail(m, i, k, err, errlen, "%s", why);
+}
+
+/* The *_status_ok values (physical, none given: 0) as the status
+ * signal's raw bits, each one a raw value gives. */
+static int status_ok_to_raw(struct bkd_input_map *m, int i, char *err, size_t errlen)
+{
+	static const struct bkd_real_list none = { { 0.0 }, 1 };
+	const struct bkd_real_list *ok = m->status_ok.n ? &m->status_ok : &none;
+	char why[BKD_ERR_MAX];
+
+	m->n_status_ok_raw = 0;
+	if (!m->has_status)
+		return 0;
+	for (int k = 0; k < ok->n; k++) {
+		if (dbc_raw_of(&m->status, ok->v[k], &m->status_ok_raw[k]))
+			continue;
+		snprintf(why, sizeof(why), "%.15g is no value of %s (raw x %.15g + %.15g, %u bits%s)%s",
+			 ok->v[k], m->status_ref, m->status.factor, m->status.offset,
+			 m->status.length, m->status.is_signed ? " signed" : "",
+			 m->status_ok.n ? "" : ": give the healthy values");
+		return input_fail(m, i, m->status_ok.n ? BKD_IKEY_STATUS_OK : BKD_IKEY_STATUS, err,
+				  errlen, "%s", why);
+	}
+	m->n_status_ok_raw = ok->n;
+	return 0;
+}
+
+/* A multiplexed health signal must be in every frame of the value: on
+ * its page. (Both are mappable: a multiplexed one has its multiplexor.) */
+static int check_status_page(const struct bkd_input_map *m, int i, const struct bkd_dbc *db,
+			     const struct bkd_dbc_signal *sig, const struct bkd_dbc_signal *st,
+			     char *err, size_t errlen)
+{
+	char why[BKD_ERR_MAX];
+
+	if (st->mux != BKD_DBC_MULTIPLEXED ||
+	    (sig->mux == BKD_DBC_MULTIPLEXED && st->mux_value == sig->mux_value))
+		return 0;
+	snprintf(why, sizeof(why), "%s is sent only when %s.%s is %u: it must be in every frame "
+		 "the value is in", m->status_ref, m->msg.name,
+		 dbc_multiplexor(db, dbc_signal_message(db, st))->name, (unsigned)st->mux_value);
+	return input_fail(m, i, BKD_IKEY_STATUS, err, errlen, "%s", why);
+}
+
 /* Copy input i's signals out of db and settle its scale. */
 static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *db, char *err,
 			 size_t errlen)
 {
 	char why[BKD_ERR_MAX];
 	const struct bkd_dbc_signal *sig = dbc_find(db, m->ref, why, sizeof(why));
-	const struct bkd_dbc_signal *st;
+	const struct bkd_dbc_signal *st = NULL;
 
-	if (!sig)
+	if (!sig || dbc_mappable(db, sig, why, sizeof(why)))
 		return input_fail(m, i, BKD_IKEY_SIGNAL, err, errlen, "%s", why);
 	m->sig = *sig;
 	m->msg = *dbc_signal_message(db, sig);
+	if (sig->mux == BKD_DBC_MULTIPLEXED)
+		m->mux = *dbc_multiplexor(db, dbc_signal_message(db, sig));
 	m->has_status = m->status_ref[0] != '\0';
 	if (m->has_status) {
 		st = dbc_find(db, m->status_ref, why, sizeof(why));
-		if (!st)
+		if (!st || dbc_mappable(db, st, why, sizeof(why)))
 			return input_fail(m, i, BKD_IKEY_STATUS, err, errlen, "%s", why);
 		if (dbc_signal_message(db, st) != dbc_signal_message(db, sig))
 			return input_fail(m, i, BKD_IKEY_STATUS, err, errlen,
 					  "must be a signal of %s, the message of the value",
 					  m->msg.name);
+		if (check_status_page(m, i, db, sig, st, err, errlen))
+			return -1;
 		m->status = *st;
 	}
+	if (check_overlap(m, i, db, sig, BKD_IKEY_SIGNAL, err, errlen) ||
+	    (m->has_status && check_overlap(m, i, db, st, BKD_IKEY_STATUS, err, errlen)) ||
+	    status_ok_to_raw(m, i, err, errlen))
+		return -1;
 	if (m->match != BKD_DBC_MATCH_ID && !m->msg.extended) {
 		snprintf(why, sizeof(why), "%s needs a 29-bit identifier; %s has an 11-bit one",
 			 bkd_dbc_match_to_string(m->match), m->msg.name);
@@ -963,29 +1031,63 @@ static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *d
 	return 0;
 }
 
+/* No signal is the value of two inputs: one sensor cannot be two
+ * cylinders (a health signal may serve several). */
+static int check_one_input_per_signal(const struct bkd_inputs *in, char *err, size_t errlen)
+{
+	char why[BKD_ERR_MAX];
+
+	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
+		const struct bkd_input_map *a = &in->in[i];
+
+		for (int j = 0; j < i && a->ref[0]; j++) {
+			const struct bkd_input_map *b = &in->in[j];
+
+			if (!b->ref[0] || strcmp(a->ref, b->ref) != 0)
+				continue;
+			snprintf(why, sizeof(why), "%s is already %s's signal (line %d): one signal "
+				 "cannot be two inputs", a->ref, bkd_input_to_string((enum bkd_input)j),
+				 b->line[BKD_IKEY_SIGNAL]);
+			return input_fail(a, i, BKD_IKEY_SIGNAL, err, errlen, "%s", why);
+		}
+	}
+	return 0;
+}
+
 int config_resolve_inputs(struct bkd_config *cfg, const struct bkd_dbc *db, char *err,
 			  size_t errlen)
 {
 	struct bkd_inputs *in = &cfg->inputs;
+	char one[BKD_ERR_MAX];
+	size_t pos = 0;
 
 	in->resolved = false;
 	if (!in->present)
 		return 0;
-	for (int i = 0; i < BKD_INPUT_COUNT; i++)
-		if (in->in[i].ref[0] && resolve_input(&in->in[i], i, db, err, errlen))
-			return -1;
+	/* every input's problems, not only the first one's */
+	for (int i = 0; i <= BKD_INPUT_COUNT; i++) {
+		int rc = i < BKD_INPUT_COUNT ? (in->in[i].ref[0] &&
+			 resolve_input(&in->in[i], i, db, one, sizeof(one)))
+					     : check_one_input_per_signal(in, one, sizeof(one));
+
+		if (rc && pos + 1 < errlen)
+			pos += (size_t)snprintf(err + pos, errlen - pos, "%s%s", pos ? "; " : "", one);
+		if (pos >= errlen)
+			pos = errlen - 1;
+	}
+	if (pos)
+		return -1;
 	in->resolved = true;
 	return 0;
 }
 
 /* The DBC of [inputs], relative to the configuration file's directory,
- * read and resolved. The parsed database (about 310 KiB) and its text
- * live in static storage, only while a configuration loads: config_load()
- * runs in the shell's one thread, and only the copied signals stay. */
+ * read and resolved. The parsed database lives only while the
+ * configuration loads: only the copied signals stay. */
 static int load_inputs_dbc(const char *path, struct bkd_config *cfg, char *err, size_t errlen)
 {
-	static char text[BKD_DBC_FILE_MAX + 1];
-	static struct bkd_dbc db;
+	struct bkd_dbc db = { .msg = NULL };
+	int rc;
 	const char *slash = strrchr(path, '/');
 	char file[2 * BKD_PATH_MAX];
 	char why[BKD_ERR_MAX];
@@ -997,9 +1099,12 @@ static int load_inputs_dbc(const char *path, struct bkd_config *cfg, char *err, 
 		 (int)sizeof(file))
 		return bkd_fail(err, errlen, "line %d: [inputs] dbc: path too long",
 				cfg->inputs.dbc_line);
-	if (dbc_load(file, text, sizeof(text), &db, why, sizeof(why)))
-		return bkd_fail(err, errlen, "line %d: [inputs] dbc: %s", cfg->inputs.dbc_line, why);
-	return config_resolve_inputs(cfg, &db, err, errlen);
+	if (dbc_load(file, &db, why, sizeof(why)))
+		rc = bkd_fail(err, errlen, "line %d: [inputs] dbc: %s", cfg->inputs.dbc_line, why);
+	else
+		rc = config_resolve_inputs(cfg, &db, err, errlen);
+	dbc_free(&db);
+	return rc;
 }
 
 int config_load(const char *path, struct bkd_config *cfg, char *err, size_t errlen)

@@ -21,24 +21,21 @@
 
 bool inputs_matches(const struct bkd_input_map *m, const struct bkd_frame *f)
 {
-	return m->ref[0] && dbc_frame_matches(&m->msg, m->match, f);
+	return m->ref[0] && dbc_frame_matches(&m->msg, m->match, f) &&
+	       dbc_frame_has(&m->sig, &m->mux, f);
 }
 
 /* Whether the health signal says the sensor works. */
 static bool healthy(const struct bkd_input_map *m, const struct bkd_frame *f)
 {
 	uint64_t raw;
-	double v;
 
 	if (!m->has_status)
 		return true;
 	if (!dbc_raw(&m->status, f->data, f->len, &raw))
 		return false;
-	v = dbc_physical(&m->status, raw);
-	if (m->status_ok.n == 0)
-		return v == 0.0;
-	for (int i = 0; i < m->status_ok.n; i++)
-		if (v == m->status_ok.v[i])
+	for (int i = 0; i < m->n_status_ok_raw; i++)
+		if (raw == m->status_ok_raw[i])
 			return true;
 	return false;
 }
@@ -59,6 +56,8 @@ int inputs_read(const struct bkd_input_map *m, const struct bkd_frame *f, double
 
 double inputs_half_step(const struct bkd_input_map *m)
 {
+	if (m->sig.value_type != BKD_DBC_INTEGER)
+		return 0.0; /* a float signal has no step of its own */
 	return 0.5 * fabs(m->sig.factor * m->unit_scale);
 }
 
