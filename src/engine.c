@@ -530,14 +530,60 @@ static bool on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 	return mine;
 }
 
-/* A claim's change for the shell (engine_take_j1939_note()). */
+/* A claim's change for the shell (engine_take_j1939_note()): shown now
+ * if none of its event was shown in the last BKD_J1939_NOTE_WINDOW_US,
+ * else held and counted. */
 static void keep_note(struct bkd_engine *e, const struct j1939_ac_note *n, uint64_t t_us)
 {
+	struct bkd_note_slot *s;
+
 	if (n->event == J1939_AC_EV_NONE)
 		return;
-	e->note = *n;
-	e->note_t_us = t_us;
-	e->note_new = true;
+	s = &e->notes[n->event];
+	s->last.ac = *n;
+	s->last.t_us = t_us;
+	if (s->shown && t_us >= s->shown_us && t_us - s->shown_us < BKD_J1939_NOTE_WINDOW_US) {
+		s->held++;
+		e->notes_held = true;
+		return;
+	}
+	s->out = s->last;
+	s->out.count = s->held + 1;
+	s->out.since_us = s->shown_us;
+	s->held = 0;
+	s->shown = true;
+	s->shown_us = t_us;
+	s->due = true;
+}
+
+/* The held notes whose window is over at t (all: every one) are due,
+ * the last of each with its count. */
+static void flush_notes(struct bkd_engine *e, uint64_t t, bool all)
+{
+	bool held = false;
+
+	if (!e->notes_held)
+		return;
+	for (unsigned i = 0; i < J1939_AC_EV_COUNT; i++) {
+		struct bkd_note_slot *s = &e->notes[i];
+
+		if (s->held && (all || t < s->shown_us ||
+				t - s->shown_us >= BKD_J1939_NOTE_WINDOW_US)) {
+			s->out = s->last;
+			s->out.count = s->held;
+			s->out.since_us = s->shown_us;
+			s->held = 0;
+			s->shown_us = s->last.t_us;
+			s->due = true;
+		}
+		held |= s->held != 0;
+	}
+	e->notes_held = held;
+}
+
+void engine_flush_j1939_notes(struct bkd_engine *e)
+{
+	flush_notes(e, 0, true);
 }
 
 void engine_bus_reset(struct bkd_engine *e)
@@ -545,13 +591,20 @@ void engine_bus_reset(struct bkd_engine *e)
 	j1939_ac_bus_reset(&e->ac);
 }
 
-bool engine_take_j1939_note(struct bkd_engine *e, struct j1939_ac_note *note, uint64_t *t_us)
+bool engine_take_j1939_note(struct bkd_engine *e, struct bkd_j1939_note *out)
 {
-	if (!e->note_new)
+	struct bkd_note_slot *first = NULL;
+
+	for (unsigned i = 0; i < J1939_AC_EV_COUNT; i++) {
+		struct bkd_note_slot *s = &e->notes[i];
+
+		if (s->due && (!first || s->out.t_us < first->out.t_us))
+			first = s;
+	}
+	if (!first)
 		return false;
-	*note = e->note;
-	*t_us = e->note_t_us;
-	e->note_new = false;
+	*out = first->out;
+	first->due = false;
 	return true;
 }
 
@@ -949,6 +1002,7 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 		e->ticked = true;
 		e->first_tick_us = t;
 	}
+	flush_notes(e, t, false);
 	/* The claim goes first; nothing else leaves before it holds. */
 	n = j1939_ac_on_tick(&e->ac, t, out, &note);
 	keep_note(e, &note, t);

@@ -204,6 +204,7 @@ int j1939_ac_init(struct j1939_ac *st, uint64_t name, uint8_t preferred, uint8_t
 	st->address = preferred;
 	st->owed = true;
 	st->new_claim = true;
+	memset(st->by_name, J1939_ADDR_GLOBAL, sizeof(st->by_name));
 	return 0;
 }
 
@@ -241,67 +242,136 @@ static void owe_new_claim(struct j1939_ac *st)
 	st->owed = true;
 	st->new_claim = true;
 	st->cc_pending = false;
+	st->retry_pending = false;
 }
 
-/* The first free address of the range, or J1939_ADDR_NULL. */
-static uint8_t free_address(const struct j1939_ac *st)
+/* ------------ the claims seen: taken[], owner[] and by_name[] */
+
+#define SLOT_MASK (J1939_AC_SLOTS - 1u)
+_Static_assert((J1939_AC_SLOTS & SLOT_MASK) == 0 && J1939_AC_SLOTS >= 2 * (J1939_ADDR_MAX + 1),
+	       "a power of two, at most half full");
+
+/* The home slot of a NAME: its top bits after a multiplicative mix. */
+static unsigned home_slot(uint64_t name)
 {
+	return (unsigned)((name * 0x9E3779B97F4A7C15ull) >> 55) & SLOT_MASK;
+}
+
+/* The slot holding name's address, or the empty slot where it would go. */
+static unsigned find_slot(const struct j1939_ac *st, uint64_t name)
+{
+	unsigned i = home_slot(name);
+
+	while (st->by_name[i] != J1939_ADDR_GLOBAL && st->owner[st->by_name[i]] != name)
+		i = (i + 1) & SLOT_MASK;
+	return i;
+}
+
+/* Empties slot i and moves up the entries after it that probed past it
+ * (linear probing without tombstones). */
+static void clear_slot(struct j1939_ac *st, unsigned i)
+{
+	unsigned j = i;
+
+	st->by_name[i] = J1939_ADDR_GLOBAL;
+	for (;;) {
+		unsigned k;
+
+		j = (j + 1) & SLOT_MASK;
+		if (st->by_name[j] == J1939_ADDR_GLOBAL)
+			return;
+		k = home_slot(st->owner[st->by_name[j]]);
+		if (((i - k) & SLOT_MASK) < ((j - k) & SLOT_MASK)) {
+			st->by_name[i] = st->by_name[j];
+			st->by_name[j] = J1939_ADDR_GLOBAL;
+			i = j;
+		}
+	}
+}
+
+/* Address a is free again. */
+static void release(struct j1939_ac *st, uint8_t a)
+{
+	clear_slot(st, find_slot(st, st->owner[a]));
+	st->taken[a] = false;
+}
+
+/* name holds sa (it holds no other address). */
+static void take(struct j1939_ac *st, uint8_t sa, uint64_t name)
+{
+	if (st->taken[sa]) {
+		if (st->owner[sa] == name)
+			return;
+		release(st, sa);
+	}
+	st->taken[sa] = true;
+	st->owner[sa] = name;
+	st->by_name[find_slot(st, name)] = sa;
+}
+
+/* name's address other than keep is free again: that address, or
+ * J1939_ADDR_NULL. */
+static uint8_t forget_name(struct j1939_ac *st, uint64_t name, uint8_t keep)
+{
+	unsigned i = find_slot(st, name);
+	uint8_t a = st->by_name[i];
+
+	if (a == J1939_ADDR_GLOBAL || a == keep)
+		return J1939_ADDR_NULL;
+	clear_slot(st, i);
+	st->taken[a] = false;
+	return a;
+}
+
+static void forget_all(struct j1939_ac *st)
+{
+	memset(st->taken, 0, sizeof(st->taken));
+	memset(st->by_name, J1939_ADDR_GLOBAL, sizeof(st->by_name));
+}
+
+/* ------------ the address to claim */
+
+static bool in_range(const struct j1939_ac *st, unsigned a)
+{
+	return arbitrary(st) && st->range_lo <= a && a <= st->range_hi;
+}
+
+/* Free, or held by a lower-priority NAME (which yields to our claim). */
+static bool may_take(const struct j1939_ac *st, unsigned a)
+{
+	return !st->taken[a] || j1939_name_cmp(st->name, st->owner[a]) < 0;
+}
+
+/* An address we would claim: the preferred one or one of the range. */
+static bool wanted(const struct j1939_ac *st, unsigned a)
+{
+	return a == st->preferred || in_range(st, a);
+}
+
+/* The preferred address if we may take it, else the range's first free
+ * address, else its first held by a lower-priority NAME; else
+ * J1939_ADDR_NULL. */
+static uint8_t pick_address(const struct j1939_ac *st)
+{
+	uint8_t contested = J1939_ADDR_NULL;
+
+	if (may_take(st, st->preferred))
+		return st->preferred;
 	if (!arbitrary(st) || st->range_lo > st->range_hi)
 		return J1939_ADDR_NULL;
-	for (unsigned a = st->range_lo; a <= st->range_hi; a++)
+	for (unsigned a = st->range_lo; a <= st->range_hi; a++) {
 		if (!st->taken[a])
 			return (uint8_t)a;
-	return J1939_ADDR_NULL;
-}
-
-static void forget_name(struct j1939_ac *st, uint64_t name, unsigned keep)
-{
-	for (unsigned a = 0; a <= J1939_ADDR_MAX; a++)
-		if (a != keep && st->taken[a] && st->owner[a] == name)
-			st->taken[a] = false;
+		if (contested == J1939_ADDR_NULL && may_take(st, a))
+			contested = (uint8_t)a;
+	}
+	return contested;
 }
 
 static bool has_address(const struct j1939_ac *st)
 {
 	return st->state == J1939_AC_START || st->state == J1939_AC_CLAIMING ||
 	       st->state == J1939_AC_HELD;
-}
-
-static void on_claim(struct j1939_ac *st, uint64_t name, uint8_t sa,
-		     struct j1939_ac_note *note)
-{
-	uint8_t lost;
-
-	if (name == st->name)
-		return; /* our own claim, echoed or in the log */
-	if (sa > J1939_ADDR_MAX) {
-		if (sa == J1939_ADDR_NULL)
-			forget_name(st, name, J1939_ADDR_NULL); /* its Cannot Claim */
-		return;
-	}
-	forget_name(st, name, sa);
-	if (has_address(st) && sa == st->address && j1939_name_cmp(st->name, name) < 0) {
-		st->owed = true;
-		note_event(st, note, J1939_AC_EV_DEFENDED, name, J1939_ADDR_NULL);
-		return;
-	}
-	st->taken[sa] = true;
-	st->owner[sa] = name;
-	if (!has_address(st) || sa != st->address)
-		return;
-	/* Lost: the address is the rival's from now on. */
-	lost = st->address;
-	st->address = free_address(st);
-	if (st->address != J1939_ADDR_NULL) {
-		owe_new_claim(st);
-		note_event(st, note, J1939_AC_EV_MOVED, name, lost);
-	} else {
-		st->state = J1939_AC_CANNOT_CLAIM;
-		st->owed = true; /* the Cannot Claim */
-		st->new_claim = false;
-		st->cc_pending = false;
-		note_event(st, note, J1939_AC_EV_CANNOT_CLAIM, name, lost);
-	}
 }
 
 /* 0..255 from the NAME, the same on every run. */
@@ -315,6 +385,55 @@ static unsigned cc_delay_steps(uint64_t name)
 	return x;
 }
 
+/* After Cannot Claim, address a (just freed or newly held) may be ours:
+ * a retry is due after the NAME's delay. */
+static void maybe_retry(struct j1939_ac *st, uint64_t t_us, uint8_t a)
+{
+	if (st->state != J1939_AC_CANNOT_CLAIM || st->retry_pending || a > J1939_ADDR_MAX ||
+	    !wanted(st, a) || !may_take(st, a))
+		return;
+	st->retry_pending = true;
+	st->retry_us = t_us + (uint64_t)cc_delay_steps(st->name) * J1939_AC_CC_STEP_US;
+}
+
+static void on_claim(struct j1939_ac *st, uint64_t t_us, uint64_t name, uint8_t sa,
+		     struct j1939_ac_note *note)
+{
+	uint8_t lost;
+
+	if (name == st->name)
+		return; /* our own claim, echoed or in the log */
+	if (sa > J1939_ADDR_MAX) {
+		if (sa == J1939_ADDR_NULL) /* its Cannot Claim */
+			maybe_retry(st, t_us, forget_name(st, name, J1939_ADDR_NULL));
+		return;
+	}
+	maybe_retry(st, t_us, forget_name(st, name, sa));
+	if (has_address(st) && sa == st->address && j1939_name_cmp(st->name, name) < 0) {
+		st->owed = true;
+		note_event(st, note, J1939_AC_EV_DEFENDED, name, J1939_ADDR_NULL);
+		return;
+	}
+	take(st, sa, name);
+	maybe_retry(st, t_us, sa);
+	if (!has_address(st) || sa != st->address)
+		return;
+	/* Lost: the address is the rival's from now on. */
+	lost = st->address;
+	st->address = pick_address(st);
+	if (st->address != J1939_ADDR_NULL) {
+		owe_new_claim(st);
+		note_event(st, note, J1939_AC_EV_MOVED, name, lost);
+	} else {
+		st->state = J1939_AC_CANNOT_CLAIM;
+		st->owed = true; /* the Cannot Claim */
+		st->new_claim = false;
+		st->cc_pending = false;
+		st->retry_pending = false;
+		note_event(st, note, J1939_AC_EV_CANNOT_CLAIM, name, lost);
+	}
+}
+
 void j1939_ac_on_frame(struct j1939_ac *st, uint64_t t_us, const struct bkd_frame *f,
 		       struct j1939_ac_note *note)
 {
@@ -324,7 +443,7 @@ void j1939_ac_on_frame(struct j1939_ac *st, uint64_t t_us, const struct bkd_fram
 
 	note_reset(st, note);
 	if (j1939_claim_parse(f, &name, &sa)) {
-		on_claim(st, name, sa, note);
+		on_claim(st, t_us, name, sa, note);
 		return;
 	}
 	if (!j1939_request_parse(f, j1939_ac_address(st), &r) ||
@@ -344,6 +463,12 @@ unsigned j1939_ac_on_tick(struct j1939_ac *st, uint64_t t_us,
 	unsigned n = 0;
 
 	note_reset(st, note);
+	if (st->retry_pending && t_us >= st->retry_us) {
+		st->retry_pending = false;
+		st->address = pick_address(st);
+		if (st->address != J1939_ADDR_NULL)
+			owe_new_claim(st);
+	}
 	if (st->owed) {
 		bool cc = st->state == J1939_AC_CANNOT_CLAIM;
 
@@ -369,7 +494,7 @@ unsigned j1939_ac_on_tick(struct j1939_ac *st, uint64_t t_us,
 void j1939_ac_bus_reset(struct j1939_ac *st)
 {
 	if (st->state == J1939_AC_CANNOT_CLAIM) {
-		memset(st->taken, 0, sizeof(st->taken));
+		forget_all(st);
 		st->address = st->preferred;
 	}
 	owe_new_claim(st);
@@ -737,13 +862,38 @@ static void dm1_sent(struct j1939_diag *d, uint64_t t_us)
 	d->dm1_last_us = t_us;
 }
 
+static const uint32_t answered_pgn[J1939_ANSWERED] = {
+	J1939_PGN_DM1, J1939_PGN_DM2, J1939_PGN_SOFT_ID, J1939_PGN_ECU_ID,
+};
+
+/* The index of an answered PGN in answered_pgn, or -1. */
+static int answered(uint32_t pgn)
+{
+	for (unsigned i = 0; i < J1939_ANSWERED; i++)
+		if (answered_pgn[i] == pgn)
+			return (int)i;
+	return -1;
+}
+
+static void set_add(struct j1939_addr_set *s, uint8_t a)
+{
+	s->bit[a / 32] |= 1u << (a % 32);
+}
+
+static bool set_has(const struct j1939_addr_set *s, uint8_t a)
+{
+	return s->bit[a / 32] >> (a % 32) & 1u;
+}
+
 /* Sends pgn now: one frame into out, or a BAM whose TP.CM goes into out.
- * false when it needs the BAM and the BAM is busy. */
+ * false when it needs the BAM and the BAM is busy. The requests owed for
+ * pgn are answered by it. */
 static bool send_pgn(struct j1939_diag *d, uint64_t t_us, uint32_t pgn, uint8_t sa,
 		     struct bkd_frame *out, unsigned *n)
 {
 	uint8_t buf[J1939_TP_MAX];
 	size_t len = payload_of(d, pgn, buf);
+	int i = answered(pgn);
 
 	if (len <= 8) {
 		j1939_single_frame(pgn, J1939_PRIO_DEFAULT, sa, J1939_ADDR_GLOBAL, buf, len,
@@ -752,31 +902,41 @@ static bool send_pgn(struct j1939_diag *d, uint64_t t_us, uint32_t pgn, uint8_t 
 		if (j1939_bam_start(&d->bam, t_us, pgn, sa, buf, len) != 0)
 			return false;
 		j1939_bam_poll(&d->bam, t_us, &out[(*n)++]);
+		d->bam_askers = d->askers[i];
 	}
 	if (pgn == J1939_PGN_DM1)
 		dm1_sent(d, t_us);
+	d->owed[i] = false;
+	memset(&d->askers[i], 0, sizeof(d->askers[i]));
 	return true;
 }
 
-static bool answered(uint32_t pgn)
+static void queue_nack(struct j1939_diag *d, const struct j1939_request *r)
 {
-	return pgn == J1939_PGN_DM1 || pgn == J1939_PGN_DM2 || pgn == J1939_PGN_SOFT_ID ||
-	       pgn == J1939_PGN_ECU_ID;
-}
-
-void j1939_diag_on_request(struct j1939_diag *d, const struct j1939_request *r)
-{
-	if (!r->to_us || r->pgn == J1939_PGN_ADDRESS_CLAIM || (r->global && !answered(r->pgn)))
-		return;
 	for (unsigned i = 0; i < d->nreq; i++)
-		if (d->req[i].pgn == r->pgn && d->req[i].requester == r->requester &&
-		    d->req[i].global == r->global)
+		if (d->req[i].pgn == r->pgn && d->req[i].requester == r->requester)
 			return;
 	if (d->nreq == J1939_REQ_QUEUE) {
 		d->req_dropped++;
 		return;
 	}
 	d->req[d->nreq++] = *r;
+}
+
+void j1939_diag_on_request(struct j1939_diag *d, const struct j1939_request *r)
+{
+	int i = answered(r->pgn);
+
+	if (!r->to_us || r->pgn == J1939_PGN_ADDRESS_CLAIM || (r->global && i < 0))
+		return;
+	if (i < 0) {
+		queue_nack(d, r);
+		return;
+	}
+	if (d->bam.busy && d->bam.pgn == r->pgn && set_has(&d->bam_askers, r->requester))
+		return; /* its answer is on the way */
+	d->owed[i] = true;
+	set_add(&d->askers[i], r->requester);
 }
 
 /* A DM1 is due: a code's change not yet reported (a code's first report
@@ -797,24 +957,45 @@ static bool dm1_due(const struct j1939_diag *d, uint64_t t_us)
 	return any_active && (!d->dm1_sent || t_us >= d->dm1_last_us + J1939_DM1_PERIOD_US);
 }
 
-/* Answers the first queued request if it fits now (frames left in out,
- * the BAM free when it needs it). */
-static bool answer_one(struct j1939_diag *d, uint64_t t_us, uint8_t sa, struct bkd_frame *out,
-		       unsigned *n)
+/* The owed answers that fit now: single frames first (a DM1 sent this
+ * tick has answered its requests; none between the packets of its own
+ * PGN's BAM), then the NACKs, then one BAM start,
+ * the owed answers by BAM in turn from bam_next. */
+static void answer_owed(struct j1939_diag *d, uint64_t t_us, uint8_t sa, struct bkd_frame *out,
+			unsigned *n)
 {
-	const struct j1939_request *r = &d->req[0];
+	uint8_t buf[J1939_TP_MAX];
 
-	if (*n >= J1939_DIAG_OUT_MAX)
-		return false;
-	if (!answered(r->pgn))
-		j1939_nack_frame(r->pgn, r->requester, sa, &out[(*n)++]);
-	else if (r->pgn == J1939_PGN_DM1 && d->dm1_sent && d->dm1_last_us == t_us)
-		; /* the DM1 of this tick answers it */
-	else if (!send_pgn(d, t_us, r->pgn, sa, out, n))
-		return false;
-	d->nreq--;
-	memmove(d->req, d->req + 1, d->nreq * sizeof(d->req[0]));
-	return true;
+	for (unsigned i = 0; i < J1939_ANSWERED && *n < J1939_DIAG_OUT_MAX; i++)
+		if (d->owed[i] && payload_of(d, answered_pgn[i], buf) <= 8 &&
+		    !(d->bam.busy && d->bam.pgn == answered_pgn[i]))
+			send_pgn(d, t_us, answered_pgn[i], sa, out, n);
+	for (; d->nreq && *n < J1939_DIAG_OUT_MAX; d->nreq--) {
+		j1939_nack_frame(d->req[0].pgn, d->req[0].requester, sa, &out[(*n)++]);
+		memmove(d->req, d->req + 1, (d->nreq - 1) * sizeof(d->req[0]));
+	}
+	if (d->bam.busy)
+		return;
+	for (unsigned k = 0; k < J1939_ANSWERED && *n < J1939_DIAG_OUT_MAX; k++) {
+		unsigned i = (d->bam_next + k) % J1939_ANSWERED;
+
+		if (d->owed[i] && send_pgn(d, t_us, answered_pgn[i], sa, out, n)) {
+			d->bam_next = (i + 1) % J1939_ANSWERED;
+			return;
+		}
+	}
+}
+
+/* The address is not ours: the answers owed are dropped. */
+static void drop_owed(struct j1939_diag *d)
+{
+	for (unsigned i = 0; i < J1939_ANSWERED; i++) {
+		d->req_dropped += d->owed[i];
+		d->owed[i] = false;
+		memset(&d->askers[i], 0, sizeof(d->askers[i]));
+	}
+	d->req_dropped += d->nreq;
+	d->nreq = 0;
 }
 
 unsigned j1939_diag_on_tick(struct j1939_diag *d, uint64_t t_us, bool may_send, uint8_t sa,
@@ -824,7 +1005,7 @@ unsigned j1939_diag_on_tick(struct j1939_diag *d, uint64_t t_us, bool may_send, 
 
 	if (!may_send) {
 		j1939_bam_abort(&d->bam);
-		d->nreq = 0;
+		drop_owed(d);
 		return 0;
 	}
 	if (d->bam.busy && d->bam.sa != sa)
@@ -835,7 +1016,6 @@ unsigned j1939_diag_on_tick(struct j1939_diag *d, uint64_t t_us, bool may_send, 
 	 * BAM, never between a DM1's. */
 	if (dm1_due(d, t_us) && !(d->bam.busy && d->bam.pgn == J1939_PGN_DM1))
 		send_pgn(d, t_us, J1939_PGN_DM1, sa, out, &n);
-	while (d->nreq && answer_one(d, t_us, sa, out, &n))
-		;
+	answer_owed(d, t_us, sa, out, &n);
 	return n;
 }

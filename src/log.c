@@ -154,11 +154,15 @@ void log_ratelimited(struct bkd_ratelimit *rl, uint64_t now_us, int prio, const 
 	va_end(ap);
 }
 
-void log_j1939_note(const struct j1939_ac_note *n, const char *when)
+void log_j1939_note(const struct j1939_ac_note *n, uint32_t count, uint64_t span_us,
+		    const char *when)
 {
-	char line[160];
+	char line[160], times[64] = "";
 	bool lost = j1939_ac_note_text(n, line, sizeof(line));
 
+	if (count > 1)
+		snprintf(times, sizeof(times), " (%lu times in %.3f s)", (unsigned long)count,
+			 bkd_us_to_seconds(span_us));
 	if (line[0])
-		log_msg(lost ? BKD_LOG_WARNING : BKD_LOG_NOTICE, "%s%s", when, line);
+		log_msg(lost ? BKD_LOG_WARNING : BKD_LOG_NOTICE, "%s%s%s", when, line, times);
 }

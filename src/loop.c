@@ -101,13 +101,16 @@ static void status_line(const struct live *l, char *buf, size_t len);
 /* The address claim's changes: to the log, and to STATUS= at once. */
 static void report_note(struct live *l)
 {
-	struct j1939_ac_note note;
+	struct bkd_j1939_note n;
 	char status[STATUS_MAX];
-	uint64_t t_us;
+	bool any = false;
 
-	if (!engine_take_j1939_note(l->engine, &note, &t_us))
+	while (engine_take_j1939_note(l->engine, &n)) {
+		log_j1939_note(&n.ac, n.count, n.t_us - n.since_us, "");
+		any = true;
+	}
+	if (!any)
 		return;
-	log_j1939_note(&note, "");
 	status_line(l, status, sizeof(status));
 	notify_status(&l->notify, mono_us(), status);
 }
@@ -558,8 +561,11 @@ int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const ch
 out:
 	log_set_nonblocking(false);
 	notify_stopping(&l->notify);
-	if (l->engine_ok)
+	if (l->engine_ok) {
+		engine_flush_j1939_notes(l->engine);
+		report_note(l);
 		log_stopped(l);
+	}
 	teardown(l);
 	free(l);
 	return rc;

@@ -105,15 +105,15 @@ static uint64_t op_index_at_or_after(void *ctx, uint64_t t_us)
  * time of the frame or tick that made them. */
 static void log_note(struct replay *r)
 {
-	struct j1939_ac_note note;
+	struct bkd_j1939_note n;
 	char when[32];
-	uint64_t t_us;
 
-	if (!engine_take_j1939_note(r->e, &note, &t_us))
-		return;
-	snprintf(when, sizeof(when), "at %llu.%06llu: ", (unsigned long long)(t_us / 1000000u),
-		 (unsigned long long)(t_us % 1000000u));
-	log_j1939_note(&note, when);
+	while (engine_take_j1939_note(r->e, &n)) {
+		snprintf(when, sizeof(when), "at %llu.%06llu: ",
+			 (unsigned long long)(n.t_us / 1000000u),
+			 (unsigned long long)(n.t_us % 1000000u));
+		log_j1939_note(&n.ac, n.count, n.t_us - n.since_us, when);
+	}
 }
 
 static void op_feed(void *ctx, const struct bkd_stamped_frame *sf)
@@ -348,6 +348,8 @@ int replay_run(struct bkd_engine *e, FILE *in, FILE *out, struct bkd_replay_stat
 	}
 	if (!w.write_errno)
 		settle(&r, &sched, &p, false, 0, &have_prev);
+	engine_flush_j1939_notes(e);
+	log_note(&r);
 	if (!w.write_errno)
 		flush_writer(&w, st);
 	st->gaps = sched.gaps;

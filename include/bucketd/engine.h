@@ -60,6 +60,21 @@ struct bkd_bus_tally {
  * overdue and the outputs say Stale (never later than stale_after). */
 #define BKD_OVERDUE_PERIODS 2
 
+/* The address claim's changes for the log and STATUS=, limited per
+ * event so that no peer can make a line per frame: the first note of an
+ * event is shown at once; later ones of the same event within
+ * BKD_J1939_NOTE_WINDOW_US of the last shown are counted, and the last
+ * of them is shown with the count at the first tick after the window
+ * (engine_flush_j1939_notes() at the end of a run). */
+#define BKD_J1939_NOTE_WINDOW_US 1000000u
+
+struct bkd_j1939_note {
+	struct j1939_ac_note ac;
+	uint64_t t_us;     /* the time of the frame or tick that made it */
+	uint32_t count;    /* the notes it stands for: 1, or n made since since_us */
+	uint64_t since_us; /* count > 1: when the previous note shown of the event was made */
+};
+
 #include "bucketd/engine_state.h" /* struct bkd_engine, complete */
 
 int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, size_t errlen);
@@ -86,10 +101,12 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf);
  * address is claimed again at the next tick (j1939_ac_bus_reset()). */
 void engine_bus_reset(struct bkd_engine *e);
 
-/* The address claim's latest change since the last call (true) and the
- * time of the frame or tick that made it, for the log and STATUS=; false
- * when nothing changed. */
-bool engine_take_j1939_note(struct bkd_engine *e, struct j1939_ac_note *note, uint64_t *t_us);
+/* The address claim's changes (see BKD_J1939_NOTE_WINDOW_US above). A
+ * note to show (true; the earliest first), false when none is due. The
+ * shell calls it after every frame and tick until it returns false. */
+bool engine_take_j1939_note(struct bkd_engine *e, struct bkd_j1939_note *out);
+/* The end of a run: every count still held is due. */
+void engine_flush_j1939_notes(struct bkd_engine *e);
 
 /* The claim procedure's state and address, for the status line. */
 const struct j1939_ac *engine_j1939_ac(const struct bkd_engine *e);

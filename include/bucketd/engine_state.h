@@ -62,6 +62,17 @@ struct bkd_stroke_hist {
 	double v[BKD_TRACKER_HIST];
 };
 
+/* The claim's notes of one event, rate-limited (BKD_J1939_NOTE_WINDOW_US):
+ * the last note, and how many arrived since the last shown. */
+struct bkd_note_slot {
+	struct bkd_j1939_note last;  /* the last note of the event */
+	struct bkd_j1939_note out;   /* the one to show, with its count (due) */
+	uint64_t shown_us;           /* when the last shown one was made */
+	uint32_t held;               /* made since then, not shown */
+	bool shown;                  /* one was shown: shown_us is valid */
+	bool due;                    /* last is to be taken */
+};
+
 struct bkd_engine {
 	struct bkd_config cfg;       /* a copy: the engine outlives no one's config */
 	struct bkd_tracker tracker;
@@ -98,9 +109,8 @@ struct bkd_engine {
 	 * the claim's last change for the shell to log. */
 	struct j1939_ac ac;
 	struct j1939_diag diag;
-	struct j1939_ac_note note;
-	bool note_new;               /* note not yet taken (engine_take_j1939_note()) */
-	uint64_t note_t_us;          /* the time of the frame or tick that made it */
+	struct bkd_note_slot notes[J1939_AC_EV_COUNT]; /* per event (engine_take_j1939_note()) */
+	bool notes_held;             /* a slot holds events not yet shown */
 	bool ticked;                 /* a tick has run: first_tick_us is valid */
 	uint64_t first_tick_us;
 	bool ticked_faults;          /* faults holds the set the diagnostics have */

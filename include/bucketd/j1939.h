@@ -60,12 +60,15 @@ struct j1939_name {
 	uint32_t identity;      /* bits 20-0 */
 };
 
-/* bucketd's default NAME, 0xB000FF0000000000: arbitrary address capable,
- * industry group 3 (construction), vehicle system 0 and its instance 0,
- * function 255 (none assigned), function and ECU instance 0, manufacturer
- * code 0 and identity number 0 (a site sets the SAE-assigned
- * manufacturer code and a unique identity number). Function 255 puts the
- * NAME behind every ECU with an assigned function in arbitration. */
+/* bucketd's default NAME, 0xB0008A0000000000: arbitrary address capable,
+ * industry group 3 (construction equipment), vehicle system 0
+ * (non-specific) and its instance 0, function 138 (industry group 3's
+ * "supplemental sensor processing unit": bucketd turns cylinder sensor
+ * readings into bucket positions), function and ECU instance 0,
+ * manufacturer code 0 and identity number 0. An integrator sets the
+ * SAE-assigned manufacturer code and an identity number unique on the
+ * machine (docs/j1939.md, "NAME"); bucketd --check-config says when the
+ * NAME is this default. */
 #define J1939_DEFAULT_ARBITRARY true
 #define J1939_DEFAULT_INDUSTRY_GROUP 3u
 #define J1939_DEFAULT_FUNCTION 255u
@@ -136,6 +139,9 @@ void j1939_nack_frame(uint32_t pgn, uint8_t requester, uint8_t sa, struct bkd_fr
 #define J1939_AC_CC_STEP_US 600u
 /* Frames one tick may return: the claim owed, or a Cannot Claim. */
 #define J1939_AC_OUT_MAX 1
+/* Slots of the table from a claiming NAME to its address: twice the
+ * addresses, so that a lookup probes a few slots whatever the claims. */
+#define J1939_AC_SLOTS 512u
 
 /*
  * The claim procedure decides on frames and sends on ticks: a frame that
@@ -149,7 +155,8 @@ enum j1939_ac_state {
 	J1939_AC_START,        /* nothing sent yet: the next tick claims */
 	J1939_AC_CLAIMING,     /* claim owed or sent, its wait not over */
 	J1939_AC_HELD,         /* the address is ours: may_send */
-	J1939_AC_CANNOT_CLAIM, /* lost, no free address: silent but for claims */
+	J1939_AC_CANNOT_CLAIM, /* lost, no free address: silent but for claims,
+				* claims again when an address it may take frees */
 };
 
 /* What a call changed (for the log and systemd STATUS=). */
@@ -161,6 +168,7 @@ enum j1939_ac_event {
 	J1939_AC_EV_MOVED,        /* frame: lost .lost_address to .rival, will claim .address */
 	J1939_AC_EV_CANNOT_CLAIM, /* frame: lost .lost_address to .rival, nothing free */
 };
+#define J1939_AC_EV_COUNT (J1939_AC_EV_CANNOT_CLAIM + 1)
 
 struct j1939_ac_note {
 	enum j1939_ac_event event; /* the last change of the call */
@@ -180,9 +188,15 @@ struct j1939_ac {
 	uint64_t settle_us;       /* CLAIMING, claim sent: HELD from this time */
 	bool cc_pending;          /* a Cannot Claim answer is due at cc_due_us */
 	uint64_t cc_due_us;
-	/* Claims seen from others: taken[a] with its NAME in owner[a]. */
+	bool retry_pending;       /* CANNOT_CLAIM: an address freed, claim at retry_us */
+	uint64_t retry_us;
+	/* Claims seen from others: taken[a] with its NAME in owner[a]; and
+	 * by_name, open addressing on the NAME: each taken address once
+	 * (J1939_ADDR_GLOBAL: an empty slot), so that a NAME's older
+	 * address is found without a scan of every address. */
 	bool taken[J1939_ADDR_MAX + 1];
 	uint64_t owner[J1939_ADDR_MAX + 1];
+	uint8_t by_name[J1939_AC_SLOTS];
 };
 
 /* Starts in J1939_AC_START: the first tick claims preferred. preferred
@@ -199,12 +213,20 @@ int j1939_ac_init(struct j1939_ac *st, uint64_t name, uint8_t preferred,
  * first free address of the range or Cannot Claim), a claim for another
  * address (noted as taken; the same NAME's older address is freed), a
  * Cannot Claim (frees its NAME's address) and our own NAME's claims
- * (ignored: the log of a live run holds them). Sends nothing itself. */
+ * (ignored: the log of a live run holds them). The address to move to is
+ * the preferred one if we may take it, else the first free address of
+ * the range, else the first of the range held by a lower-priority NAME
+ * (contested: J1939-81 lets the higher priority take it). After Cannot
+ * Claim, a frame that makes such an address available starts a retry
+ * after the same NAME-derived delay as a Cannot Claim answer. Sends
+ * nothing itself; the cost per frame does not grow with the claims
+ * seen. */
 void j1939_ac_on_frame(struct j1939_ac *st, uint64_t t_us, const struct bkd_frame *f,
 		       struct j1939_ac_note *note);
-/* Time passes: the owed frame goes out (a new claim starts its wait
- * here), CLAIMING becomes HELD once the wait is over, a due Cannot Claim
- * answer goes out. Returns the number of frames in out (0 or 1), to be
+/* Time passes: a due retry after Cannot Claim picks its address (none
+ * left: it stays in Cannot Claim), the owed frame goes out (a new claim
+ * starts its wait here), CLAIMING becomes HELD once the wait is over, a
+ * due Cannot Claim answer goes out. Returns the number of frames in out (0 or 1), to be
  * sent before any other output of the tick. note may be NULL. */
 unsigned j1939_ac_on_tick(struct j1939_ac *st, uint64_t t_us,
 			  struct bkd_frame out[J1939_AC_OUT_MAX], struct j1939_ac_note *note);
@@ -344,8 +366,10 @@ void j1939_lamps_for(size_t n_active, struct j1939_lamps *lamps);
  * same code (J1939-73's guard against intermittent faults); a change
  * held back goes out when its period is over. */
 #define J1939_DM1_PERIOD_US 1000000u
-/* Requests waiting for their tick (the same request twice is one). */
+/* NACKs waiting for their tick (the same request twice is one). */
 #define J1939_REQ_QUEUE 8u
+/* The PGNs answered: DM1, DM2, software and ECU identification. */
+#define J1939_ANSWERED 4u
 /* Frames one diagnostics tick may return. */
 #define J1939_DIAG_OUT_MAX 4
 
@@ -360,16 +384,32 @@ struct j1939_dtc_rec {
 	uint64_t change_sent_us; /* when the last DM1 reporting a change of it went out */
 };
 
+/* A set of source addresses (0..255), one bit each. */
+struct j1939_addr_set {
+	uint32_t bit[8];
+};
+
 struct j1939_diag {
 	struct j1939_dtc_rec rec[J1939_DTC_MAX]; /* in order of first activation */
 	unsigned nrec;
 	unsigned dropped;        /* codes that did not fit (never with bucketd's table) */
 	bool dm1_sent;           /* a DM1 has gone out: dm1_last_us is valid */
 	uint64_t dm1_last_us;
-	/* Requests to answer at the next ticks, in order of arrival. */
+	/* Requests to answer at the next ticks. Every answer goes to
+	 * global, so one answer of a PGN serves everyone who asked before
+	 * it started: owed[i] with the requesters in askers[i], per PGN of
+	 * J1939_ANSWERED; bam_askers are those the BAM in progress answers
+	 * (asking again while it runs changes nothing). The NACKs owed are
+	 * in req, in order of arrival. */
+	bool owed[J1939_ANSWERED];
+	struct j1939_addr_set askers[J1939_ANSWERED];
+	struct j1939_addr_set bam_askers;
+	unsigned bam_next;       /* the owed answer by BAM to try first */
 	struct j1939_request req[J1939_REQ_QUEUE];
 	unsigned nreq;
-	unsigned req_dropped;    /* requests that found the queue full */
+	/* Requests never answered: NACKs that found req full, and the
+	 * answers owed when the address was lost. */
+	uint32_t req_dropped;
 	struct j1939_bam bam;
 	uint8_t soft_id[J1939_TP_MAX];
 	uint16_t soft_id_len;
@@ -407,17 +447,22 @@ size_t j1939_diag_previous(const struct j1939_diag *d, struct j1939_dtc *out, si
 
 /* A Request (parsed by j1939_request_parse with our address), answered
  * at the next tick like every other output: DM1, DM2, software or ECU
- * identification (a single frame, or a BAM behind the one in progress);
- * a request to us alone for another PGN gets a NACK; the address claim
- * PGN is the j1939_ac's, requests not to us are ignored. */
+ * identification (a single frame, or a BAM once the BAM is free; one
+ * answer of a PGN serves every requester so far, and a requester whose
+ * answer's BAM is in progress is not served twice); a request to us
+ * alone for another PGN gets a NACK (J1939_REQ_QUEUE of them wait; more
+ * are counted in req_dropped); the address claim PGN is the
+ * j1939_ac's, requests not to us are ignored. */
 void j1939_diag_on_request(struct j1939_diag *d, const struct j1939_request *r);
 
 /* Per tick, sa our address: the BAM packet due, DM1 when due (every
  * J1939_DM1_PERIOD_US while a code is active; at once on a change, within
  * the per-code limit; a single frame, or a BAM once a DM1 BAM in progress
- * is over), then the queued answers while they fit (one BAM start a
- * tick). may_send false (the address is not ours): nothing goes out, a
- * BAM in progress is abandoned and the queued requests are dropped (the
+ * is over), then the answers owed while they fit: the single-frame ones
+ * first, then the NACKs, then one BAM start (the answers by BAM taken
+ * in turn), so that long answers never hold back short ones. may_send
+ * false (the address is not ours): nothing goes out, a BAM in progress
+ * is abandoned and the requests owed are dropped and counted (the
  * requester asks again); DM1 stays due. Returns the number of frames in
  * out. */
 unsigned j1939_diag_on_tick(struct j1939_diag *d, uint64_t t_us, bool may_send, uint8_t sa,

@@ -51,8 +51,10 @@ struct j1939_ac_note;
 /* The address claim's change (j1939_ac_note_text()), after the text
  * "when" ("" live, where the journal stamps each line; the frame's or
  * tick's time in replay): a warning when the address was lost, else a
- * notice. */
-void log_j1939_note(const struct j1939_ac_note *n, const char *when);
+ * notice. count > 1: the line stands for that many of the same event in
+ * span_us (the engine's rate limit), and says so. */
+void log_j1939_note(const struct j1939_ac_note *n, uint32_t count, uint64_t span_us,
+		    const char *when);
 
 #define log_err(...) log_msg(BKD_LOG_ERR, __VA_ARGS__)
 #define log_warn(...) log_msg(BKD_LOG_WARNING, __VA_ARGS__)

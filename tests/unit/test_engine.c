@@ -1346,8 +1346,7 @@ static void test_j1939_yield(void **state)
 {
 	for (int with_range = 0; with_range < 2; with_range++) {
 		struct rig *r = rig_new();
-		struct j1939_ac_note note;
-		uint64_t t_note;
+		struct bkd_j1939_note note;
 		size_t jn, on;
 
 		(void)state;
@@ -1359,13 +1358,13 @@ static void test_j1939_yield(void **state)
 		feed_steady(r, T0 + 1 * MS, T0 + 100 * MS, 0);
 		run_before(r, T0 + 101 * MS);
 		assert_true(r->cap.n > 0);
-		while (engine_take_j1939_note(&r->e, &note, &t_note))
+		while (engine_take_j1939_note(&r->e, &note))
 			;
 		rival_claim(r, T0 + 102 * MS, 0x0000010000000001ull, 0x2B);
-		assert_true(engine_take_j1939_note(&r->e, &note, &t_note));
-		assert_true(t_note == T0 + 102 * MS); /* at the claim's time */
-		assert_int_equal(note.event, with_range ? J1939_AC_EV_MOVED : J1939_AC_EV_CANNOT_CLAIM);
-		assert_int_equal(note.lost_address, 0x2B);
+		assert_true(engine_take_j1939_note(&r->e, &note));
+		assert_true(note.t_us == T0 + 102 * MS); /* at the claim's time */
+		assert_int_equal(note.ac.event, with_range ? J1939_AC_EV_MOVED : J1939_AC_EV_CANNOT_CLAIM);
+		assert_int_equal(note.ac.lost_address, 0x2B);
 		jn = r->cap.nj;
 		on = r->cap.n;
 		feed_steady(r, T0 + 105 * MS, T0 + 800 * MS, 0);
@@ -1391,13 +1390,68 @@ static void test_j1939_yield(void **state)
 	}
 }
 
+/* A claim flood (a lower-priority NAME claiming our address at 1 kHz for
+ * 5 s, then a higher-priority one taking it and the address after it at
+ * 1 kHz): the notes are limited per event, the first at once, then one
+ * per BKD_J1939_NOTE_WINDOW_US with the count; the counts add up to every
+ * event, and the last note of each event is shown. */
+static void test_j1939_note_flood(void **state)
+{
+	struct rig *r = rig_new();
+	struct bkd_j1939_note note;
+	struct bkd_frame out[BKD_ENGINE_MAX_OUT];
+	unsigned shown[J1939_AC_EV_COUNT] = { 0 }, total[J1939_AC_EV_COUNT] = { 0 };
+	uint64_t last_shown[J1939_AC_EV_COUNT] = { 0 };
+	const uint64_t rival = 0xB000FF0000000009ull;
+
+	(void)state;
+	r->cfg.j1939_name = 0x8000010000000001ull;
+	r->cfg.address_range = (struct bkd_addr_range){ true, 0x10, 0x1F };
+	rig_init_cfg(r, T0);
+	for (uint64_t us = 0; us < 10000 * MS; us += MS) {
+		const uint64_t t = T0 + MS + us;
+
+		while (engine_tick_time(&r->e, r->k) < t)
+			engine_on_tick(&r->e, r->k++, out);
+		if (us < 5000 * MS)
+			rival_claim(r, t, rival, 0x2B);
+		else /* a higher priority chases us through the range */
+			rival_claim(r, t, 0x10 + us / MS % 2, j1939_ac_address(engine_j1939_ac(&r->e)));
+		while (engine_take_j1939_note(&r->e, &note)) {
+			const enum j1939_ac_event ev = note.ac.event;
+
+			assert_true(note.count >= 1);
+			if (shown[ev]) {
+				assert_true(note.t_us >= last_shown[ev]);
+				assert_true(note.count == 1 ||
+					    note.since_us == last_shown[ev]);
+			}
+			shown[ev]++;
+			total[ev] += note.count;
+			last_shown[ev] = note.t_us;
+		}
+	}
+	engine_flush_j1939_notes(&r->e);
+	while (engine_take_j1939_note(&r->e, &note)) {
+		shown[note.ac.event]++;
+		total[note.ac.event] += note.count;
+	}
+	assert_int_equal(total[J1939_AC_EV_DEFENDED], 5000);
+	for (int ev = 1; ev < (int)J1939_AC_EV_COUNT; ev++) {
+		print_message("event %d: %u notes shown for %u\n", ev, shown[ev], total[ev]);
+		/* at most one a window over the 10 s, and the last */
+		assert_true(shown[ev] <= 10 * BKD_US_PER_S / BKD_J1939_NOTE_WINDOW_US + 2);
+	}
+	assert_true(total[J1939_AC_EV_MOVED] + total[J1939_AC_EV_CANNOT_CLAIM] > 1000);
+	free(r);
+}
+
 /* A lower-priority NAME claims our address: bucketd claims it again at
  * the next tick and goes on sending from it. */
 static void test_j1939_defend(void **state)
 {
 	struct rig *r = rig_new();
-	struct j1939_ac_note note;
-	uint64_t t_note;
+	struct bkd_j1939_note note;
 	size_t on;
 
 	(void)state;
@@ -1405,11 +1459,11 @@ static void test_j1939_defend(void **state)
 	rig_init_cfg(r, T0);
 	feed_steady(r, T0 + 1 * MS, T0 + 50 * MS, 0);
 	run_before(r, T0 + 51 * MS);
-	while (engine_take_j1939_note(&r->e, &note, &t_note))
+	while (engine_take_j1939_note(&r->e, &note))
 		;
 	rival_claim(r, T0 + 52 * MS, 0xB000FF0000000009ull, 0x2B);
-	assert_true(engine_take_j1939_note(&r->e, &note, &t_note));
-	assert_int_equal(note.event, J1939_AC_EV_DEFENDED);
+	assert_true(engine_take_j1939_note(&r->e, &note));
+	assert_int_equal(note.ac.event, J1939_AC_EV_DEFENDED);
 	on = r->cap.n;
 	feed_steady(r, T0 + 55 * MS, T0 + 100 * MS, 0);
 	run_before(r, T0 + 101 * MS);
@@ -1600,6 +1654,7 @@ int main(void)
 		cmocka_unit_test(test_j1939_claim_first),
 		cmocka_unit_test(test_j1939_yield),
 		cmocka_unit_test(test_j1939_defend),
+		cmocka_unit_test(test_j1939_note_flood),
 		cmocka_unit_test(test_j1939_requests),
 		cmocka_unit_test(test_j1939_dm1),
 		cmocka_unit_test(test_j1939_bus_reset),

@@ -512,6 +512,143 @@ static void test_ac_bus_reset(void **state)
 	assert_true(j1939_ac_may_send(&ac, t + 650 * MS));
 }
 
+/* After Cannot Claim, an address freed (its holder moves, or sends
+ * Cannot Claim) is claimed again after the NAME's delay; an address we
+ * do not want changes nothing. */
+static void test_ac_reclaim(void **state)
+{
+	struct j1939_ac ac;
+	struct j1939_ac_note note;
+	struct bkd_frame f;
+	const uint64_t name = OUR_NAME & ~(1ull << 63), rival = name - 1, t = T0 + 500 * MS;
+	const uint64_t delay = 23 * 600; /* test_ac_yield_cannot_claim */
+
+	(void)state;
+	for (int how = 0; how < 2; how++) {
+		held_ac(&ac, name, 1, 0);
+		ac_frame(&ac, t, claim_of(rival, SA), &note);
+		assert_int_equal(note.event, J1939_AC_EV_CANNOT_CLAIM);
+		assert_int_equal(ac_tick(&ac, t + 5 * MS, &f, NULL), 1);
+		is_claim(&f, name, J1939_ADDR_NULL);
+		/* another NAME leaves another address: not ours to take */
+		ac_frame(&ac, t + 10 * MS, claim_of(0x4444, 0x33), NULL);
+		ac_frame(&ac, t + 11 * MS, claim_of(0x4444, J1939_ADDR_NULL), NULL);
+		assert_int_equal(ac_tick(&ac, t + 500 * MS, NULL, NULL), 0);
+		/* the rival moves to 0x90, or gives up with a Cannot Claim */
+		ac_frame(&ac, t + 1000 * MS, claim_of(rival, how ? J1939_ADDR_NULL : 0x90),
+			 &note);
+		assert_int_equal(note.event, J1939_AC_EV_NONE);
+		assert_int_equal(ac_tick(&ac, t + 1000 * MS + delay - 1, NULL, NULL), 0);
+		assert_int_equal(ac_tick(&ac, t + 1000 * MS + delay, &f, &note), 1);
+		is_claim(&f, name, SA);
+		assert_int_equal(note.event, J1939_AC_EV_CLAIM);
+		assert_int_equal(note.address, SA);
+		assert_false(j1939_ac_may_send(&ac, t + 1000 * MS + delay + 249 * MS));
+		assert_int_equal(ac_tick(&ac, t + 1000 * MS + delay + 250 * MS, NULL, &note), 0);
+		assert_int_equal(note.event, J1939_AC_EV_HELD);
+	}
+
+	/* freed and taken again before the delay is over: no claim */
+	held_ac(&ac, name, 1, 0);
+	ac_frame(&ac, t, claim_of(rival, SA), NULL);
+	ac_tick(&ac, t + 5 * MS, NULL, NULL);
+	ac_frame(&ac, t + 10 * MS, claim_of(rival, 0x90), NULL);
+	ac_frame(&ac, t + 11 * MS, claim_of(rival - 1, SA), NULL);
+	assert_int_equal(ac_tick(&ac, t + 10 * MS + delay, NULL, NULL), 0);
+	assert_int_equal(ac.state, J1939_AC_CANNOT_CLAIM);
+	assert_int_equal(ac_tick(&ac, t + 2000 * MS, NULL, NULL), 0);
+}
+
+/* With a range, an address held by a lower-priority NAME is contested
+ * (J1939-81) when nothing is free; after Cannot Claim, one freed in the
+ * range, or taken by a lower-priority NAME, is claimed. */
+static void test_ac_range_contest(void **state)
+{
+	struct j1939_ac ac;
+	struct j1939_ac_note note;
+	struct bkd_frame f;
+	const uint64_t t = T0 + 500 * MS;
+	/* OUR_NAME's bytes XOR to 0x97 = 151 (bit 63 set: 0xB2 for 0x32) */
+	const uint64_t delay = 151 * 600;
+
+	(void)state;
+	held_ac(&ac, OUR_NAME, 0x80, 0x81);
+	ac_frame(&ac, t, claim_of(HIGHER_PRIO - 5, 0x80), NULL);
+	ac_frame(&ac, t, claim_of(LOWER_PRIO, 0x81), NULL);
+	ac_frame(&ac, t, claim_of(HIGHER_PRIO, SA), &note);
+	assert_int_equal(note.event, J1939_AC_EV_MOVED);
+	assert_int_equal(note.address, 0x81);
+	assert_int_equal(ac_tick(&ac, t + 5 * MS, &f, NULL), 1);
+	is_claim(&f, OUR_NAME, 0x81);
+	/* the lower-priority holder answers with its claim: we defend */
+	ac_frame(&ac, t + 6 * MS, claim_of(LOWER_PRIO, 0x81), &note);
+	assert_int_equal(note.event, J1939_AC_EV_DEFENDED);
+
+	/* every address of the range held by higher priorities */
+	held_ac(&ac, OUR_NAME, 0x80, 0x81);
+	ac_frame(&ac, t, claim_of(HIGHER_PRIO - 5, 0x80), NULL);
+	ac_frame(&ac, t, claim_of(HIGHER_PRIO - 6, 0x81), NULL);
+	ac_frame(&ac, t, claim_of(HIGHER_PRIO, SA), &note);
+	assert_int_equal(note.event, J1939_AC_EV_CANNOT_CLAIM);
+	ac_tick(&ac, t + 5 * MS, NULL, NULL);
+	/* 0x81's holder moves out and a lower priority takes 0x81 */
+	ac_frame(&ac, t + 100 * MS, claim_of(HIGHER_PRIO - 6, 0x20), NULL);
+	ac_frame(&ac, t + 100 * MS, claim_of(LOWER_PRIO, 0x81), NULL);
+	assert_int_equal(ac_tick(&ac, t + 100 * MS + delay - 1, NULL, NULL), 0);
+	assert_int_equal(ac_tick(&ac, t + 100 * MS + delay, &f, &note), 1);
+	is_claim(&f, OUR_NAME, 0x81);
+	assert_int_equal(note.address, 0x81);
+
+	/* a lower priority alone takes an address of the range */
+	held_ac(&ac, OUR_NAME, 0x80, 0x80);
+	ac_frame(&ac, t, claim_of(HIGHER_PRIO - 5, 0x80), NULL);
+	ac_frame(&ac, t, claim_of(HIGHER_PRIO, SA), &note);
+	assert_int_equal(note.event, J1939_AC_EV_CANNOT_CLAIM);
+	ac_tick(&ac, t + 5 * MS, NULL, NULL);
+	ac_frame(&ac, t + 50 * MS, claim_of(HIGHER_PRIO - 5, 0x10), NULL); /* 0x80 free */
+	ac_frame(&ac, t + 51 * MS, claim_of(LOWER_PRIO, 0x80), NULL);     /* and taken */
+	assert_int_equal(ac_tick(&ac, t + 50 * MS + delay, &f, NULL), 1);
+	is_claim(&f, OUR_NAME, 0x80);
+}
+
+/* The table of the claims seen against a plain model (for each address
+ * its NAME; a NAME at one address at most) on a seeded storm of claims
+ * and Cannot Claims from a few hundred NAMEs at random addresses. */
+static void test_ac_claims_table(void **state)
+{
+	static struct j1939_ac ac;
+	uint64_t model[J1939_ADDR_MAX + 1] = { 0 }; /* 0: free */
+	uint64_t names[400], x = 12345;
+
+	(void)state;
+	init_ac(&ac, OUR_NAME, SA, 1, 0);
+	for (unsigned i = 0; i < 400; i++) {
+		x = x * 6364136223846793005ull + 1442695040888963407ull;
+		/* a few share their top bits: long probe chains */
+		names[i] = i < 40 ? (0x123ull << 52) | i : (x | 1) >> 1;
+	}
+	for (unsigned step = 0; step < 100000; step++) {
+		uint64_t name;
+		uint8_t sa;
+
+		x = x * 6364136223846793005ull + 1442695040888963407ull;
+		name = names[(x >> 33) % 400];
+		sa = (x >> 20) % 16 == 0 ? J1939_ADDR_NULL : (uint8_t)((x >> 40) % 0xB0);
+		ac_frame(&ac, T0, claim_of(name, sa), NULL);
+		for (unsigned a = 0; a <= J1939_ADDR_MAX; a++)
+			if (model[a] == name && a != sa)
+				model[a] = 0;
+		if (sa <= J1939_ADDR_MAX)
+			model[sa] = name;
+		if (step % 997 == 0 || step > 99000)
+			for (unsigned a = 0; a <= J1939_ADDR_MAX; a++) {
+				assert_int_equal(ac.taken[a], model[a] != 0);
+				if (model[a])
+					assert_true(ac.owner[a] == model[a]);
+			}
+	}
+}
+
 /* ------------------------------------------------------------ DM1, BAM */
 
 /* SPN 520192 = 0x7F000: bytes 0x00, 0xF0, and its bits 16-18 (7) in the
@@ -840,11 +977,140 @@ static void test_identification(void **state)
 			 0);
 	/* to another ECU: nothing */
 	assert_int_equal(ask(&d, T0 + 420 * MS, request_of(J1939_PGN_SOFT_ID, 0x10, 0x33), out), 0);
-	/* a burst of the same request: one answer; others queue in order */
+	/* a burst of the same request: one answer */
 	assert_true(j1939_request_parse(&soft_req, SA, &r));
 	for (int i = 0; i < 20; i++)
 		j1939_diag_on_request(&d, &r);
-	assert_int_equal(d.nreq, 1);
+	assert_int_equal(tick(&d, T0 + 500 * MS, out), 1);
+	assert_int_equal(out[0].id, 0x1CECFFB0u);
+	for (uint64_t ms = 550; ms <= 700; ms += 50)
+		assert_int_equal(tick(&d, T0 + ms * MS, NULL), ms <= 650 ? 1 : 0);
+	assert_false(d.bam.busy);
+	assert_int_equal(tick(&d, T0 + 1000 * MS, NULL), 0);
+}
+
+/* Requests do not starve each other: 8 requesters ask the ECU
+ * identification (a BAM) at 10 Hz each and one the DM2 (one frame) at
+ * 1 Hz, ticks at 200 Hz for 58 s: every DM2 request is answered at the
+ * next tick, every ECU identification request by a BAM started after it
+ * within a second, and no requester gets a second BAM while its first
+ * is in progress. */
+static void test_requests_not_starved(void **state)
+{
+	static struct j1939_diag d;
+	const char *soft[] = { "bucketd" };
+	const struct j1939_ecu_id ecu = { "PART-0123456789", "0123456789ABCDEF", "excavator-7",
+					  "bucketd", "site" };
+	struct bkd_frame out[J1939_DIAG_OUT_MAX];
+	uint64_t asked[8] = { 0 }, bam_start = 0;
+	bool waiting[8] = { false };
+	unsigned dm2_asked = 0, dm2_answered = 0, bams = 0;
+	char err[128];
+
+	(void)state;
+	assert_int_equal(j1939_diag_init(&d, soft, 1, &ecu, err, sizeof(err)), 0);
+	assert_true(d.ecu_id_len > 8);
+	for (uint64_t ms5 = 0; ms5 < 58 * 200; ms5++) {
+		const uint64_t t = T0 + ms5 * 5 * MS;
+		bool dm2_now = ms5 % 200 == 37;
+		unsigned n;
+		struct j1939_request r;
+		struct bkd_frame q;
+
+		for (unsigned k = 0; k < 8; k++)
+			if (ms5 % 20 == 2 * k + 1) { /* 100 ms apart, staggered */
+				q = request_of(J1939_PGN_ECU_ID, (uint8_t)(0x10 + k), k % 2 ? SA : 0xFF);
+				assert_true(j1939_request_parse(&q, SA, &r));
+				j1939_diag_on_request(&d, &r);
+				if (!waiting[k])
+					asked[k] = t;
+				waiting[k] = true;
+			}
+		if (dm2_now) {
+			q = request_of(J1939_PGN_DM2, 0x40, SA);
+			assert_true(j1939_request_parse(&q, SA, &r));
+			j1939_diag_on_request(&d, &r);
+			dm2_asked++;
+		}
+		n = j1939_diag_on_tick(&d, t, true, SA, out);
+		for (unsigned i = 0; i < n; i++) {
+			if (out[i].id == 0x18FECBB0u && dm2_now)
+				dm2_answered++;
+			if (out[i].id == 0x1CECFFB0u && out[i].data[5] == 0xC5) {
+				/* an ECU identification BAM: none overlaps, each
+				 * serves every requester waiting */
+				assert_true(bams == 0 || t >= bam_start + 50 * MS);
+				bam_start = t;
+				bams++;
+				for (unsigned k = 0; k < 8; k++)
+					if (waiting[k]) {
+						assert_true(t - asked[k] < 1000 * MS);
+						waiting[k] = false;
+					}
+			}
+		}
+	}
+	assert_int_equal(dm2_asked, 58);
+	assert_int_equal(dm2_answered, dm2_asked);
+	assert_true(bams > 58);
+	assert_int_equal(d.req_dropped, 0);
+}
+
+/* A requester asking again while its answer's BAM runs gets no second
+ * BAM; another requester asking then gets one after it. NACKs beyond
+ * the queue are counted. */
+static void test_request_bam_once(void **state)
+{
+	struct j1939_diag d;
+	struct bkd_frame out[J1939_DIAG_OUT_MAX];
+	struct j1939_request r;
+	unsigned starts = 0;
+
+	(void)state;
+	init_diag(&d); /* the software identification: 15 bytes, 3 packets */
+	assert_int_equal(ask(&d, T0, request_of(J1939_PGN_SOFT_ID, 0x10, SA), out), 1);
+	for (uint64_t ms = 5; ms <= 400; ms += 5) {
+		if (ms == 20 || ms == 60) {
+			struct bkd_frame q = request_of(J1939_PGN_SOFT_ID, 0x10, SA);
+
+			assert_true(j1939_request_parse(&q, SA, &r));
+			j1939_diag_on_request(&d, &r);
+		}
+		if (ms == 100) {
+			struct bkd_frame q = request_of(J1939_PGN_SOFT_ID, 0x11, SA);
+
+			assert_true(j1939_request_parse(&q, SA, &r));
+			j1939_diag_on_request(&d, &r);
+		}
+		for (unsigned i = 0, n = j1939_diag_on_tick(&d, T0 + ms * MS, true, SA, out); i < n;
+		     i++)
+			starts += out[i].id == 0x1CECFFB0u;
+	}
+	/* 0x11's, after the first; 0x10 asked twice more for nothing */
+	assert_int_equal(starts, 1);
+
+	init_diag(&d);
+	for (unsigned i = 0; i < J1939_REQ_QUEUE + 3; i++) {
+		struct bkd_frame q = request_of(0xFEE5u, (uint8_t)i, SA);
+
+		assert_true(j1939_request_parse(&q, SA, &r));
+		j1939_diag_on_request(&d, &r);
+	}
+	assert_int_equal(d.req_dropped, 3);
+	assert_int_equal(tick(&d, T0, out), J1939_DIAG_OUT_MAX); /* NACKs, as many as fit */
+	assert_int_equal(out[0].id, 0x18E8FFB0u);
+	assert_int_equal(tick(&d, T0 + 5 * MS, out), J1939_DIAG_OUT_MAX);
+	assert_int_equal(tick(&d, T0 + 10 * MS, out), 0);
+	/* the address lost: the requests owed are dropped and counted */
+	{
+		struct bkd_frame q = request_of(J1939_PGN_DM2, 0x10, SA);
+
+		assert_true(j1939_request_parse(&q, SA, &r));
+		j1939_diag_on_request(&d, &r);
+	}
+	assert_int_equal(j1939_diag_on_tick(&d, T0 + 20 * MS, false, SA, out), 0);
+	assert_int_equal(d.req_dropped, 4);
+	assert_int_equal(tick(&d, T0 + 25 * MS, out), 0);
 }
 
 static void test_bam_not_from_old_address(void **state)
@@ -883,6 +1149,9 @@ int main(void)
 		cmocka_unit_test(test_ac_yield_cannot_claim),
 		cmocka_unit_test(test_ac_taken_before_start),
 		cmocka_unit_test(test_ac_bus_reset),
+		cmocka_unit_test(test_ac_reclaim),
+		cmocka_unit_test(test_ac_range_contest),
+		cmocka_unit_test(test_ac_claims_table),
 		cmocka_unit_test(test_dm1_single_frame),
 		cmocka_unit_test(test_fault_table),
 		cmocka_unit_test(test_dm1_bam),
@@ -891,6 +1160,8 @@ int main(void)
 		cmocka_unit_test(test_dm2_after_clear),
 		cmocka_unit_test(test_identification),
 		cmocka_unit_test(test_bam_not_from_old_address),
+		cmocka_unit_test(test_requests_not_starved),
+		cmocka_unit_test(test_request_bam_once),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
