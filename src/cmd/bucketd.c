@@ -19,6 +19,7 @@
 
 #include "bucketd/clock.h"
 #include "bucketd/engine.h"
+#include "bucketd/j1939.h"
 #include "bucketd/log.h"
 #include "bucketd/loop.h"
 #include "bucketd/options.h"
@@ -72,7 +73,11 @@ static void print_summary(FILE *f, const struct bkd_config *c, const char *sourc
 	fprintf(f, "bus:           source address 0x%02X, outputs %g Hz, status %g Hz, "
 		   "priority %d\n",
 		c->source_address, c->output_rate_hz, c->status_rate_hz, c->priority);
-	fprintf(f, "J1939:         NAME 0x%016llX%s", (unsigned long long)c->j1939_name,
+	fprintf(f, "J1939:         NAME 0x%016llX%s%s", (unsigned long long)c->j1939_name,
+		c->j1939_name == j1939_name_default()
+			? " (the default: set [bus] name with this machine's manufacturer code "
+			  "and identity number, docs/j1939.md)"
+			: "",
 		c->j1939_name >> 63 ? ", arbitrary address capable" : "");
 	if (c->address_range.set)
 		fprintf(f, ", address range 0x%02X-0x%02X\n", c->address_range.lo,

@@ -233,7 +233,7 @@ def check_requests_and_dm1(msgs, log):
 
 
 # bucketd's NAME when [bus] name is not given (docs/bus.md, "J1939")
-DEFAULT_NAME = 0xB000FF0000000000
+DEFAULT_NAME = 0xB0008A0000000000
 
 
 def _is_cannot_claim(m, name):

@@ -488,7 +488,7 @@ static void test_optional_round_trip(void **state)
 	insert_after(text, sizeof(text), "newton_iterations = 1", "[bus]\naddress_range = none");
 	assert_int_equal(config_parse(text, &cfg, err, sizeof(err)), 0);
 	assert_false(cfg.address_range.set);
-	assert_true(cfg.j1939_name == 0xB000FF0000000000ull); /* the default */
+	assert_true(cfg.j1939_name == 0xB0008A0000000000ull); /* the default */
 	assert_int_equal(cfg.priority, 6);
 
 	/* A leading zero is decimal, never octal; 0X is hex too. */

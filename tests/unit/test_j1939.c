@@ -104,8 +104,9 @@ static void test_name_layout(void **state)
 	n = (struct j1939_name){ .manufacturer = 0xFFFF };
 	assert_true(j1939_name_pack(&n) == 0x7FFull << 21);
 
-	/* The default: bit 63, group 3, function 255. */
-	assert_true(j1939_name_default() == 0xB000FF0000000000ull);
+	/* The default: bit 63 (0x80 << 56), group 3 (3 << 60 = 0x30 << 56),
+	 * function 138 = 0x8A << 40. */
+	assert_true(j1939_name_default() == 0xB0008A0000000000ull);
 	assert_true(j1939_name_cmp(HIGHER_PRIO, OUR_NAME) < 0);
 	assert_true(j1939_name_cmp(LOWER_PRIO, OUR_NAME) > 0);
 	assert_int_equal(j1939_name_cmp(OUR_NAME, OUR_NAME), 0);
