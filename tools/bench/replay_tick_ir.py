@@ -12,6 +12,14 @@ scheduler, the engine with the tracker, formatting and writing its
 outputs. Instruction counts repeat exactly on a shared machine. With
 --check the exit status is 1 when the figure exceeds the budget by more
 than tracker_ir.TOLERANCE.
+
+Each "frame" row ("frame KIND TRACE budget goal") is the cost of one
+frame a J1939 peer sends: TRACE with 5,000 frames of KIND merged in at
+1 kHz from its second 2 (flood_frames()), replayed at the default log
+level so that every note it causes is formatted and written, less TRACE
+alone, over the 5,000 frames. KIND: "defend", a lower-priority NAME
+claiming bucketd's address (each claim defended); "storm", 400 NAMEs
+claiming addresses 0-127 in turn (each claim noted as taken).
 """
 import os
 import re
@@ -32,12 +40,71 @@ def read_tick_row(budgets):
     raise SystemExit(f"replay_tick_ir: {budgets} has no tick row")
 
 
-def main_ir(bucketd, config, trace, tmp):
+def read_frame_rows(budgets):
+    rows = []
+    with open(budgets, encoding="utf-8") as f:
+        for line in f:
+            words = line.split("#", 1)[0].split()
+            if words and words[0] == "frame":
+                rows.append((words[1], words[2], int(words[3]),
+                             None if words[4] == "-" else int(words[4])))
+    return rows
+
+
+FLOOD_FRAMES = 5000
+
+
+def flood_frames(kind, t0):
+    """The frames of a flood of KIND from t0 + 2 s, candump lines."""
+    out = []
+    for i in range(FLOOD_FRAMES):
+        t = t0 + 2 + i / 1000 + 0.0002
+        if kind == "defend":
+            name, sa = 0xC000FF0000000009, 0xB0
+        else:
+            name, sa = 0x8000FF0000000000 + (i * 7919) % 400 * 0x10001, i % 128
+        data = name.to_bytes(8, "little").hex().upper()
+        out.append((t, f"({t:.6f}) vcan0 18EEFF{sa:02X}#{data}\n"))
+    return out
+
+
+def merged_trace(trace, kind, path):
+    lines = []
+    with open(trace, encoding="utf-8") as f:
+        for line in f:
+            if line.startswith("("):
+                lines.append((float(line[1:line.index(")")]), line))
+    lines += flood_frames(kind, lines[0][0])
+    lines.sort(key=lambda x: x[0])
+    with open(path, "w", encoding="utf-8") as f:
+        f.writelines(line for _, line in lines)
+
+
+def main_ir(bucketd, config, trace, tmp, quiet="-qqq"):
     out = os.path.join(tmp, "callgrind.out")
     subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
-                    bucketd, "-c", config, "--replay", trace, "-qqq"],
+                    bucketd, "-c", config, "--replay", trace] + ([quiet] if quiet else []),
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
     return inclusive(out).get("main", 0)
+
+
+def frame_rows(bucketd, config, budgets, tmp):
+    """(ok, report lines) of the frame rows."""
+    ok, report = True, []
+    for kind, trace, budget, goal in read_frame_rows(budgets):
+        flood = os.path.join(tmp, f"{kind}.log")
+        merged_trace(trace, kind, flood)
+        per = (main_ir(bucketd, config, flood, tmp, None) -
+               main_ir(bucketd, config, trace, tmp, None)) / FLOOD_FRAMES
+        limit = budget * (1 + TOLERANCE)
+        verdict = "ok" if per <= limit else "FAIL: over budget"
+        if goal is not None and per > goal:
+            verdict += " (goal not met)"
+        ok &= per <= limit
+        report.append(f"  one {kind} claim frame ({trace}): {per:,.0f} instructions/frame; "
+                      f"budget {budget:,}, limit {limit:,.0f}, "
+                      f"goal {'-' if goal is None else f'{goal:,}'}: {verdict}")
+    return ok, report
 
 
 def ticks(bucketd, config, trace):
@@ -61,6 +128,7 @@ def main(argv=None):
         empty = os.path.join(tmp, "empty.log")
         open(empty, "w").close()
         whole, start = main_ir(bucketd, config, trace, tmp), main_ir(bucketd, config, empty, tmp)
+        frames_ok, frame_report = frame_rows(bucketd, config, budgets, tmp)
     n = ticks(bucketd, config, trace)
     if not whole or not start or not n:
         print("replay_tick_ir: no main() in a profile, or no ticks", file=sys.stderr)
@@ -73,7 +141,9 @@ def main(argv=None):
     print(f"  whole replay tick ({trace}, {n} ticks): {per:,.0f} instructions/tick "
           f"(start-up {start:,} excluded); budget {budget:,}, limit {limit:,.0f}, "
           f"goal {'-' if goal is None else f'{goal:,}'}: {verdict}")
-    return 1 if check and per > limit else 0
+    for line in frame_report:
+        print(line)
+    return 1 if check and (per > limit or not frames_ok) else 0
 
 
 if __name__ == "__main__":
