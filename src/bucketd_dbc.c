@@ -2075,6 +2075,7 @@ int bucketd_dbc_bus_health_pack(
     dst_p[4] |= pack_left_shift_u16(src_p->rx_dropped, 0u, 0xffu);
     dst_p[5] |= pack_right_shift_u16(src_p->rx_dropped, 8u, 0xffu);
     dst_p[6] |= pack_left_shift_u8(src_p->bus_trouble, 0u, 0x01u);
+    dst_p[6] |= pack_left_shift_u8(src_p->requests_dropped, 1u, 0x0eu);
     dst_p[6] |= pack_left_shift_u8(src_p->clock_steps, 4u, 0xf0u);
     dst_p[7] |= pack_right_shift_u8(src_p->clock_steps, 4u, 0x0fu);
     dst_p[7] |= pack_left_shift_u8(src_p->counter, 4u, 0xf0u);
@@ -2098,6 +2099,7 @@ int bucketd_dbc_bus_health_unpack(
     dst_p->rx_dropped = unpack_right_shift_u16(src_p[4], 0u, 0xffu);
     dst_p->rx_dropped |= unpack_left_shift_u16(src_p[5], 8u, 0xffu);
     dst_p->bus_trouble = unpack_right_shift_u8(src_p[6], 0u, 0x01u);
+    dst_p->requests_dropped = unpack_right_shift_u8(src_p[6], 1u, 0x0eu);
     dst_p->clock_steps = unpack_right_shift_u8(src_p[6], 4u, 0xf0u);
     dst_p->clock_steps |= unpack_left_shift_u8(src_p[7], 4u, 0x0fu);
     dst_p->counter = unpack_right_shift_u8(src_p[7], 4u, 0xf0u);
@@ -2198,6 +2200,26 @@ bool bucketd_dbc_bus_health_bus_trouble_is_in_range(uint8_t value)
 bool bucketd_dbc_bus_health_bus_trouble_is_in_phys_range(double value)
 {
     return ((value >= 0.0) && (value <= 1.0));
+}
+
+uint8_t bucketd_dbc_bus_health_requests_dropped_encode(double value)
+{
+    return (uint8_t)(cantools_unsigned_from_double(round(value)));
+}
+
+double bucketd_dbc_bus_health_requests_dropped_decode(uint8_t value)
+{
+    return ((double)value);
+}
+
+bool bucketd_dbc_bus_health_requests_dropped_is_in_range(uint8_t value)
+{
+    return (value <= 7u);
+}
+
+bool bucketd_dbc_bus_health_requests_dropped_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 7.0));
 }
 
 uint8_t bucketd_dbc_bus_health_clock_steps_encode(double value)

@@ -212,6 +212,7 @@ extern "C" {
 #define BUCKETD_DBC_BUS_HEALTH_LATE_UNSENT_NAME "LateUnsent"
 #define BUCKETD_DBC_BUS_HEALTH_RX_DROPPED_NAME "RxDropped"
 #define BUCKETD_DBC_BUS_HEALTH_BUS_TROUBLE_NAME "BusTrouble"
+#define BUCKETD_DBC_BUS_HEALTH_REQUESTS_DROPPED_NAME "RequestsDropped"
 #define BUCKETD_DBC_BUS_HEALTH_CLOCK_STEPS_NAME "ClockSteps"
 #define BUCKETD_DBC_BUS_HEALTH_COUNTER_NAME "Counter"
 
@@ -866,7 +867,7 @@ struct bucketd_dbc_bucket_rates_t {
 /**
  * Signals in message BusHealth.
  *
- * The bus's health as bucketd sees it, counted since start, each modulo 65536 (ClockSteps modulo 256), sent with TrackerStatus at status_rate_hz. Source address = configured source_address. Replay has no bus: there the counters and BusTrouble stay 0.
+ * The bus's health as bucketd sees it, counted since start, each modulo 65536 (ClockSteps modulo 256), sent with TrackerStatus at status_rate_hz. Source address = configured source_address. Replay has no bus: there TxDropped, LateUnsent, RxDropped, ClockSteps and BusTrouble stay 0 (RequestsDropped counts the requests of the log, as live).
  *
  * All signal values are as on the CAN bus.
  */
@@ -906,6 +907,15 @@ struct bucketd_dbc_bus_health_t {
      * Offset: 0
      */
     uint8_t bus_trouble;
+
+    /**
+     * J1939 requests to bucketd never answered, modulo 8: NACKs beyond the queue of 8 (requests to bucketd alone for PGNs it does not send), and answers owed when the address was lost (the requester asks again). Answers of DM1, DM2 and identification are never dropped otherwise: one answer serves every requester (docs/j1939.md).
+     *
+     * Range: 0..7 (0..7 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t requests_dropped;
 
     /**
      * Steps of the system clock (CLOCK_REALTIME set forwards or back) bucketd has seen; each restarts the tick grid and invalidates the stored samples.
@@ -3972,6 +3982,46 @@ bool bucketd_dbc_bus_health_bus_trouble_is_in_range(uint8_t value);
  * @return true if in range, false otherwise.
  */
 bool bucketd_dbc_bus_health_bus_trouble_is_in_phys_range(double value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t bucketd_dbc_bus_health_requests_dropped_encode(double value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+double bucketd_dbc_bus_health_requests_dropped_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_requests_dropped_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bus_health_requests_dropped_is_in_phys_range(double value);
 
 /**
  * Encode given signal by applying scaling and offset.

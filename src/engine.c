@@ -866,7 +866,8 @@ static size_t put_positions(const struct bkd_engine *e, uint64_t t, const struct
 
 /* BusHealth: the shell's tally, and whether it or the error frames grew
  * since the last BusHealth frame: trouble while the address claim held
- * the frames back still reaches the consumers. */
+ * the frames back still reaches the consumers; and the J1939 requests
+ * never answered (the diagnostics' count). */
 static void put_bus_health(struct bkd_engine *e, uint8_t counter, uint8_t sa, struct bkd_frame *f)
 {
 	const struct bkd_bus_tally *b = &e->bus, *was = &e->bus_sent;
@@ -879,6 +880,7 @@ static void put_bus_health(struct bkd_engine *e, uint8_t counter, uint8_t sa, st
 			   e->counters.error_frames != e->error_frames_sent,
 		.clock_steps = mod256(e->counters.clock_steps),
 		.counter = counter,
+		.requests_dropped = (uint8_t)(e->diag.req_dropped & 7u),
 	};
 
 	frames_encode_bus_health(&m, sa, f);

@@ -332,6 +332,7 @@ int frames_encode_bus_health(const struct bkd_bus_health_msg *v, uint8_t sa, str
 		.rx_dropped = v->rx_dropped,
 		.bus_trouble = v->trouble,
 		.clock_steps = v->clock_steps,
+		.requests_dropped = v->requests_dropped & 7u,
 		.counter = v->counter & BKD_COUNTER_MASK,
 	};
 
@@ -476,6 +477,7 @@ static void decode_health(enum bkd_msg m, const struct bkd_frame *f, struct bkd_
 		b->rx_dropped = r.rx_dropped;
 		b->trouble = r.bus_trouble;
 		b->clock_steps = r.clock_steps;
+		b->requests_dropped = r.requests_dropped;
 		b->counter = r.counter;
 		break;
 	}
@@ -673,6 +675,7 @@ int frames_describe(const struct bkd_frame *f, char *buf, size_t len)
 		sigu(&l, "LateUnsent", d.u.bus.late_unsent);
 		sigu(&l, "RxDropped", d.u.bus.rx_dropped);
 		sigu(&l, "BusTrouble", d.u.bus.trouble);
+		sigu(&l, "RequestsDropped", d.u.bus.requests_dropped);
 		sigu(&l, "ClockSteps", d.u.bus.clock_steps);
 		sigu(&l, "Counter", d.u.bus.counter);
 		break;

@@ -159,12 +159,14 @@ struct bkd_counters_msg {
 };
 
 /* BusHealth: the shell's counts of the bus's trouble, each mod 65536 on
- * the bus (clock_steps mod 256), and whether any grew since the last. */
+ * the bus (clock_steps mod 256), and whether any grew since the last;
+ * the J1939 requests never answered (mod 8). */
 struct bkd_bus_health_msg {
 	uint16_t tx_dropped, late_unsent, rx_dropped;
 	bool trouble;
 	uint8_t clock_steps;
 	uint8_t counter;
+	uint8_t requests_dropped;
 };
 
 /* A decoded frame: msg says which member of u holds the values. */

@@ -97,7 +97,8 @@ def test_dbc_names_ids_and_comments(db):
                              "ErrorFrames", "Reseeds", "Uncalibrated", "CanFd", "Counter"}, 0x18FF24B0),
         "BucketRates": ({"BoomRate", "StickRate", "BucketRate", "Valid", "Distorted", "Saturated", "Stale",
                          "SampleAge", "Counter"}, 0x18FF25B0),
-        "BusHealth": ({"TxDropped", "LateUnsent", "RxDropped", "BusTrouble", "ClockSteps", "Counter"},
+        "BusHealth": ({"TxDropped", "LateUnsent", "RxDropped", "BusTrouble", "RequestsDropped",
+                       "ClockSteps", "Counter"},
                       0x18FF26B0),
     }
     assert {m.name for m in db.messages} == set(want)
@@ -300,7 +301,8 @@ int main(void)
 			rc = frames_encode_counters(&m, 0xB0, f);
 		} else if (!strcmp(name, "BusHealth")) {
 			struct bkd_bus_health_msg m = { (unsigned short)v[0], (unsigned short)v[1],
-				(unsigned short)v[2], v[3] != 0, (unsigned char)v[4], (unsigned char)v[5] };
+				(unsigned short)v[2], v[3] != 0, (unsigned char)v[4], (unsigned char)v[5],
+				(unsigned char)v[6] };
 			rc = frames_encode_bus_health(&m, 0xB0, f);
 		}
 		candump_format_line(&sf, "can0", out, sizeof(out));
@@ -326,7 +328,8 @@ ORDER = {
                       "Reseeded", "StaleSensors", "Rejected", "Counter"],
     "TrackerCounters": ["BadDlc", "OutOfRange", "TooFast", "SensorFault", "CanFd", "UnknownId",
                         "ErrorFrames", "Reseeds", "Uncalibrated", "Counter"],
-    "BusHealth": ["TxDropped", "LateUnsent", "RxDropped", "BusTrouble", "ClockSteps", "Counter"],
+    "BusHealth": ["TxDropped", "LateUnsent", "RxDropped", "BusTrouble", "ClockSteps", "Counter",
+                  "RequestsDropped"],
 }
 FLAGS = {"Valid", "Distorted", "Saturated", "Stale", "Singular", "Unresolved", "Reseeded",
          "TiltApplied", "BusTrouble"}

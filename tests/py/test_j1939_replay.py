@@ -113,3 +113,18 @@ def test_reclaim_after_cannot_claim(tmp_path):
     assert not [t for t in outputs if t0 + 2.01 < t < again[0] + 0.25]
     assert [t for t in outputs if t >= again[0] + 0.25]
     assert any("claiming address 0xB0" in l for l in err if "at %d." % int(t0 + 4) in l)
+
+
+def test_requests_dropped_counted(tmp_path):
+    """20 requests to 0xB0 alone for a PGN bucketd does not send, from 20
+    requesters within 1 ms: 8 NACKs wait, 12 are dropped, and BusHealth's
+    RequestsDropped (bits 49-51, mod 8) says 12 mod 8 = 4 from then on."""
+    t0 = frames(TRACE)[0][0]
+    reqs = [request(t0 + 3.0001 + i / 100000, 0xFEE5, 0x10 + i, 0xB0) for i in range(20)]
+    _, out, _ = replay(tmp_path, reqs)
+    nacks = [t for t, cid, _ in out if cid == "18E8FFB0"]
+    health = [(t, int(d, 16).to_bytes(8, "big")) for t, cid, d in out if cid == "18FF26B0"]
+    dropped = [(t, b[6] >> 1 & 7) for t, b in health]
+    assert len(nacks) == 8
+    assert all(n == 0 for t, n in dropped if t < t0 + 3)
+    assert all(n == 4 for t, n in dropped if t > t0 + 3.01)

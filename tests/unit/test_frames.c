@@ -329,7 +329,7 @@ static void test_bus_health(void **state)
 	for (size_t i = 0; i < 4; i++) {
 		struct bkd_bus_health_msg v = {
 			vals[i], vals[(i + 1) % 4], vals[(i + 2) % 4], i % 2 == 1,
-			(uint8_t)(vals[(i + 3) % 4] & 0xFF), (uint8_t)(i + 14),
+			(uint8_t)(vals[(i + 3) % 4] & 0xFF), (uint8_t)(i + 14), (uint8_t)(i * 3 + 1),
 		};
 		struct bkd_frame f;
 		struct bkd_decoded d;
@@ -343,11 +343,12 @@ static void test_bus_health(void **state)
 		assert_int_equal(d.u.bus.rx_dropped, v.rx_dropped);
 		assert_int_equal(d.u.bus.trouble, v.trouble);
 		assert_int_equal(d.u.bus.clock_steps, v.clock_steps);
+		assert_int_equal(d.u.bus.requests_dropped, v.requests_dropped & 7);
 		assert_int_equal(d.u.bus.counter, v.counter & 0x0F);
 		if (i == 1) {
 			frames_describe(&f, buf, sizeof(buf));
 			assert_string_equal(buf, "BusHealth(TxDropped: 1, LateUnsent: 32768, RxDropped: 65535, "
-					    "BusTrouble: 1, ClockSteps: 0, Counter: 15)");
+					    "BusTrouble: 1, RequestsDropped: 4, ClockSteps: 0, Counter: 15)");
 		}
 	}
 }
