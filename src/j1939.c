@@ -248,13 +248,12 @@ static void owe_new_claim(struct j1939_ac *st)
 /* ------------ the claims seen: taken[], owner[] and by_name[] */
 
 #define SLOT_MASK (J1939_AC_SLOTS - 1u)
-_Static_assert((J1939_AC_SLOTS & SLOT_MASK) == 0 && J1939_AC_SLOTS >= 2 * (J1939_ADDR_MAX + 1),
-	       "a power of two, at most half full");
+_Static_assert(J1939_AC_SLOTS >= 2 * (J1939_ADDR_MAX + 1), "the table at most half full");
 
 /* The home slot of a NAME: its top bits after a multiplicative mix. */
 static unsigned home_slot(uint64_t name)
 {
-	return (unsigned)((name * 0x9E3779B97F4A7C15ull) >> 55) & SLOT_MASK;
+	return (unsigned)((name * 0x9E3779B97F4A7C15ull) >> (64 - J1939_AC_SLOT_BITS));
 }
 
 /* The slot holding name's address, or the empty slot where it would go. */
@@ -368,6 +367,19 @@ static uint8_t pick_address(const struct j1939_ac *st)
 	return contested;
 }
 
+/* Claims pick_address() (true) or finds none. A lower-priority holder of
+ * it must yield: the address is no longer counted as its. */
+static bool claim_picked(struct j1939_ac *st)
+{
+	st->address = pick_address(st);
+	if (st->address == J1939_ADDR_NULL)
+		return false;
+	if (st->taken[st->address])
+		release(st, st->address);
+	owe_new_claim(st);
+	return true;
+}
+
 static bool has_address(const struct j1939_ac *st)
 {
 	return st->state == J1939_AC_START || st->state == J1939_AC_CLAIMING ||
@@ -420,9 +432,7 @@ static void on_claim(struct j1939_ac *st, uint64_t t_us, uint64_t name, uint8_t 
 		return;
 	/* Lost: the address is the rival's from now on. */
 	lost = st->address;
-	st->address = pick_address(st);
-	if (st->address != J1939_ADDR_NULL) {
-		owe_new_claim(st);
+	if (claim_picked(st)) {
 		note_event(st, note, J1939_AC_EV_MOVED, name, lost);
 	} else {
 		st->state = J1939_AC_CANNOT_CLAIM;
@@ -465,9 +475,7 @@ unsigned j1939_ac_on_tick(struct j1939_ac *st, uint64_t t_us,
 	note_reset(st, note);
 	if (st->retry_pending && t_us >= st->retry_us) {
 		st->retry_pending = false;
-		st->address = pick_address(st);
-		if (st->address != J1939_ADDR_NULL)
-			owe_new_claim(st);
+		claim_picked(st);
 	}
 	if (st->owed) {
 		bool cc = st->state == J1939_AC_CANNOT_CLAIM;

@@ -133,15 +133,17 @@ void j1939_nack_frame(uint32_t pgn, uint8_t requester, uint8_t sa, struct bkd_fr
  * 128-247 (J1939-81: contenders have 250 ms to answer); addresses 0-127
  * and 248-253 may send at once. */
 #define J1939_AC_WAIT_US 250000u
-/* A Cannot Claim answering a request waits a pseudo-random 0..153 ms
- * (J1939-81), here 0.6 ms times a byte derived from the NAME, so that
- * several CAs without an address do not collide, and replay repeats it. */
+/* A Cannot Claim answering a request, and a new claim after Cannot Claim
+ * once an address frees, wait a pseudo-random 0..153 ms (J1939-81), here
+ * 0.6 ms times a byte derived from the NAME, so that several CAs without
+ * an address do not collide, and replay repeats it. */
 #define J1939_AC_CC_STEP_US 600u
 /* Frames one tick may return: the claim owed, or a Cannot Claim. */
 #define J1939_AC_OUT_MAX 1
 /* Slots of the table from a claiming NAME to its address: twice the
  * addresses, so that a lookup probes a few slots whatever the claims. */
-#define J1939_AC_SLOTS 512u
+#define J1939_AC_SLOT_BITS 9u
+#define J1939_AC_SLOTS (1u << J1939_AC_SLOT_BITS)
 
 /*
  * The claim procedure decides on frames and sends on ticks: a frame that

@@ -23,7 +23,10 @@
  * counters only grow; a position frame with Valid=1 means every cylinder's
  * sample is within stale_after + invalid_after (and within stale_after
  * when Stale=0); Valid=0 carries zeroed values; the position frames' Valid
- * agrees with TrackerStatus's of the same tick.
+ * agrees with TrackerStatus's of the same tick; the address claim's
+ * notes stand for one change or more each, and no three of one event are
+ * shown within BKD_J1939_NOTE_WINDOW_US (a note, then the count held
+ * after it: no peer makes a log line per frame).
  */
 #include <stdint.h>
 #include <string.h>
@@ -105,6 +108,30 @@ static void check_tick(const struct bkd_frame *out, size_t n, uint64_t t, const 
 		   "positions Valid=%d, TrackerStatus Valid=%d", valid_pos, valid_status);
 }
 
+/* The take times of the last two notes of each event, and how many. */
+static uint64_t note_at[J1939_AC_EV_COUNT][2];
+static unsigned note_n[J1939_AC_EV_COUNT];
+
+static void check_notes(uint64_t now)
+{
+	struct bkd_j1939_note n;
+
+	while (engine_take_j1939_note(&engine, &n)) {
+		const unsigned ev = (unsigned)n.ac.event;
+
+		FUZZ_CHECK(ev > J1939_AC_EV_NONE && ev < J1939_AC_EV_COUNT, "note of event %u", ev);
+		FUZZ_CHECK(n.count >= 1, "a note for no change");
+		if (note_n[ev] && now < note_at[ev][1])
+			note_n[ev] = 0; /* the log's time went back */
+		FUZZ_CHECK(note_n[ev] < 2 || now - note_at[ev][0] >= BKD_J1939_NOTE_WINDOW_US,
+			   "three notes of event %u within %llu us", ev,
+			   (unsigned long long)(now - note_at[ev][0]));
+		note_at[ev][0] = note_at[ev][1];
+		note_at[ev][1] = now;
+		note_n[ev] += note_n[ev] < 2;
+	}
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	struct bkd_config cfg;
@@ -122,6 +149,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	nfilt = engine_filters(&engine, filt, sizeof(filt) / sizeof(filt[0]));
 	FUZZ_CHECK(nfilt > 0 && nfilt <= sizeof(filt) / sizeof(filt[0]), "%zu filters", nfilt);
 	memset(&seen, 0, sizeof(seen));
+	memset(note_n, 0, sizeof(note_n));
 	check_counters(engine_counters(&engine), &seen);
 	k = engine_tick_index_at_or_after(&engine, t);
 
@@ -150,6 +178,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 			check_tick(out, n, engine_tick_time(&engine, k), &cfg);
 			fuzz_check_estimate(engine_last_estimate(&engine), "engine tick");
 			check_counters(engine_counters(&engine), &seen);
+			check_notes(engine_tick_time(&engine, k));
 			k++;
 			ticks++;
 		}
@@ -190,6 +219,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		at += len;
 		engine_on_frame(&engine, &sf);
 		check_counters(engine_counters(&engine), &seen);
+		check_notes(t);
 	}
 	return 0;
 }

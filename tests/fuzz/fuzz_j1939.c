@@ -26,7 +26,10 @@
  * may_send only when the address was claimed long enough ago (250 ms for
  * 128-247) and no higher-priority NAME claimed it since; diagnostics
  * frames carry the address they were sent from, BAM packets keep their
- * 50 ms gaps and sequence; NAME and identifiers pack back to themselves.
+ * 50 ms gaps and sequence; NAME and identifiers pack back to themselves;
+ * every address the claim procedure counts as taken was last claimed by
+ * the NAME it names, and its table by NAME holds each taken address once
+ * and nothing else.
  */
 #include <stdint.h>
 #include <stdlib.h>
@@ -103,6 +106,29 @@ static void check_ac(const struct j1939_ac *ac, struct model *m, uint64_t t,
 	}
 }
 
+/* The claims seen: taken[] agrees with the model's claims (a bus reset
+ * may have forgotten some), by_name[] holds each taken address once. */
+static void check_table(const struct j1939_ac *ac, const struct model *m)
+{
+	unsigned seen[J1939_ADDR_MAX + 1] = { 0 };
+
+	for (unsigned i = 0; i < J1939_AC_SLOTS; i++) {
+		const uint8_t a = ac->by_name[i];
+
+		if (a == J1939_ADDR_GLOBAL)
+			continue;
+		FUZZ_CHECK(a <= J1939_ADDR_MAX && ac->taken[a], "slot %u names free address %u", i, a);
+		seen[a]++;
+	}
+	for (unsigned a = 0; a <= J1939_ADDR_MAX; a++) {
+		if (!ac->taken[a])
+			continue;
+		FUZZ_CHECK(seen[a] == 1, "taken address %u in %u slots", a, seen[a]);
+		FUZZ_CHECK(m->claimed[a] && m->name[a] == ac->owner[a],
+			   "address %u taken by a NAME that does not hold it", a);
+	}
+}
+
 static void check_diag_out(const struct j1939_ac *ac, struct model *m, uint64_t t,
 			   const struct bkd_frame *out, unsigned n, bool may_send)
 {
@@ -150,7 +176,9 @@ static void sync_tp(const struct j1939_diag *d, struct model *m)
 
 static void note_claim(struct model *m, uint64_t name, uint8_t sa, uint64_t ours)
 {
-	if (name == ours)
+	/* 255 is no source address: such a "claim" is nobody's (the claim
+	 * procedure ignores it too) */
+	if (name == ours || sa == J1939_ADDR_GLOBAL)
 		return;
 	for (unsigned a = 0; a < 256; a++)
 		if (m->claimed[a] && m->name[a] == name && a != sa)
@@ -234,6 +262,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 			j1939_ac_on_frame(&ac, t, &f, NULL);
 			note_claim(m, rival, a, name);
 			check_ac(&ac, m, t, NULL, 0, &restart);
+			check_table(&ac, m);
 			break;
 		}
 		case 2:
@@ -264,6 +293,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 			if (j1939_claim_parse(&f, &rn, &rsa))
 				note_claim(m, rn, rsa, name);
 			check_ac(&ac, m, t, NULL, 0, &restart);
+			check_table(&ac, m);
 			break;
 		}
 		case 5: {

@@ -579,6 +579,7 @@ static void test_ac_range_contest(void **state)
 	ac_frame(&ac, t, claim_of(HIGHER_PRIO, SA), &note);
 	assert_int_equal(note.event, J1939_AC_EV_MOVED);
 	assert_int_equal(note.address, 0x81);
+	assert_false(ac.taken[0x81]); /* its holder must yield: no longer its */
 	assert_int_equal(ac_tick(&ac, t + 5 * MS, &f, NULL), 1);
 	is_claim(&f, OUR_NAME, 0x81);
 	/* the lower-priority holder answers with its claim: we defend */
