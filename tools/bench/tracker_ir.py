@@ -53,7 +53,7 @@ def read_budgets(path):
             if words[0] == "steps":
                 steps = int(words[1])
                 continue
-            if words[0] == "tick":  # the whole replay tick: bench/replay_tick_ir.py
+            if words[0] in ("tick", "frame"):  # bench/replay_tick_ir.py's rows
                 continue
             rows.append((words[0], int(words[1]), None if words[2] == "-" else int(words[2])))
     return rows, steps
