@@ -560,6 +560,34 @@ static void test_ac_reclaim(void **state)
 	assert_int_equal(ac_tick(&ac, t + 2000 * MS, NULL, NULL), 0);
 }
 
+/* A clock step while a re-claim waits moves its delay with the clock:
+ * the claim comes the delay after the address was freed, on the new
+ * clock, in either direction. */
+static void test_ac_reclaim_across_clock_step(void **state)
+{
+	struct j1939_ac ac;
+	struct j1939_diag diag;
+	struct bkd_frame f;
+	const uint64_t name = OUR_NAME & ~(1ull << 63), rival = name - 1, t = T0 + 500 * MS;
+	const uint64_t delay = 23 * 600; /* test_ac_yield_cannot_claim */
+	const int64_t steps[2] = { -50000 * (int64_t)MS, 50000 * (int64_t)MS };
+
+	(void)state;
+	memset(&diag, 0, sizeof(diag));
+	for (int i = 0; i < 2; i++) {
+		const uint64_t freed = t + 1000 * MS, to = (uint64_t)((int64_t)freed + steps[i]);
+
+		held_ac(&ac, name, 1, 0);
+		ac_frame(&ac, t, claim_of(rival, SA), NULL);
+		ac_tick(&ac, t + 5 * MS, NULL, NULL);
+		ac_frame(&ac, freed, claim_of(rival, 0x90), NULL);
+		j1939_clock_step(&ac, &diag, freed, to);
+		assert_int_equal(ac_tick(&ac, to + delay - 1, NULL, NULL), 0);
+		assert_int_equal(ac_tick(&ac, to + delay, &f, NULL), 1);
+		is_claim(&f, name, SA);
+	}
+}
+
 /* With a range, an address held by a lower-priority NAME is contested
  * (J1939-81) when nothing is free; after Cannot Claim, one freed in the
  * range, or taken by a lower-priority NAME, is claimed. */
@@ -1152,6 +1180,7 @@ int main(void)
 		cmocka_unit_test(test_ac_taken_before_start),
 		cmocka_unit_test(test_ac_bus_reset),
 		cmocka_unit_test(test_ac_reclaim),
+		cmocka_unit_test(test_ac_reclaim_across_clock_step),
 		cmocka_unit_test(test_ac_range_contest),
 		cmocka_unit_test(test_ac_claims_table),
 		cmocka_unit_test(test_dm1_single_frame),
