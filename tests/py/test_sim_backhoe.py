@@ -325,3 +325,26 @@ def test_face_shovel_traces_unchanged(tmp_path, name):
 	assert r.returncode == 0, r.stderr
 	assert (tmp_path / f"{name}.log").read_text(encoding="utf-8").splitlines(True) == \
 		[l for l in lines if not l.startswith("#")]
+
+
+def test_surveygen_on_the_backhoe(tmp_path, geo):
+	"""A survey session of the backhoe: the surveyed points are its pins at
+	the poses its cylinder lengths give; a shovel-only pin is refused."""
+	gen = os.path.join(REPO, "tools", "surveygen")
+	out = tmp_path / "s"
+	r = subprocess.run([gen, "--config", CONFIG, "--seed", "5", "--poses", "4", "--points", "tk",
+			    "--pin-error", "0", "--zero-error", "0", "--survey-sd", "0", "-o", str(out)],
+			   capture_output=True, text=True)
+	assert r.returncode == 0, r.stderr
+	rows = open(str(out) + ".survey.csv").read().splitlines()[1:]
+	pts = {}
+	for row in rows:
+		pose, _, _, p, x, y = row.split(",")
+		pts.setdefault(pose, {})[p] = np.array([float(x), float(y)])
+	assert len(pts) == 4
+	for d in pts.values():
+		# t and k ride on the bucket: their distance is the bucket's.
+		assert abs(np.linalg.norm(d["t"] - d["k"]) - np.linalg.norm(geo.P0["t"] - geo.P0["k"])) < 1e-5
+	r = subprocess.run([gen, "--config", CONFIG, "--points", "tl", "-o", str(out)],
+			   capture_output=True, text=True)
+	assert r.returncode == 1 and "b..k only" in r.stderr

@@ -30,7 +30,7 @@ import numpy as np
 from . import trace
 from .cycle import build_path
 from .foreign import InputMap
-from .geometry import CYLINDERS, PINS, Geometry, Machine, load_machine
+from .geometry import CYLINDERS, Machine, geometry_of, load_machine
 from .sensors import SensorModel
 
 SURVEY_HEADER = ("pose", "start", "end", "point", "x", "y")
@@ -45,7 +45,7 @@ def perturbed(machine, pin_error, zero_error, seed):
 	dz = rng.uniform(0.5, 1.0, 3) * zero_error * rng.choice([-1.0, 1.0], 3)
 	return Machine(machine.name + "+survey-truth", m.pins, machine.retracted + dz,
 		       machine.stroke, machine.rate_hz, machine.boom_foot_height,
-		       machine.boom_foot_ahead_of_swing), dz
+		       machine.boom_foot_ahead_of_swing, front=machine.front), dz
 
 
 _PIN_LINE = re.compile(r"^(\s*)([a-z])(\s*=\s*)([^;#\r\n]*?)(\s*(?:[;#].*)?)$")
@@ -62,7 +62,7 @@ def config_text(nominal_path, machine):
 			if s.startswith("["):
 				sec = s[1:s.index("]")].strip() if "]" in s else None
 			m = _PIN_LINE.match(line) if sec == "pins" else None
-			if m and m.group(2) in PINS:
+			if m and m.group(2) in machine.pin_names:
 				x, y = machine.pins[m.group(2)]
 				line = f"{m.group(1)}{m.group(2)}{m.group(3)}{x:.6f}, {y:.6f}{m.group(5)}"
 			m = _CYL_LINE.match(line) if sec == "cylinders" else None
@@ -93,7 +93,7 @@ def session(truth, n_poses, seed, survey_sd=0.002, points="t", hold=3.0, margin=
 	if hold <= 2 * margin:
 		raise ValueError("--hold must be longer than twice --margin")
 	rng = np.random.default_rng([seed, 12])
-	g = Geometry(truth)
+	g = geometry_of(truth)
 	u = pose_fractions(n_poses, rng)
 	rows = [("start", 0.0, 0.5, 0.5, 0.5, 0.0)]
 	for i in range(n_poses):
@@ -162,12 +162,12 @@ def _parser():
 def main(argv=None):
 	a = _parser().parse_args(argv)
 	try:
-		bad = [p for p in a.points if p not in PINS or p == "a"]
+		nominal = load_machine(a.config)
+		bad = [p for p in a.points if p not in nominal.pin_names or p == "a"]
 		if bad or not a.points:
-			raise ValueError(f"--points {a.points!r}: t and pins b..l only")
+			raise ValueError(f"--points {a.points!r}: t and pins b..{nominal.pin_names[-2]} only")
 		if min(a.pin_error, a.zero_error) < 0 or a.survey_sd < 0:
 			raise ValueError("errors and --survey-sd must be >= 0")
-		nominal = load_machine(a.config)
 		truth, dz = perturbed(nominal, a.pin_error, a.zero_error, a.seed)
 		tr, rows, poses = session(truth, a.poses, a.seed, a.survey_sd, a.points,
 					  a.hold, a.margin, inputs=InputMap(a.inputs) if a.inputs else None)
@@ -181,8 +181,8 @@ def main(argv=None):
 		meta = {"config": os.path.abspath(a.config), "seed": a.seed, "poses": poses,
 			"pin_error_m": a.pin_error, "zero_error_m": a.zero_error, "survey_sd_m": a.survey_sd,
 			"points": a.points, "zero_offsets_m": [float(x) for x in dz],
-			"pins_truth": {p: [float(x) for x in truth.pins[p]] for p in PINS},
-			"pins_nominal": {p: [float(x) for x in nominal.pins[p]] for p in PINS},
+			"pins_truth": {p: [float(x) for x in truth.pins[p]] for p in truth.pin_names},
+			"pins_nominal": {p: [float(x) for x in nominal.pins[p]] for p in nominal.pin_names},
 			"retracted_truth": [float(x) for x in truth.retracted],
 			"retracted_nominal": [float(x) for x in nominal.retracted],
 			"duration_s": float(tr.meta["duration"]), "start": tr.meta["start"]}
