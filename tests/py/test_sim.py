@@ -217,6 +217,13 @@ def test_stick_toggles_lie_past_the_stroke(geo):
 # --------------------------------------------------------------------- cycles
 @pytest.mark.parametrize("kind", sorted(cycle.CYCLES))
 def test_cycles_stay_in_stroke_and_under_speed(geo, kind):
+	check_cycle(geo, kind)
+
+
+def check_cycle(geo, kind):
+	"""Three cycles of a kind on a machine (either front): assembled on
+	its closure, in the strokes, under the speed limits, 25 to 35 s per
+	cycle, with the sigma the kind is about. Returns (path, pins)."""
 	rng = np.random.default_rng(5)
 	c = cycle.CYCLES[kind](geo)
 	path = cycle.build_path(geo, [c, c, c], rng)
@@ -237,13 +244,14 @@ def test_cycles_stay_in_stroke_and_under_speed(geo, kind):
 	# end, up to 40 s).
 	per = path.duration / 3
 	assert 25.0 <= per <= (40.0 if kind == "stick-toggle" else 35.0), per
-	sig = Geometry.sigma_of(pins)
+	sig = geo.sigma_of(pins)
 	if kind in ("normal", "fast-dump"):
 		assert sig.min() > 0.3
 	elif kind == "toggle":
 		assert sig.min() < 1e-3
 	else:
 		assert sig.min() < 0.25
+	return path, pins
 
 
 def test_other_machine(tmp_path):

@@ -21,6 +21,7 @@ from scipy.optimize import brentq
 from bucketsim import cycle, family, scenarios, trace
 from bucketsim.backhoe import LOOPS, PINS, BackhoeGeometry
 from bucketsim.geometry import Geometry, geometry_of, load_machine
+from test_sim import check_cycle
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 CONFIG = os.path.join(REPO, "etc", "reference-backhoe.ini")
@@ -231,26 +232,9 @@ def test_family_finds_the_singular_places(geo, machine):
 # --------------------------------------------------------------------- cycles
 @pytest.mark.parametrize("kind", sorted(cycle.CYCLES))
 def test_cycles_stay_in_stroke_and_under_speed(geo, kind):
-	rng = np.random.default_rng(5)
-	c = cycle.CYCLES[kind](geo)
-	path = cycle.build_path(geo, [c, c, c], rng)
-	t = np.arange(0.0, path.duration, 0.005)
-	b, s, k, _ = path.angles(t)
-	pins, ok = geo.pose(b, s, k)
-	assert ok.all() and geo.closure_ok(pins).all()
-	L = geo.lengths_of(pins)
-	assert np.all(L >= geo.lmin - 1e-9) and np.all(L <= geo.lmax + 1e-9)
-	v = np.abs(np.diff(L, axis=0)) / 0.005
-	if kind == "fast-dump":
-		assert 1.2 < v.max() <= cycle.FAST_DUMP_SPEED
-		v = np.delete(v, np.flatnonzero(v[:, 2] > 0.5), axis=0)
-	assert v.max() < 0.5
-	assert 25.0 <= path.duration / 3 <= 40.0
-	sig = BackhoeGeometry.sigma_of(pins)
-	if kind in ("normal", "fast-dump"):
-		assert sig.min() > 0.3
-	elif kind == "toggle":
-		assert sig.min() < 1e-6
+	path, pins = check_cycle(geo, kind)
+	if kind == "toggle":
+		assert BackhoeGeometry.sigma_of(pins).min() < 1e-6
 	# A backhoe digs toward the machine: the crowd pulls the tip in.
 	if kind == "normal":
 		kf = {f.phase: f for f in path.kf[:8]}
