@@ -122,6 +122,10 @@ trace mh-j1939 "normal cycles from Temposonics MH J1939 sensors (dbc/sensors/tem
 	--dropout bucket:7:0.1
 trace e-canopen "normal cycles from Temposonics E-Series CANopen sensors (11-bit TPDO1, DLC 6, dbc/sensors/temposonics-e-canopen.dbc, mapped by e-canopen.ini's [inputs]), with short frames from the bucket and a stroke out of range on the stick" "" "" \
 	--scenario normal --duration 10 --seed 8 --bad-dlc bucket:4:0.2:4 --out-of-range stick:6:0.3:0.05
+trace backhoe-normal "normal dig cycles on the reference backhoe (backhoe-normal.ini links etc/reference-backhoe.ini): the stick crowds in with the bucket curling under, the bucket angle passes pi at every curl" "" "" \
+	--scenario normal --duration 12 --seed 12
+trace backhoe-toggle "backhoe dig cycles whose dump opens the bucket into its four-bar's dead point (link j-k in line with the bucket lever i-k, true sigma 0 at about 24 s): the robust tracker deforms its reference and flags Singular, the undistorted output stays undistorted" "" "" \
+	--scenario toggle --duration 28 --seed 13
 trace claim-move "J1939: a lower NAME claims bucketd's 0xB0 at 2 s; with an address range bucketd moves to 0x81 (0x80 is claimed by a third ECU), sends from it after 250 ms and answers the request from there" lower_name_claims "--address-range 128-247" \
 	--scenario normal --duration 5 --seed 9
 trace claim-cannot "J1939: a lower NAME claims bucketd's 0xB0 at 2 s; without an address range bucketd sends Cannot Claim from 254, no more outputs, and answers the request with Cannot Claim" lower_name_claims "" \
