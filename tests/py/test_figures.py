@@ -24,7 +24,8 @@ PNGS = ("fig4-tip-paths.png", "fig5-sigma.png", "fig6-rate.png", "fig7-alpha-bet
 	"fig8-sigma-threshold.png", "fig9-smoothing-window.png", "fig10-family-max-cdf.png",
 	"fig11-family-worst.png")
 METHODS = ("Algorithm 1", "Algorithms 2+3, deformed output", "Algorithms 2+3, undistorted output")
-SCENARIOS = ("normal", "bucket toggle", "stick toggle", "5 mm pin error", "dropouts")
+SCENARIOS = ("normal", "bucket toggle", "stick toggle", "5 mm pin error", "dropouts",
+	     "backhoe normal", "backhoe bucket dead point", "backhoe stick toggle", "backhoe 5 mm pin error")
 
 
 @pytest.fixture(scope="module")
@@ -85,22 +86,24 @@ def _row(rows, method, scenario):
 	return r
 
 
-def test_robust_tracker_holds_normal_cycles(rows):
+@pytest.mark.parametrize("scenario", ["normal", "backhoe normal"])
+def test_robust_tracker_holds_normal_cycles(rows, scenario):
 	for m in METHODS[1:]:
-		r = _row(rows, m, "normal")
+		r = _row(rows, m, scenario)
 		assert r["lost"] == "no", m
 		# sigma stays well above sigma_t on a normal cycle: nothing to deform.
 		assert float(r["distorted_s"]) == 0.0, m
 		assert float(r["max_m"]) < 0.05, m
 
 
-def test_deformed_output_is_flagged_on_the_toggle(rows):
-	r = _row(rows, "Algorithms 2+3, deformed output", "bucket toggle")
+@pytest.mark.parametrize("scenario", ["bucket toggle", "backhoe bucket dead point"])
+def test_deformed_output_is_flagged_on_the_toggle(rows, scenario):
+	r = _row(rows, "Algorithms 2+3, deformed output", scenario)
 	assert float(r["distorted_s"]) > 0.0
 	assert float(r["singular_s"]) >= float(r["distorted_s"]) - 1e-9
 	# The undistorted output re-solves on the true geometry while the
 	# reference is deformed: it must beat the deformed output there.
-	u = _row(rows, "Algorithms 2+3, undistorted output", "bucket toggle")
+	u = _row(rows, "Algorithms 2+3, undistorted output", scenario)
 	assert float(u["max_m"]) < float(r["max_m"])
 
 
@@ -126,6 +129,7 @@ def test_family_summary_consistent(quick):
 		fam = json.load(f)["family"]
 	assert fam["members"] > 0
 	assert "reference" in fam["machines"] and len(fam["machines"]) >= 2
+	assert "backhoe" in fam["machines"]
 	rows = fam["rows"]
 	assert {r["method"] for r in rows} == set(METHODS)
 	for r in rows:

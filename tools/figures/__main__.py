@@ -17,8 +17,8 @@ from bucketsim import ini
 from . import approaches, experiments, runner, table
 
 
-def _trace_job(env, scenario, seed, duration):
-	return runner.make_trace(env, scenario, seed, duration)
+def _trace_job(env, scenario, seed, duration, config=None, machine=None):
+	return runner.make_trace(env, scenario, seed, duration, config, machine)
 
 
 def _sub_job(env, src, scenario, seed, duration, rate):
@@ -75,6 +75,9 @@ def main(argv=None):
 	for sc in ("toggle", "normal"):
 		for s in plan.tune_seeds:
 			tj[(sc, s)] = (env, sc, s, plan.dur(sc))
+	for sc, _ in experiments.BACKHOE_SCENARIOS:
+		for s in plan.eval_seeds:
+			tj[("backhoe", sc, s)] = (env, sc, s, plan.dur(sc, "backhoe"), runner.BACKHOE_CONFIG, "backhoe")
 	traces = jobs.map(_trace_job, tj)
 	sj = {}
 	for sc in ("toggle", "normal"):
@@ -99,6 +102,11 @@ def main(argv=None):
 		for s in plan.eval_seeds:
 			for key, _, opts in experiments.METHODS:
 				rj[("table", sc, s, key)] = (env, traces[(sc, s)], opts, 200.0, None, False)
+	for sc, _ in experiments.BACKHOE_SCENARIOS:
+		for s in plan.eval_seeds:
+			for key, _, opts in experiments.METHODS:
+				rj[("table-backhoe", sc, s, key)] = (env, traces[("backhoe", sc, s)], opts, 200.0,
+								    runner.BACKHOE_CONFIG, False)
 	for sc in ("toggle", "normal"):
 		for s in plan.eval_seeds:
 			for r in plan.rates:
@@ -154,10 +162,11 @@ def main(argv=None):
 	# 3. The table.
 	rows = []
 	for key, mname, _ in experiments.METHODS:
-		for sc, sname in experiments.SCENARIOS:
-			row = table.pool([res[("table", sc, s, key)] for s in plan.eval_seeds])
-			row.update(method=mname, scenario=sname)
-			rows.append(row)
+		for tk, scs in (("table", experiments.SCENARIOS), ("table-backhoe", experiments.BACKHOE_SCENARIOS)):
+			for sc, sname in scs:
+				row = table.pool([res[(tk, sc, s, key)] for s in plan.eval_seeds])
+				row.update(method=mname, scenario=sname)
+				rows.append(row)
 	table.write_csv(os.path.join(a.out, "table.csv"), rows)
 	md = table.markdown(rows)
 	with open(os.path.join(a.out, "table.md"), "w", encoding="utf-8") as f:

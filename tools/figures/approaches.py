@@ -36,13 +36,17 @@ KEEP = ("n", "rms", "max", "lost", "flip", "reseeds", "recovery_s", "singular_tr
 
 
 def machines(env, quick):
-	"""[(name, config path)]: the reference and its variants, each
-	accepted by bucketd --check-config (runner.machine_config)."""
-	with open(env.config, "r", encoding="utf-8") as f:
-		text = f.read()
-	out = [("reference", env.config)]
-	for name, kw in family.VARIANTS[:1] if quick else family.VARIANTS:
-		out.append((name, runner.machine_config(env, name, family.variant(text, name=name, **kw))))
+	"""[(name, config path)]: the reference and its variants, then the
+	reference backhoe and its variants, each variant accepted by bucketd
+	--check-config (runner.machine_config)."""
+	out = []
+	for base, cfg, variants in (("reference", env.config, family.VARIANTS),
+				    ("backhoe", runner.BACKHOE_CONFIG, family.BACKHOE_VARIANTS)):
+		with open(cfg, "r", encoding="utf-8") as f:
+			text = f.read()
+		out.append((base, cfg))
+		for name, kw in variants[:1] if quick else variants:
+			out.append((name, runner.machine_config(env, name, family.variant(text, name=name, **kw))))
 	return out
 
 

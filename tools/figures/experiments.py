@@ -21,6 +21,16 @@ SCENARIOS = (
 	("dropout", "dropouts"),
 )
 
+# The same on the reference backhoe (runner.BACKHOE_CONFIG): its normal
+# dig cycles, its dump into the bucket four-bar's dead point, its stick
+# stroke end, its pins 5 mm off.
+BACKHOE_SCENARIOS = (
+	("normal", "backhoe normal"),
+	("toggle", "backhoe bucket dead point"),
+	("stick-toggle", "backhoe stick toggle"),
+	("pin-error", "backhoe 5 mm pin error"),
+)
+
 # (key, name in the table, bucketd options). Algorithm and output are
 # always given, so a changed default in the configuration cannot swap
 # what a row means; sigma_t, alpha and beta are the configuration's.
@@ -56,7 +66,9 @@ class Plan:
 			self.sigma_ts = (0.05, 0.15)
 			self.windows = (0.0, 0.08)
 			# The bucket toggle of the toggle preset comes at about 14 s.
-			self.duration = {"toggle": 20, "normal": 15, "stick-toggle": 20, "pin-error": 15, "dropout": 15}
+			self.duration = {"toggle": 20, "normal": 15, "stick-toggle": 20, "pin-error": 15, "dropout": 15,
+					 # The backhoe's dump into its dead point comes at about 24 s.
+					 "backhoe-toggle": 28}
 		else:
 			self.eval_seeds = EVAL_SEEDS
 			self.tune_seeds = TUNE_SEEDS
@@ -67,5 +79,6 @@ class Plan:
 			self.windows = WINDOWS
 			self.duration = {}
 
-	def dur(self, scenario):
-		return self.duration.get(scenario)
+	def dur(self, scenario, machine=None):
+		"""The trace length of a preset (on machine, when it has its own)."""
+		return self.duration.get(f"{machine}-{scenario}", self.duration.get(scenario))

@@ -17,6 +17,8 @@ from . import decode, metrics
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DEFAULT_BUCKETD = os.path.join(ROOT, "build", "bucketd")
 DEFAULT_CONFIG = os.path.join(ROOT, "etc", "reference-machine.ini")
+# The second front the figures evaluate: the reference backhoe.
+BACKHOE_CONFIG = os.path.join(ROOT, "etc", "reference-backhoe.ini")
 DEFAULT_DBC = os.path.join(ROOT, "dbc", "bucketd.dbc")
 
 
@@ -56,11 +58,12 @@ def trace_path(env, scenario, seed, duration=None, rate=None):
 	return os.path.join(env.work, "traces", base + ".log")
 
 
-def make_trace(env, scenario, seed, duration=None):
-	"""Generate (once) a 200 Hz trace of a preset; returns its path."""
-	out = trace_path(env, scenario, seed, duration)
+def make_trace(env, scenario, seed, duration=None, config=None, machine=None):
+	"""Generate (once) a 200 Hz trace of a preset on the configuration
+	(or config, whose traces are named after machine); returns its path."""
+	out = trace_path(env, f"{machine}-{scenario}" if machine else scenario, seed, duration)
 	if not os.path.exists(out) or not os.path.exists(out[:-4] + ".truth.csv"):
-		args = ["--config", env.config, "--scenario", scenario, "--seed", seed, "-o", out]
+		args = ["--config", config or env.config, "--scenario", scenario, "--seed", seed, "-o", out]
 		if duration:
 			args += ["--duration", f"{duration:g}"]
 		tracegen(args)
