@@ -21,6 +21,7 @@ from scipy.optimize import brentq
 from bucketsim import cycle, family, scenarios, trace
 from bucketsim.backhoe import LOOPS, PINS, BackhoeGeometry
 from bucketsim.geometry import Geometry, geometry_of, load_machine
+from test_sim import check_cycle
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 CONFIG = os.path.join(REPO, "etc", "reference-backhoe.ini")
@@ -231,26 +232,9 @@ def test_family_finds_the_singular_places(geo, machine):
 # --------------------------------------------------------------------- cycles
 @pytest.mark.parametrize("kind", sorted(cycle.CYCLES))
 def test_cycles_stay_in_stroke_and_under_speed(geo, kind):
-	rng = np.random.default_rng(5)
-	c = cycle.CYCLES[kind](geo)
-	path = cycle.build_path(geo, [c, c, c], rng)
-	t = np.arange(0.0, path.duration, 0.005)
-	b, s, k, _ = path.angles(t)
-	pins, ok = geo.pose(b, s, k)
-	assert ok.all() and geo.closure_ok(pins).all()
-	L = geo.lengths_of(pins)
-	assert np.all(L >= geo.lmin - 1e-9) and np.all(L <= geo.lmax + 1e-9)
-	v = np.abs(np.diff(L, axis=0)) / 0.005
-	if kind == "fast-dump":
-		assert 1.2 < v.max() <= cycle.FAST_DUMP_SPEED
-		v = np.delete(v, np.flatnonzero(v[:, 2] > 0.5), axis=0)
-	assert v.max() < 0.5
-	assert 25.0 <= path.duration / 3 <= 40.0
-	sig = BackhoeGeometry.sigma_of(pins)
-	if kind in ("normal", "fast-dump"):
-		assert sig.min() > 0.3
-	elif kind == "toggle":
-		assert sig.min() < 1e-6
+	path, pins = check_cycle(geo, kind)
+	if kind == "toggle":
+		assert BackhoeGeometry.sigma_of(pins).min() < 1e-6
 	# A backhoe digs toward the machine: the crowd pulls the tip in.
 	if kind == "normal":
 		kf = {f.phase: f for f in path.kf[:8]}
@@ -325,3 +309,26 @@ def test_face_shovel_traces_unchanged(tmp_path, name):
 	assert r.returncode == 0, r.stderr
 	assert (tmp_path / f"{name}.log").read_text(encoding="utf-8").splitlines(True) == \
 		[l for l in lines if not l.startswith("#")]
+
+
+def test_surveygen_on_the_backhoe(tmp_path, geo):
+	"""A survey session of the backhoe: the surveyed points are its pins at
+	the poses its cylinder lengths give; a shovel-only pin is refused."""
+	gen = os.path.join(REPO, "tools", "surveygen")
+	out = tmp_path / "s"
+	r = subprocess.run([gen, "--config", CONFIG, "--seed", "5", "--poses", "4", "--points", "tk",
+			    "--pin-error", "0", "--zero-error", "0", "--survey-sd", "0", "-o", str(out)],
+			   capture_output=True, text=True)
+	assert r.returncode == 0, r.stderr
+	rows = open(str(out) + ".survey.csv").read().splitlines()[1:]
+	pts = {}
+	for row in rows:
+		pose, _, _, p, x, y = row.split(",")
+		pts.setdefault(pose, {})[p] = np.array([float(x), float(y)])
+	assert len(pts) == 4
+	for d in pts.values():
+		# t and k ride on the bucket: their distance is the bucket's.
+		assert abs(np.linalg.norm(d["t"] - d["k"]) - np.linalg.norm(geo.P0["t"] - geo.P0["k"])) < 1e-5
+	r = subprocess.run([gen, "--config", CONFIG, "--points", "tl", "-o", str(out)],
+			   capture_output=True, text=True)
+	assert r.returncode == 1 and "b..k only" in r.stderr
