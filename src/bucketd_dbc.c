@@ -774,6 +774,8 @@ int bucketd_dbc_bucket_tip_pack(
     dst_p[6] |= pack_left_shift_u8(src_p->distorted, 1u, 0x02u);
     dst_p[6] |= pack_left_shift_u8(src_p->saturated, 2u, 0x04u);
     dst_p[6] |= pack_left_shift_u8(src_p->stale, 3u, 0x08u);
+    dst_p[6] |= pack_left_shift_u8(src_p->tip_sigma, 4u, 0xf0u);
+    dst_p[7] |= pack_right_shift_u8(src_p->tip_sigma, 4u, 0x0fu);
     dst_p[7] |= pack_left_shift_u8(src_p->counter, 4u, 0xf0u);
 
     return (8);
@@ -813,6 +815,8 @@ int bucketd_dbc_bucket_tip_unpack(
     dst_p->distorted = unpack_right_shift_u8(src_p[6], 1u, 0x02u);
     dst_p->saturated = unpack_right_shift_u8(src_p[6], 2u, 0x04u);
     dst_p->stale = unpack_right_shift_u8(src_p[6], 3u, 0x08u);
+    dst_p->tip_sigma = unpack_right_shift_u8(src_p[6], 4u, 0xf0u);
+    dst_p->tip_sigma |= unpack_left_shift_u8(src_p[7], 4u, 0x0fu);
     dst_p->counter = unpack_right_shift_u8(src_p[7], 4u, 0xf0u);
 
     return (0);
@@ -945,6 +949,28 @@ bool bucketd_dbc_bucket_tip_stale_is_in_range(uint8_t value)
 bool bucketd_dbc_bucket_tip_stale_is_in_phys_range(double value)
 {
     return ((value >= 0.0) && (value <= 1.0));
+}
+
+uint8_t bucketd_dbc_bucket_tip_tip_sigma_encode(double value)
+{
+    return (uint8_t)(cantools_unsigned_from_double(round(value / 0.0005)));
+}
+
+double bucketd_dbc_bucket_tip_tip_sigma_decode(uint8_t value)
+{
+    return ((double)value * 0.0005);
+}
+
+bool bucketd_dbc_bucket_tip_tip_sigma_is_in_range(uint8_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool bucketd_dbc_bucket_tip_tip_sigma_is_in_phys_range(double value)
+{
+    return ((value >= 0.0) && (value <= 0.1275));
 }
 
 uint8_t bucketd_dbc_bucket_tip_counter_encode(double value)

@@ -168,6 +168,7 @@ extern "C" {
 #define BUCKETD_DBC_BUCKET_TIP_DISTORTED_NAME "Distorted"
 #define BUCKETD_DBC_BUCKET_TIP_SATURATED_NAME "Saturated"
 #define BUCKETD_DBC_BUCKET_TIP_STALE_NAME "Stale"
+#define BUCKETD_DBC_BUCKET_TIP_TIP_SIGMA_NAME "TipSigma"
 #define BUCKETD_DBC_BUCKET_TIP_COUNTER_NAME "Counter"
 #define BUCKETD_DBC_TRACKER_STATUS_SIGMA_NAME "Sigma"
 #define BUCKETD_DBC_TRACKER_STATUS_RESIDUAL_NAME "Residual"
@@ -368,7 +369,7 @@ struct bucketd_dbc_bucket_angles_t {
     uint8_t valid;
 
     /**
-     * 1 = the values come from a deformed reference near a singularity (docs/model.md, section The undistorted output); usable but less accurate.
+     * 1 = the values come from a deformed reference near a singularity (docs/model.md, section The undistorted output), or BucketTip.TipSigma exceeds [tracker] tip_sigma_limit; usable but less accurate.
      *
      * Range: 0..1 (0..1 -)
      * Scale: 1
@@ -440,7 +441,7 @@ struct bucketd_dbc_bucket_tip_t {
     uint8_t valid;
 
     /**
-     * 1 = the tip comes from a deformed reference near a singularity; usable but less accurate.
+     * 1 = the tip is less accurate than [tracker] tip_sigma_limit promises: it comes from a deformed reference near a singularity, or its TipSigma exceeds tip_sigma_limit (default 10 mm). Usable, with the error TipSigma says.
      *
      * Range: 0..1 (0..1 -)
      * Scale: 1
@@ -465,6 +466,15 @@ struct bucketd_dbc_bucket_tip_t {
      * Offset: 0
      */
     uint8_t stale;
+
+    /**
+     * 1-sigma uncertainty of the tip along its least certain direction, m, 0.5 mm per bit, rounded up; 255 = 127.5 mm or more, or unknown (a deformed or unresolved output, or Valid = 0). From [tracker] length_noise through the pose, and the undistorted output's filter near a singularity (docs/bus.md, TipSigma).
+     *
+     * Range: 0..255 (0..0.1275 m)
+     * Scale: 0.0005
+     * Offset: 0
+     */
+    uint8_t tip_sigma;
 
     /**
      * Rolling counter: tick index mod 16.
@@ -2027,6 +2037,46 @@ bool bucketd_dbc_bucket_tip_stale_is_in_range(uint8_t value);
  * @return true if in range, false otherwise.
  */
 bool bucketd_dbc_bucket_tip_stale_is_in_phys_range(double value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t bucketd_dbc_bucket_tip_tip_sigma_encode(double value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+double bucketd_dbc_bucket_tip_tip_sigma_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bucket_tip_tip_sigma_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool bucketd_dbc_bucket_tip_tip_sigma_is_in_phys_range(double value);
 
 /**
  * Encode given signal by applying scaling and offset.

@@ -35,6 +35,9 @@
 /* [tracker] length_noise, m (a centimetre of noise is no length sensor),
  * and motion_noise, rad^2/s^3 (well past what any cylinder drives) */
 #define LENGTH_NOISE_MAX 0.01
+/* [tracker] tip_sigma_limit, m: the largest TipSigma can say
+ * (dbc/bucketd.dbc: 255 x 0.5 mm) */
+#define TIP_SIGMA_LIMIT_MAX 0.1275
 #define MOTION_NOISE_MAX 1e6
 /* A max_speed above this (m/s of stroke) would disable the speed rule. */
 #define MAX_SPEED_MAX 10.0
@@ -169,6 +172,8 @@ static const struct key keys[] = {
 	  { 0.0, LENGTH_NOISE_MAX, true }, "m", NULL },
 	{ SEC_TRACKER, "motion_noise", K_REAL, OFF(motion_noise), false,
 	  { 0.0, MOTION_NOISE_MAX, false }, "rad^2/s^3", NULL },
+	{ SEC_TRACKER, "tip_sigma_limit", K_REAL, OFF(tip_sigma_limit), false,
+	  { 0.0, TIP_SIGMA_LIMIT_MAX, true }, "m", NULL },
 
 	{ SEC_SENSORS, "stale_after", K_REAL, OFF(stale_after_s), false, SECONDS, "s", NULL },
 	{ SEC_SENSORS, "invalid_after", K_REAL, OFF(invalid_after_s), false, SECONDS, "s", NULL },

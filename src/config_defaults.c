@@ -48,6 +48,7 @@ void config_defaults(struct bkd_config *cfg)
 	cfg->smoothing_window = 0.08;
 	cfg->length_noise = 3e-4;
 	cfg->motion_noise = 3.0;
+	cfg->tip_sigma_limit = 0.010;
 
 	cfg->stale_after_s = 0.05;
 	cfg->invalid_after_s = 0.25;

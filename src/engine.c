@@ -692,6 +692,7 @@ static void zero_invalid(struct bkd_estimate *est, bool expired)
 
 	memset(est, 0, sizeof(*est));
 	est->flags = keep.flags & ~BKD_EST_VALID;
+	est->tip_sigma = INFINITY;
 	if (!expired) {
 		est->sigma = keep.sigma;
 		est->residual = keep.residual;
@@ -792,7 +793,7 @@ static size_t put_positions(const struct bkd_engine *e, uint64_t t, const struct
 			    const struct bkd_out_bits *bits, uint8_t sa, struct bkd_frame *out)
 {
 	struct bkd_angles_msg a = { est->boom_angle, est->stick_angle, est->bucket_angle, *bits };
-	struct bkd_tip_msg tip = { est->tip_x, est->tip_y, *bits };
+	struct bkd_tip_msg tip = { est->tip_x, est->tip_y, *bits, est->tip_sigma };
 	size_t n = 0;
 
 	frames_encode_angles(&a, sa, &out[n++]);
@@ -970,7 +971,8 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	if (may && all_seen && k % e->output_every == 0) {
 		struct bkd_out_bits bits = {
 			.valid = valid,
-			.distorted = valid && (est.flags & BKD_EST_DISTORTED),
+			.distorted = valid && ((est.flags & BKD_EST_DISTORTED) ||
+					       !(est.tip_sigma <= e->cfg.tip_sigma_limit)),
 			.stale = stale != 0,
 			.counter = counter,
 		};

@@ -252,12 +252,24 @@ int frames_encode_rates(const struct bkd_rates_msg *v, uint8_t sa, struct bkd_fr
 	return clamped;
 }
 
+/* TipSigma's raw value: the sigma rounded up to its step, saturating
+ * (an unknown sigma, infinite or NaN, is the saturated value). */
+static uint8_t tip_sigma_raw(double sigma)
+{
+	double steps = ceil(sigma / BKD_TIP_SIGMA_STEP);
+
+	if (!(steps < BKD_TIP_SIGMA_MAX_RAW))
+		return BKD_TIP_SIGMA_MAX_RAW;
+	return steps > 0.0 ? (uint8_t)steps : 0;
+}
+
 int frames_encode_tip(const struct bkd_tip_msg *v, uint8_t sa, struct bkd_frame *f)
 {
 	bool clamped = false;
 	struct bucketd_dbc_bucket_tip_t r = {
 		.tip_x = bucketd_dbc_bucket_tip_tip_x_encode(fit(v->x, TIP_LO, TIP_HI, 0.0, &clamped)),
 		.tip_y = bucketd_dbc_bucket_tip_tip_y_encode(fit(v->y, TIP_LO, TIP_HI, 0.0, &clamped)),
+		.tip_sigma = tip_sigma_raw(v->sigma),
 	};
 	BITS_TO(r, out_bits(&v->bits, clamped));
 	frame_start(f, frames_id(BKD_MSG_BUCKET_TIP, sa));
@@ -412,6 +424,7 @@ static void decode_position(enum bkd_msg m, const struct bkd_frame *f, struct bk
 		bucketd_dbc_bucket_tip_unpack(&r, f->data, f->len);
 		out->u.tip.x = bucketd_dbc_bucket_tip_tip_x_decode(r.tip_x);
 		out->u.tip.y = bucketd_dbc_bucket_tip_tip_y_decode(r.tip_y);
+		out->u.tip.sigma = bucketd_dbc_bucket_tip_tip_sigma_decode(r.tip_sigma);
 		BITS_FROM(r, out->u.tip.bits);
 		break;
 	}
@@ -636,7 +649,9 @@ int frames_describe(const struct bkd_frame *f, char *buf, size_t len)
 	case BKD_MSG_BUCKET_TIP:
 		sig(&l, "TipX", d.u.tip.x, 4, "m");
 		sig(&l, "TipY", d.u.tip.y, 4, "m");
-		bits(&l, &d.u.tip.bits);
+		flag_bits(&l, &d.u.tip.bits);
+		sig(&l, "TipSigma", d.u.tip.sigma, 4, "m");
+		sigu(&l, "Counter", d.u.tip.bits.counter);
 		break;
 	case BKD_MSG_BUCKET_TIP_3D:
 		sig(&l, "TipX3D", d.u.tip3d.x, 3, "m");

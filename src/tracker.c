@@ -18,7 +18,11 @@
 #include "bucketd/assembly.h"
 #include "bucketd/errmsg.h"
 #include "bucketd/machine.h"
+#include "bucketd/tipsigma.h"
 #include "tracker_impl.h"
+
+/* Kinds of tip_map (tracker_state.h). */
+enum { TIP_MAP_NONE, TIP_MAP_LENGTHS, TIP_MAP_ANGLES };
 
 static const struct bkd_tracker_algorithm algorithms[] = {
 	{ BKD_ALG_NEWTON, tracker_step_newton },
@@ -57,6 +61,24 @@ static int check_settings(const struct bkd_config *cfg, char *err, size_t errlen
 	return 0;
 }
 
+/* The output angles' rows of the map from a change of the tracked angles
+ * (linkage_angle_rates() of each unit vector), and the lengths of the
+ * segments the tip is the sum of (linkage_pose()). */
+static void output_map(struct bkd_tracker *t)
+{
+	for (int j = 0; j < N; j++) {
+		double e[N] = { 0 }, r[3];
+
+		e[j] = 1.0;
+		linkage_angle_rates(e, r);
+		for (int i = 0; i < 3; i++)
+			t->out_sel[i][j] = r[i];
+	}
+	t->seg_len[0] = t->model.nominal.dc[BKD_D8];
+	t->seg_len[1] = t->model.nominal.dc[BKD_D13];
+	t->seg_len[2] = t->model.tip_len;
+}
+
 int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err, size_t errlen)
 {
 	int window;
@@ -76,6 +98,8 @@ int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
 	t->end_stop_tolerance = cfg->end_stop_tolerance;
 	t->ref = t->model.nominal;
 	t->need_sigma = true;
+	t->length_noise = cfg->length_noise;
+	output_map(t);
 
 	if (smallest_sv_init(&t->sv, err, errlen))
 		return -1;
@@ -128,6 +152,7 @@ static int seed(struct bkd_tracker *t, const double dv[BKD_NDV])
 	t->singular = false;
 	t->seeded = true;
 	t->start_valid = false;
+	t->tip_map = TIP_MAP_NONE;
 	/* a re-seeded state owes nothing to the one that was lost: neither
 	 * the warm start of the SVD nor the history */
 	smallest_sv_forget(&t->sv);
@@ -169,6 +194,7 @@ static void hold(const struct bkd_tracker *t, struct bkd_estimate *out)
 	if (t->have_last)
 		pose_to_estimate(&t->last, out);
 	out->flags &= ~BKD_EST_VALID;
+	out->tip_sigma = INFINITY;
 }
 
 static void emit(struct bkd_tracker *t, const struct bkd_pose *pose, struct bkd_estimate *out)
@@ -260,6 +286,80 @@ static bool explains(const struct bkd_tracker *t, const struct bkd_pose *p,
 	return true;
 }
 
+/*
+ * d tip / d length at the exact pose of the reference (the true
+ * geometry): -Jq S J^-1 dC/ddv (Jq: tipsigma_jacobian(), S: the output
+ * angles' rows), its two rows by transposed solves with the LU the step
+ * left (or a fresh one after a wrap or a re-seed). -1 when J is singular.
+ */
+static int length_map(struct bkd_tracker *t, const double q[3], double m[2][3])
+{
+	const struct bkd_lu *f = &t->lu;
+	const double *g = t->start_gdv;
+	double j[N * N], gdv[BKD_NC * BKD_NDV], jq[2][3];
+	struct bkd_lu lu;
+
+	if (!t->start_valid) {
+		linkage_jacobian_trig(&t->trig, j);
+		linkage_dc_ddv_trig(&t->trig, gdv);
+		if (lu_factor(&lu, j))
+			return -1;
+		f = &lu;
+		g = gdv;
+	} else if (!t->start_lu) {
+		return -1;
+	}
+	tipsigma_jacobian(t->seg_len, q, jq);
+	for (int r = 0; r < 2; r++) {
+		double y[N];
+
+		for (int k = 0; k < N; k++)
+			y[k] = jq[r][0] * t->out_sel[0][k] + jq[r][1] * t->out_sel[1][k] +
+			       jq[r][2] * t->out_sel[2][k];
+		if (lu_solve(f, 'T', y))
+			return -1;
+		for (int c = 0; c < BKD_NDV; c++) {
+			m[r][c] = 0.0;
+			for (int k = 0; k < BKD_NC; k++)
+				m[r][c] -= g[k + BKD_NC * c] * y[k];
+		}
+	}
+	return 0;
+}
+
+/*
+ * The tip's sigma for independent inputs of variances var through the
+ * tip's map of this kind: d tip / d length at the exact pose
+ * (TIP_MAP_LENGTHS, var the length noise), or d tip / d output angle
+ * (TIP_MAP_ANGLES, var the undistorted stage's). The map changes slowly
+ * with the pose and costs solves and trigonometry, so it is refreshed on
+ * the steps that compute sigma (tracker_need_sigma()) and whenever the
+ * kind changes; the variances are this step's (those of the lengths never
+ * change, so neither does their sigma between refreshes). INFINITY
+ * without a map.
+ */
+static double tip_sigma_of(struct bkd_tracker *t, int kind, const struct bkd_pose *pose,
+			   const double var[3])
+{
+	double c2[3];
+
+	if (t->tip_map != kind || t->need_sigma) {
+		const double q[3] = { pose->boom_angle, pose->stick_angle, pose->bucket_angle };
+
+		t->tip_map = TIP_MAP_NONE;
+		if (kind == TIP_MAP_ANGLES)
+			tipsigma_jacobian(t->seg_len, q, t->tip_m);
+		else if (length_map(t, q, t->tip_m))
+			return INFINITY;
+		t->tip_map = kind;
+	} else if (kind == TIP_MAP_LENGTHS) {
+		return t->tip_sigma;
+	}
+	tipsigma_cov_diag(t->tip_m, var, c2);
+	t->tip_sigma = tipsigma_major(c2);
+	return t->tip_sigma;
+}
+
 /* The pose to report: the reference's, or the undistorted stage's; false
  * when the stage could not resolve and the deformed pose misses the
  * lengths by more than residual_limit (nothing sound to report). */
@@ -269,20 +369,31 @@ static bool output_pose(struct bkd_tracker *t, const double length[BKD_NDV],
 	struct bkd_pose und;
 
 	linkage_pose(&t->model, &t->ref, t->th, pose);
+	out->tip_sigma = INFINITY;
 	if (out->deformation > 0.0) {
 		if (t->output != BKD_OUTPUT_UNDISTORTED) {
 			out->flags |= BKD_EST_DISTORTED;
+			t->tip_map = TIP_MAP_NONE;
 		} else if (undistort_step(&t->und, &t->model, length, t->th,
 					  t->have_last ? &t->last : NULL, t->residual_limit,
 					  &und) == 0) {
+			double var[3];
+
 			*pose = und;
+			undistort_angle_var(&t->und, var);
+			out->tip_sigma = tip_sigma_of(t, TIP_MAP_ANGLES, pose, var);
 		} else {
 			out->flags |= BKD_EST_DISTORTED | BKD_EST_UNRESOLVED;
+			t->tip_map = TIP_MAP_NONE;
 			undistort_break(&t->und);
 			return explains(t, pose, length);
 		}
-	} else if (t->output == BKD_OUTPUT_UNDISTORTED) {
-		undistort_push_exact(&t->und, pose);
+	} else {
+		const double ln2 = t->length_noise * t->length_noise, var[3] = { ln2, ln2, ln2 };
+
+		out->tip_sigma = tip_sigma_of(t, TIP_MAP_LENGTHS, pose, var);
+		if (t->output == BKD_OUTPUT_UNDISTORTED)
+			undistort_push_exact(&t->und, pose);
 	}
 	return true;
 }

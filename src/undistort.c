@@ -182,7 +182,8 @@ static void filter_sample(struct bkd_undistort *u, const double z[3], const doub
 	for (int c = 0; c < 3; c++) {
 		double *x = u->x[c], *p = u->p[c], s, k0, k1, e;
 
-		x[0] = linkage_wrap(x[0] + dt * x[1]);
+		/* the prediction is wrapped with the update below (e is) */
+		x[0] += dt * x[1];
 		p[0] += dt * (2.0 * p[1] + dt * p[2]) + q * dt * dt * dt / 3.0;
 		p[1] += dt * p[2] + q * dt * dt / 2.0;
 		p[2] += q * dt;
@@ -228,6 +229,39 @@ static bool filter_step(struct bkd_undistort *u, const struct bkd_linkage *m,
 	for (int c = 0; c < 3; c++)
 		q[c] = u->x[c][0];
 	return true;
+}
+
+/*
+ * Without the filter (undistort_angle_var() reads the filter's own
+ * variances), the variances of the output angles q into u->out_var: those of
+ * the line's value at the newest of n samples (var (1/n +
+ * mx^2/sxx), hist_line()) of the resolution at q (the newest sample
+ * alone for n < 3; infinite where q has no resolution).
+ */
+static void output_var(struct bkd_undistort *u, const struct bkd_linkage *m, const double q[3])
+{
+	int n = u->n < u->window ? u->n : u->window;
+	double mx = 0.5 * (double)(n - 1), f = 1.0, sxx = n * ((double)n * n - 1.0) / 12.0;
+
+	if (resolution_at(u, m, q) != 0) {
+		u->out_var[0] = u->out_var[1] = u->out_var[2] = INFINITY;
+		return;
+	}
+	if (n >= 3)
+		f = 1.0 / n + mx * mx / sxx;
+	for (int c = 0; c < 3; c++)
+		u->out_var[c] = u->var[c] * f;
+}
+
+void undistort_angle_var(const struct bkd_undistort *u, double var[3])
+{
+	if (!u->filtering) {
+		memcpy(var, u->out_var, sizeof(u->out_var));
+		return;
+	}
+	var[0] = u->p[0][0];
+	var[1] = u->p[1][0];
+	var[2] = u->p[2][0];
 }
 
 /*
@@ -485,5 +519,7 @@ int undistort_step(struct bkd_undistort *u, const struct bkd_linkage *m,
 	if (!(mismatch <= residual_limit))
 		return -1;
 	linkage_pose_from_angles(m, q, pose);
+	if (!u->filtering)
+		output_var(u, m, q);
 	return 0;
 }

@@ -181,6 +181,7 @@ struct bkd_config {
 	double smoothing_window;   /* s, span of the undistorted stage's smoother; 0 = none */
 	double length_noise;       /* m, one sigma of a measured cylinder length */
 	double motion_noise;       /* rad^2/s^3, the undistorted filter's angular acceleration; 0 = no filter */
+	double tip_sigma_limit;    /* m, TipSigma above which the position frames say Distorted */
 
 	/* [sensors] (optional section; defaults in config_defaults()) */
 	double stale_after_s;      /* newest sample older than this: sensor stale */

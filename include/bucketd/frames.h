@@ -108,7 +108,15 @@ struct bkd_rates_msg {
 struct bkd_tip_msg {
 	double x, y;       /* m, machine frame, origin at pin a */
 	struct bkd_out_bits bits;
+	double sigma;      /* m, TipSigma: rounded up to its step on the bus,
+			    * BKD_TIP_SIGMA_MAX_RAW there from
+			    * BKD_TIP_SIGMA_MAX_RAW steps up, for infinity
+			    * (unknown) and NaN, without clamping Valid */
 };
+
+/* BucketTip.TipSigma: 8 bits of 0.5 mm (dbc/bucketd.dbc) */
+#define BKD_TIP_SIGMA_STEP 0.0005
+#define BKD_TIP_SIGMA_MAX_RAW 255
 
 struct bkd_tip3d_msg {
 	double x, y, z;    /* m, origin on the swing axis at ground level */

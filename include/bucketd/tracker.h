@@ -44,6 +44,11 @@ struct bkd_estimate {
 	double deformation;  /* size of the present deformation: the norm of
 			      * (Sdv, Sdc) in m together with Sphi in rad; 0
 			      * when the reference is the true geometry */
+	double tip_sigma;    /* m, 1-sigma of the tip along its least certain
+			      * direction (tipsigma.h): from length_noise
+			      * through the exact pose, or from the undistorted
+			      * stage's filter; INFINITY when nothing bounds it
+			      * (a deformed or unresolved output) */
 	uint32_t flags;      /* BKD_EST_* */
 };
 

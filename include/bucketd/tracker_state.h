@@ -39,6 +39,18 @@ struct bkd_tracker {
 	double end_stop_tolerance; /* m a length may lie past its stroke */
 
 	struct bkd_linkage model;  /* the true (nominal) geometry */
+	double length_noise;       /* m, one sigma of a measured length */
+	/* the output angles' rows of the map from the tracked angles
+	 * (linkage_angle_rates()), and the tip's segment lengths */
+	double out_sel[3][BKD_NTH];
+	double seg_len[3];
+	/* the tip's map for its sigma (tracker.c, tip_sigma_of()): d tip /
+	 * d length (TIP_MAP_LENGTHS) or d tip / d output angle
+	 * (TIP_MAP_ANGLES), from the last step that computed sigma or changed
+	 * the kind; TIP_MAP_NONE (0): none */
+	int tip_map;
+	double tip_m[2][3];
+	double tip_sigma;          /* m, the last sigma through it */
 
 	/* the reference: parameters (deformed while singular) and angles */
 	bool seeded;               /* false: next step assembles exactly */

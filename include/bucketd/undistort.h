@@ -38,6 +38,7 @@ struct bkd_undistort {
 	bool filtering;            /* x and p hold a state */
 	double x[3][2], p[3][3];
 	double var[3];             /* rad^2: the next sample's variances (resolution) */
+	double out_var[3];         /* rad^2: the last output angles' variances */
 };
 
 /* Empty stage that starts its filter from a line through window samples
@@ -68,5 +69,10 @@ void undistort_push_exact(struct bkd_undistort *u, const struct bkd_pose *pose);
 int undistort_step(struct bkd_undistort *u, const struct bkd_linkage *m,
 		   const double dv[BKD_NDV], const double guess[BKD_NTH],
 		   const struct bkd_pose *last, double residual_limit, struct bkd_pose *pose);
+
+/* The variances (rad^2) of the angles of the last pose undistort_step()
+ * gave: the filter's, or, without the filter, those of the line's value
+ * for samples of the resolution at that pose. */
+void undistort_angle_var(const struct bkd_undistort *u, double var[3]);
 
 #endif

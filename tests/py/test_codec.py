@@ -282,7 +282,7 @@ int main(void)
 			struct bkd_rates_msg m = { v[0], v[1], v[2], B(3), v[8] * 1e-3 };
 			rc = frames_encode_rates(&m, 0xB0, f);
 		} else if (!strcmp(name, "BucketTip")) {
-			struct bkd_tip_msg m = { v[0], v[1], B(2) };
+			struct bkd_tip_msg m = { v[0], v[1], B(2), v[7] };
 			rc = frames_encode_tip(&m, 0xB0, f);
 		} else if (!strcmp(name, "BucketTip3D")) {
 			struct bkd_tip3d_msg m = { v[0], v[1], v[2], B(3), v[8] != 0 };
@@ -317,7 +317,7 @@ ORDER = {
     "BucketCylinder": ["Stroke", "SensorStatus"],
     "Swing": ["SwingAngle", "SensorStatus"],
     "BucketAngles": ["BoomAngle", "StickAngle", "BucketAngle", "Valid", "Distorted", "Saturated", "Stale", "Counter"],
-    "BucketTip": ["TipX", "TipY", "Valid", "Distorted", "Saturated", "Stale", "Counter"],
+    "BucketTip": ["TipX", "TipY", "Valid", "Distorted", "Saturated", "Stale", "Counter", "TipSigma"],
     "BucketRates": ["BoomRate", "StickRate", "BucketRate", "Valid", "Distorted", "Saturated", "Stale", "Counter",
                     "SampleAge"],
     "BucketTip3D": ["TipX3D", "TipY3D", "TipZ3D", "Valid", "Distorted", "Saturated", "Stale", "Counter",
@@ -330,6 +330,9 @@ ORDER = {
 }
 FLAGS = {"Valid", "Distorted", "Saturated", "Stale", "Singular", "Unresolved", "Reseeded",
          "TiltApplied", "BusTrouble"}
+# Values the C layer rounds up to their step rather than to the nearest
+# (an uncertainty is never understated).
+ROUNDED_UP = {"TipSigma"}
 # Values the C layer may clamp (the rest are integers taken as given).
 CLAMPED = {"Stroke", "SwingAngle", "BoomAngle", "StickAngle", "BucketAngle", "TipX", "TipY",
            "TipX3D", "TipY3D", "TipZ3D", "Sigma", "Residual", "Deformation",
@@ -402,6 +405,10 @@ def test_c_encoded_frames_decode_in_cantools(db, helper):
                 v = int(v) & 0x0F
             if rc == 1 and name in ("Valid", "Saturated") and m.name in CLAMP_INVALIDATES:
                 continue
+            if name in ROUNDED_UP:
+                # the step at or above the value, never below it
+                assert -1e-9 <= got[name] - v < s.scale + 1e-9, f"{m.name}.{name}: sent {v}, read {got[name]}"
+                continue
             assert abs(got[name] - v) <= 0.5 * s.scale + 1e-9 * abs(v), \
                 f"{m.name}.{name}: sent {v}, cantools read {got[name]} (rc {rc})"
         assert rc in (0, 1)
@@ -409,8 +416,8 @@ def test_c_encoded_frames_decode_in_cantools(db, helper):
 
 def test_c_encoder_reports_clamping(db, helper):
     out = c_encode(helper, [
-        ("BucketTip", [1e4, 1.0, 1, 0, 0, 0, 3]),
-        ("BucketTip", [12.0, 1.0, 1, 0, 0, 0, 3]),
+        ("BucketTip", [1e4, 1.0, 1, 0, 0, 0, 3, 0.004]),
+        ("BucketTip", [12.0, 1.0, 1, 0, 0, 0, 3, 0.004]),
         ("BucketAngles", [float("nan"), 0.0, 0.0, 1, 0, 0, 0, 0]),
         ("TrackerStatus", [float("nan"), float("nan"), 0.1, 1, 0, 0, 0, 0, 0, 0, 0]),
         ("BucketRates", [0.1, 50.0, 0.0, 1, 0, 0, 0, 0, 40]),
@@ -426,10 +433,24 @@ def test_c_encoder_reports_clamping(db, helper):
     t = db.decode_message(fid0, d0, decode_choices=False)
     assert t["Saturated"] == 1 and t["Valid"] == 0 and abs(t["TipX"] - 838.8607) < 1e-9
     assert db.decode_message(fid0, d1, decode_choices=False)["Valid"] == 1
+    assert db.decode_message(fid0, d1, decode_choices=False)["TipSigma"] == pytest.approx(0.004)
     a = db.decode_message(fid2, d2, decode_choices=False)
     assert a["BoomAngle"] == 0 and a["Valid"] == 0 and a["Saturated"] == 1
     s = db.decode_message(fid3, d3, decode_choices=False)
     assert s["Sigma"] == 0 and abs(s["Residual"] - 0.065535) < 1e-12
+
+
+def test_tip_sigma_rounds_up_and_saturates_without_clamping(db, helper):
+    """TipSigma: the 0.5 mm step at or above the sigma; 127.5 mm for more,
+    for an unknown (infinite) sigma and for NaN; never Saturated, never
+    invalid on its account."""
+    sig = [0.0, 0.0001, 0.0101, 0.1274, 0.2, float("inf"), float("nan")]
+    want = [0.0, 0.0005, 0.0105, 0.1275, 0.1275, 0.1275, 0.1275]
+    out = c_encode(helper, [("BucketTip", [12.0, 1.0, 1, 0, 0, 0, 3, v]) for v in sig])
+    for (rc, fid, data), w in zip(out, want):
+        t = db.decode_message(fid, data, decode_choices=False)
+        assert rc == 0 and t["Valid"] == 1 and t["Saturated"] == 0
+        assert t["TipSigma"] == pytest.approx(w, abs=1e-12)
 
 
 def test_bucketd_decode_usage_and_errors(tmp_path):

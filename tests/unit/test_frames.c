@@ -207,7 +207,7 @@ static void test_tip(void **state)
 			struct bkd_decoded d;
 
 			v2[s] = p[i].in;
-			v = (struct bkd_tip_msg){ v2[0], v2[1], bits_of(i) };
+			v = (struct bkd_tip_msg){ v2[0], v2[1], bits_of(i), 0.004 };
 			assert_int_equal(frames_encode_tip(&v, 0x21, &f), p[i].rc);
 			assert_int_equal(f.id, 0x18FF2121);
 			d = decode_ok(&f, BKD_MSG_BUCKET_TIP);
@@ -216,6 +216,33 @@ static void test_tip(void **state)
 			assert_close(d.u.tip.y, v2[1], 1e-4);
 			check_bits(&d.u.tip.bits, &v.bits, p[i].rc);
 		}
+	}
+}
+
+/* TipSigma: rounded up to 0.5 mm, saturating at 255 steps (infinity and
+ * NaN too), never clamping Valid. */
+static void test_tip_sigma(void **state)
+{
+	const struct {
+		double in, out;
+	} p[] = {
+		{ 0.0, 0.0 }, { 1e-6, 0.0005 }, { 0.0005, 0.0005 }, { 0.00051, 0.001 },
+		{ 0.0101, 0.0105 }, { 0.1274, 0.1275 }, { 0.1275, 0.1275 }, { 0.2, 0.1275 },
+		{ INFINITY, 0.1275 }, { NAN, 0.1275 }, { -1.0, 0.0 },
+	};
+
+	(void)state;
+	for (size_t i = 0; i < sizeof(p) / sizeof(p[0]); i++) {
+		struct bkd_tip_msg v = { 1.0, 2.0, bits_of(0), p[i].in };
+		struct bkd_frame f;
+		struct bkd_decoded d;
+
+		v.bits.valid = true;
+		assert_int_equal(frames_encode_tip(&v, 0x21, &f), 0);
+		d = decode_ok(&f, BKD_MSG_BUCKET_TIP);
+		assert_close(d.u.tip.sigma, p[i].out, 1e-9);
+		assert_true(d.u.tip.bits.valid);
+		assert_false(d.u.tip.bits.saturated);
 	}
 }
 
@@ -493,6 +520,7 @@ int main(void)
 		cmocka_unit_test(test_angles),
 		cmocka_unit_test(test_rates),
 		cmocka_unit_test(test_tip),
+		cmocka_unit_test(test_tip_sigma),
 		cmocka_unit_test(test_tip3d),
 		cmocka_unit_test(test_status),
 		cmocka_unit_test(test_counters),
