@@ -154,7 +154,9 @@ def run_replay(path, outdir):
 def error_summary(e, age, stale_s):
 	"""The tip error figures, and the lateness of the samples beside them."""
 	err = e["err"][e["judged"]] if "judged" in e else e["err"]
+	sig = e["tip_sigma"][e["judged"]] if "judged" in e else e["tip_sigma"]
 	s = {"tip_valid": int(len(e["err"])), "tip_judged": int(len(err)),
+	     "tip_over_3_sigma": int(np.sum(err > 3.0 * sig)),
 	     "tip_rms": float(np.sqrt(np.mean(err ** 2))) if len(err) else float("nan"),
 	     "tip_max": float(err.max()) if len(err) else float("nan"),
 	     "tip_p99": float(np.percentile(err, 99)) if len(err) else float("nan")}
@@ -192,7 +194,13 @@ def table(s, extra, sigma_t, stale_s, mode):
 		 f"  (sigma_t {sigma_t:g})"),
 		("sigma true", f"{s['sigma_true_min']:.4f} .. {s['sigma_true_max']:.3f}"),
 		("time singular", f"{s.get('time_singular', 0):.2f} s"),
-		("time distorted", f"{s.get('time_distorted', 0):.2f} s"),
+		("time distorted", f"{s.get('time_distorted', 0):.2f} s (TrackerStatus), "
+		 f"{s.get('time_distorted_tip', 0):.2f} s (BucketTip: also TipSigma over its limit)"),
+		# TipSigma is the error against the samples a tick used: the
+		# replay's errors against the tick time add the sampling latency
+		("tips more than 3 x TipSigma off", f"{s['tip_over_3_sigma']} of {s['tip_judged']} "
+		 f"({100.0 * s['tip_over_3_sigma'] / max(s['tip_judged'], 1):.2f} %)"
+		 if mode.startswith("live") else "live only (here the error includes the sampling latency)"),
 		("valid tip frames", f"{s['tip_valid']} of {s['tip_frames']}"),
 		("frames in", f"{extra['frames_in']} (sent {extra['frames_sent']})"),
 		("frames out", f"{extra['frames_out']}"),

@@ -714,6 +714,8 @@ class LiveRun:
 			"samples_held_back": getattr(self, "held_back", 0),
 			"exit_code": self.exit_code,
 			"stop_seconds": self.stop_seconds, "timings_s": getattr(self, "timings", {})}
+		if getattr(self, "o", None) is not None and getattr(self, "truth", None) is not None:
+			info["honesty"] = honesty(self.o.table("BucketTip"), sample_tip_errors(self))
 		with open(trace.sidecar(self.trace_path, ".live.json"), "w") as f:
 			json.dump(info, f, indent=1)
 		print(f"\nlive {name}: sent {info['frames_sent']} (refused {self.send_errors}), player late "
@@ -722,6 +724,11 @@ class LiveRun:
 		      f"(latency p50 {info['output_latency_ticks']['p50']:.0f} p99 {info['output_latency_ticks']['p99']:.0f} "
 		      f"max {info['output_latency_ticks']['max']} ticks); {info['samples_held_back']} samples delivered after their tick's outputs; bucketd {info['bucketd']}; exit {self.exit_code}, "
 		      f"timings {info['timings_s']}", file=sys.__stderr__, flush=True)
+		if "honesty" in info:
+			h = info["honesty"]
+			print(f"live {name}: Distorted {h['time_distorted_s']:.2f} s; valid tips more than 3 x TipSigma "
+			      f"off: {h['over_3_tip_sigma']} of {h['tips']} ({h['over_share'] * 100:.2f} %)",
+			      file=sys.__stderr__, flush=True)
 
 
 # s after the first frame, after a fault ends, or after a stall, before
@@ -771,11 +778,26 @@ def sample_tip_errors(run):
 	tip = run.o.table("BucketTip")
 	t = tip["t"]
 	if len(t) == 0:
-		return {k: t for k in ("t", "err", "x", "y", "valid", "distorted", "age", "replayed", "sigma_true")}
+		return {k: t for k in ("t", "err", "x", "y", "valid", "distorted", "age", "replayed", "sigma_true",
+				       "tip_sigma")}
 	tr = run.truth
 	sel = (t >= tr["time"][0]) & (t <= tr["time"][-1]) & (tip["Valid"] == 1) & np.isfinite(tip["ref_x"])
 	return {"t": t[sel], "err": np.hypot(tip["TipX"][sel] - tip["ref_x"][sel], tip["TipY"][sel] - tip["ref_y"][sel]),
 		"x": tip["TipX"][sel], "y": tip["TipY"][sel],
 		"valid": tip["Valid"][sel], "distorted": tip["Distorted"][sel], "age": tip["age"][sel],
 		"replayed": tip["replayed"][sel],
-		"sigma_true": np.interp(t[sel], tr["time"], tr["sigma"])}
+		"sigma_true": np.interp(t[sel], tr["time"], tr["sigma"]),
+		"tip_sigma": tip["TipSigma"][sel] if "TipSigma" in tip else np.full(int(sel.sum()), np.inf)}
+
+
+def honesty(tip, e):
+	"""How sure the run's tips said they were: the time BucketTip said
+	Distorted (tip: its table, one frame per output tick), and of the
+	valid frames e (sample_tip_errors(), or those judged) the share more
+	than 3 x TipSigma off. Reporting only: no limit is checked here."""
+	t = np.asarray(tip["t"])
+	dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+	n = len(e["err"])
+	over = int(np.sum(np.asarray(e["err"]) > 3.0 * np.asarray(e["tip_sigma"])))
+	return {"time_distorted_s": float(np.sum(np.asarray(tip.get("Distorted", [])) == 1) * dt),
+		"tips": n, "over_3_tip_sigma": over, "over_share": over / n if n else float("nan")}

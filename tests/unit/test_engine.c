@@ -290,6 +290,18 @@ static void test_before_all_seen_only_status(void **state)
 	free(r);
 }
 
+/* 100 ms at the configuration's pin pose; the last angles, tip and status. */
+static void run_at_pin_pose(struct rig *r, struct bkd_decoded *a, struct bkd_decoded *tip,
+			    struct bkd_decoded *st)
+{
+	rig_init_cfg(r, T0);
+	feed_steady(r, T0 + 1 * MS, T0 + 101 * MS, 0);
+	run_before(r, T0 + 102 * MS);
+	*a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
+	*tip = last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL);
+	*st = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
+}
+
 static void test_valid_at_pin_pose(void **state)
 {
 	struct rig *r = rig_new();
@@ -297,12 +309,7 @@ static void test_valid_at_pin_pose(void **state)
 	struct bkd_decoded a, tip, st;
 
 	(void)state;
-	rig_init_cfg(r, T0);
-	feed_steady(r, T0 + 1 * MS, T0 + 101 * MS, 0);
-	run_before(r, T0 + 102 * MS);
-	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
-	tip = last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL);
-	st = last_msg(&r->cap, BKD_MSG_TRACKER_STATUS, NULL);
+	run_at_pin_pose(r, &a, &tip, &st);
 	assert_true(a.u.angles.bits.valid);
 	assert_false(a.u.angles.bits.stale);
 	assert_true(tip.u.tip.bits.valid);
@@ -318,6 +325,32 @@ static void test_valid_at_pin_pose(void **state)
 	assert_true(engine_counters(&r->e)->reseeds >= 1);
 	assert_true(engine_last_estimate(&r->e)->flags & BKD_EST_VALID);
 	free(r);
+}
+
+/* At the pin pose (normal tracking) BucketTip carries the tip's sigma
+ * (about 2 mm from the 0.3 mm length noise), and the position frames say
+ * Distorted exactly when it exceeds [tracker] tip_sigma_limit; Valid and
+ * TrackerStatus.Distorted do not follow it. */
+static void test_distorted_from_tip_sigma(void **state)
+{
+	const double limits[2] = { 0.010, 0.001 };
+
+	(void)state;
+	for (int k = 0; k < 2; k++) {
+		struct rig *r = rig_new();
+		struct bkd_decoded a, tip, st;
+
+		r->cfg.tip_sigma_limit = limits[k];
+		run_at_pin_pose(r, &a, &tip, &st);
+		assert_true(tip.u.tip.bits.valid);
+		assert_true(tip.u.tip.sigma >= 0.0005 && tip.u.tip.sigma <= 0.005);
+		assert_int_equal(tip.u.tip.bits.distorted, tip.u.tip.sigma > limits[k]);
+		assert_int_equal(a.u.angles.bits.distorted, tip.u.tip.bits.distorted);
+		assert_int_equal(k, tip.u.tip.bits.distorted);
+		assert_true(a.u.angles.bits.valid);
+		assert_false(st.u.status.distorted);
+		free(r);
+	}
 }
 
 /* After a clock step back the stored samples lie in the future of the new
@@ -1575,6 +1608,7 @@ int main(void)
 		cmocka_unit_test(test_tick_grid),
 		cmocka_unit_test(test_before_all_seen_only_status),
 		cmocka_unit_test(test_valid_at_pin_pose),
+		cmocka_unit_test(test_distorted_from_tip_sigma),
 		cmocka_unit_test(test_clock_step_forgets_samples),
 		cmocka_unit_test(test_decimation_and_counters_by_tick),
 		cmocka_unit_test(test_bus_health),

@@ -87,7 +87,7 @@ def tip_errors(outputs, truth, valid_only=True):
 	t = tip["t"]
 	if len(t) == 0:
 		return {"t": t, "err": t, "valid": t, "distorted": t, "x": t, "y": t, "tx": t, "ty": t, "age": t,
-			"sigma_true": t}
+			"sigma_true": t, "tip_sigma": t}
 	inside = (t >= truth["time"][0]) & (t <= truth["time"][-1])
 	sel = inside & ((tip["Valid"] == 1) if valid_only else True)
 	t = t[sel]
@@ -96,7 +96,8 @@ def tip_errors(outputs, truth, valid_only=True):
 	err = np.hypot(tip["TipX"][sel] - tx, tip["TipY"][sel] - ty)
 	return {"t": t, "err": err, "valid": tip["Valid"][sel], "distorted": tip["Distorted"][sel],
 		"x": tip["TipX"][sel], "y": tip["TipY"][sel], "tx": tx, "ty": ty, "age": tip["age"][sel],
-		"sigma_true": np.interp(t, truth["time"], truth["sigma"])}
+		"sigma_true": np.interp(t, truth["time"], truth["sigma"]),
+		"tip_sigma": tip["TipSigma"][sel] if "TipSigma" in tip else np.full(len(t), np.inf)}
 
 
 def angle_errors(outputs, truth):
@@ -128,6 +129,11 @@ def summary(outputs, truth, rate_hz=None):
 		"tip_p99": float(np.percentile(e["err"], 99)) if len(e["err"]) else float("nan"),
 		"frames_out": len(outputs.raw),
 	}
+	if len(tip_all["t"]) > 1 and "Distorted" in tip_all:
+		# BucketTip says Distorted also where TipSigma passes the limit
+		# (TrackerStatus only for a deformed reference)
+		s["time_distorted_tip"] = float(np.sum(tip_all["Distorted"] == 1) *
+						np.median(np.diff(tip_all["t"])))
 	if len(st["t"]):
 		s["sigma_min"] = float(st["Sigma"].min())
 		s["sigma_max"] = float(st["Sigma"].max())

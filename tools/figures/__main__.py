@@ -14,7 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from bucketsim import ini
 
-from . import approaches, experiments, runner, table
+from . import approaches, experiments, honesty, runner, table
 
 
 def _trace_job(env, scenario, seed, duration):
@@ -131,6 +131,12 @@ def main(argv=None):
 				tr = traces[("toggle", s)] if r == 200 else sub[("toggle", s, r)]
 				rj[("sw", s, w, r)] = (env, tr, {"algorithm": "robust", "output": "undistorted"}, float(r),
 						       cfg_w, False)
+	# The presets TipSigma is judged on that the table does not run.
+	for sc in honesty.PRESETS:
+		if sc not in dict(experiments.SCENARIOS):
+			for s in plan.eval_seeds:
+				tr = runner.make_trace(env, sc, s, plan.dur(sc))
+				rj[("honesty", sc, s)] = (env, tr, dict(experiments.METHODS[2][2]), 200.0, None, False)
 	# The series of Figs. 4 and 5: the first evaluation seed's toggle trace.
 	s0 = plan.eval_seeds[0]
 	for key, _, opts in experiments.METHODS:
@@ -150,6 +156,18 @@ def main(argv=None):
 	fails = approaches.failures(fres, fplan)
 	print(f"figures: family, {len(fres)} members x {len(experiments.METHODS)} methods, "
 	      f"{len(fails)} undistorted runs over a limit ({time.time() - t0:.0f} s)", file=sys.stderr)
+
+	# 2c. How sure: TipSigma against the errors of the undistorted output
+	# on the family and the presets (honesty.py).
+	hruns = {"/".join(map(str, mk)): fres[mk]["runs"]["undistorted"] for mk in fplan}
+	for sc in honesty.PRESETS:
+		for s in plan.eval_seeds:
+			hruns[f"{sc}/{s}"] = res[("table", sc, s, "undistorted")] if sc in dict(experiments.SCENARIOS) \
+				else res[("honesty", sc, s)]
+	hpool = honesty.pool(hruns, ini.read(env.config).number("tracker", "tip_sigma_limit", 0.010))
+	hmd = honesty.markdown(hpool)
+	with open(os.path.join(a.out, "honesty.md"), "w", encoding="utf-8") as f:
+		f.write(hmd)
 
 	# 3. The table.
 	rows = []
@@ -197,6 +215,7 @@ def main(argv=None):
 			   "failures": [{"member": list(mk), "broken": bad,
 					 "run": {k: v for k, v in r.items() if k != "command"}, "draw": d}
 					for mk, bad, r, d in fails]},
+		"honesty": hpool,
 		"runs": len(res) + len(fres) * len(experiments.METHODS), "traces": len(traces) + len(sj) + len(fres),
 		"elapsed_s": time.time() - t0,
 	}
@@ -206,6 +225,7 @@ def main(argv=None):
 	if a.doc:
 		refresh_doc(a.doc, md)
 		refresh_doc(a.doc, fmd, FAMILY_BEGIN, FAMILY_END)
+		refresh_doc(a.doc, hmd, honesty.BEGIN, honesty.END)
 	print(md)
 	print(f"figures: wrote {', '.join(summary['figures'])}, table.csv, table.md, results.json to {a.out} "
 	      f"in {summary['elapsed_s']:.0f} s", file=sys.stderr)

@@ -32,7 +32,8 @@ MEMBERS_QUICK = {"bucket-toggle": 3, "stick-end": 1}
 FAMILY_EVAL_SEED0 = 930000
 FAMILY_TUNE_SEED0 = 940000
 KEEP = ("n", "rms", "max", "lost", "flip", "reseeds", "recovery_s", "singular_true_s", "rms_moving",
-	"along_moving", "distorted_s", "invalid_s", "duration_s", "sigma_true_min", "command")
+	"along_moving", "distorted_s", "invalid_s", "duration_s", "sigma_true_min", "command",
+	"sigma_n_over", "sigma_median", "max_plain", "bin_n", "bin_over", "bin_sse", "bin_max")
 
 
 def machines(env, quick):

@@ -176,6 +176,38 @@ def compare(out, truth, sensor_t, rate_hz, sigma_t=None):
 		vxi, vyi = np.interp(r, tt, vx), np.interp(r, tt, vy)
 		along = (ex * vxi + ey * vyi) / np.maximum(np.hypot(vxi, vyi), 1e-12)
 		res["along_moving"] = float(np.mean(along[moving])) if np.any(moving) else 0.0
+	res.update(honesty(err, tip, valid))
 	res["t"] = r
 	res["err"] = err
 	return res
+
+
+# TipSigma bins of the reliability table, m (upper edges; the last bin
+# takes the rest, the saturated 127.5 mm included).
+SIGMA_BINS = (0.001, 0.002, 0.005, 0.010, 0.020, 0.050, 0.1275)
+# A judged output is honest while its error is within HONEST_K x TipSigma.
+HONEST_K = 3.0
+
+
+def honesty(err, tip, valid):
+	"""How well the valid outputs' TipSigma describes their errors err:
+	the outputs over HONEST_K x TipSigma, the largest error of an output
+	without Distorted or Stale, the median TipSigma, and per bin of
+	SIGMA_BINS the outputs, those over HONEST_K sigma and the sum of
+	squared errors (to pool over runs). Empty when the frames carry no
+	TipSigma (an older DBC)."""
+	if "TipSigma" not in tip:
+		return {}
+	sig = tip["TipSigma"][valid]
+	plain = (tip["Distorted"][valid] != 1) & (tip["Stale"][valid] != 1)
+	over = err > HONEST_K * sig
+	b = np.searchsorted(np.array(SIGMA_BINS), sig - 1e-9, side="left").clip(0, len(SIGMA_BINS) - 1)
+	return {
+		"sigma_n_over": int(np.sum(over)),
+		"sigma_median": float(np.median(sig)) if len(sig) else float("nan"),
+		"max_plain": float(err[plain].max()) if np.any(plain) else 0.0,
+		"bin_n": [int(np.sum(b == i)) for i in range(len(SIGMA_BINS))],
+		"bin_over": [int(np.sum(over & (b == i))) for i in range(len(SIGMA_BINS))],
+		"bin_sse": [float(np.sum(err[b == i] ** 2)) for i in range(len(SIGMA_BINS))],
+		"bin_max": [float(err[b == i].max()) if np.any(b == i) else 0.0 for i in range(len(SIGMA_BINS))],
+	}

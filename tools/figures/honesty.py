@@ -1,0 +1,151 @@
+"""How sure: whether BucketTip.TipSigma describes the tip's error (issue 25).
+
+Over judged outputs (valid, compared with the truth at their sensors'
+reference time, metrics.compare()): the share whose error exceeds
+HONEST_K x TipSigma (a 2-D Gaussian gives about 1.1 % at 3 sigma of its
+major axis, less for a flat one), the median TipSigma on the normal dig
+cycles (sharp, not inflated), and the largest error of an output without
+Distorted or Stale against 3 x [tracker] tip_sigma_limit. The
+reliability table bins the outputs by their TipSigma and gives the error
+observed in each bin.
+
+python -m figures.honesty [--members N] [--work DIR] [--out FILE] [--doc FILE]
+runs the undistorted output on the evaluation family (N members per
+place, default approaches.MEMBERS) and the presets on the evaluation
+seeds by itself; `make figures` builds the same table from its own runs.
+"""
+
+import argparse
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from . import approaches, experiments, metrics, runner
+
+# What the issue asks of TipSigma.
+OVER_MAX = 0.02
+NORMAL_MEDIAN_MAX_M = 0.002
+PLAIN_LIMITS = 3.0
+# The presets judged besides the family.
+PRESETS = ("normal", "toggle", "stick-toggle", "fast-dump", "dropout")
+KEYS = ("n", "max", "sigma_n_over", "sigma_median", "max_plain", "distorted_s", "duration_s",
+	"bin_n", "bin_over", "bin_sse", "bin_max")
+
+
+def pool(runs, limit):
+	"""The pooled measures of runs ({name: compare() result}), limit: the
+	tip_sigma_limit they ran with, m."""
+	n = sum(r["n"] for r in runs.values())
+	over = sum(r["sigma_n_over"] for r in runs.values())
+	k = len(metrics.SIGMA_BINS)
+	b = {f: np.zeros(k) for f in ("bin_n", "bin_over", "bin_sse")}
+	bmax = np.zeros(k)
+	for r in runs.values():
+		for f in b:
+			b[f] += np.asarray(r[f], dtype=float)
+		bmax = np.maximum(bmax, np.asarray(r["bin_max"], dtype=float))
+	normal = [r["sigma_median"] for name, r in runs.items() if name.startswith("normal/")]
+	worst = max(runs, key=lambda m: runs[m]["max_plain"])
+	return {
+		"runs": len(runs), "outputs": int(n), "over": int(over), "over_share": over / n if n else float("nan"),
+		"normal_median_m": float(np.median(normal)) if normal else float("nan"),
+		"max_plain_m": runs[worst]["max_plain"], "max_plain_run": worst,
+		"plain_over_runs": sorted(m for m, r in runs.items() if r["max_plain"] > PLAIN_LIMITS * limit),
+		"distorted_share": sum(r["distorted_s"] for r in runs.values()) /
+			max(sum(r["duration_s"] for r in runs.values()), 1e-9),
+		"limit_m": limit,
+		"bins": [{"upper_m": metrics.SIGMA_BINS[i], "n": int(b["bin_n"][i]),
+			  "over_share": b["bin_over"][i] / b["bin_n"][i] if b["bin_n"][i] else float("nan"),
+			  "rms_m": float(np.sqrt(b["bin_sse"][i] / b["bin_n"][i])) if b["bin_n"][i] else float("nan"),
+			  "max_m": float(bmax[i])} for i in range(k)],
+	}
+
+
+def markdown(p):
+	"""The reliability table and the headline measures of pool()."""
+	mm = lambda v: "-" if not np.isfinite(v) else f"{v * 1e3:.1f} mm"
+	out = ["| TipSigma | outputs | share | RMS error | largest error | error > 3 TipSigma |",
+	       "|---|---:|---:|---:|---:|---:|"]
+	lo = 0.0
+	for b in p["bins"]:
+		share = b["n"] / p["outputs"] if p["outputs"] else 0.0
+		over = "-" if not np.isfinite(b["over_share"]) else f"{b['over_share'] * 100:.2f} %"
+		out.append(f"| {lo * 1e3:.1f} - {b['upper_m'] * 1e3:.1f} mm | {b['n']} | {share * 100:.1f} % | "
+			   f"{mm(b['rms_m'])} | {mm(b['max_m'])} | {over} |")
+		lo = b["upper_m"]
+	out += ["",
+		f"- judged outputs: {p['outputs']} in {p['runs']} runs; error > 3 TipSigma: "
+		f"**{p['over_share'] * 100:.2f} %** (at most {OVER_MAX * 100:.0f} %)",
+		f"- median TipSigma on the normal dig cycles: **{mm(p['normal_median_m'])}** "
+		f"(at most {NORMAL_MEDIAN_MAX_M * 1e3:.0f} mm)",
+		f"- largest error of an output without Distorted or Stale: **{mm(p['max_plain_m'])}** "
+		f"({p['max_plain_run']}); runs over {PLAIN_LIMITS:g} x tip_sigma_limit = "
+		f"{mm(PLAIN_LIMITS * p['limit_m'])}: {len(p['plain_over_runs'])}"
+		+ (f" ({', '.join(p['plain_over_runs'][:6])}{', ...' if len(p['plain_over_runs']) > 6 else ''})"
+		   if p["plain_over_runs"] else ""),
+		f"- time Distorted: {p['distorted_share'] * 100:.1f} % of the runs' time"]
+	return "\n".join(out) + "\n"
+
+
+def _member(env, machine, cfg, place, seed, sigma_t):
+	tr = runner.make_family_trace(env, machine, cfg, place, seed)
+	r = runner.run(env, tr, dict(experiments.METHODS[2][2]), 200.0, cfg, False, sigma_t)
+	return {k: r[k] for k in KEYS}
+
+
+def _preset(env, sc, seed):
+	tr = runner.make_trace(env, sc, seed, None)
+	r = runner.run(env, tr, dict(experiments.METHODS[2][2]), 200.0, None, False, 0.15)
+	return {k: r[k] for k in KEYS}
+
+
+def main(argv=None):
+	from bucketsim import ini
+	ap = argparse.ArgumentParser(prog="figures.honesty")
+	ap.add_argument("--work", default=os.path.join(runner.ROOT, "build", "figures"))
+	ap.add_argument("--members", type=int, default=None, help="members per place (default: the full family)")
+	ap.add_argument("--seed0", type=int, default=approaches.FAMILY_EVAL_SEED0)
+	ap.add_argument("--preset-seeds", type=int, default=None, help="seeds per preset (default: all)")
+	ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+	ap.add_argument("--json", help="file to write pool()'s numbers to")
+	ap.add_argument("--out", help="markdown file to write the table to")
+	ap.add_argument("--doc", help="markdown file whose honesty block to refresh")
+	a = ap.parse_args(argv)
+	env = runner.Env(a.work)
+	plan = approaches.members(env, False, a.seed0)
+	if a.members is not None:
+		plan = {mk: v for mk, v in plan.items() if mk[2] - a.seed0 < a.members}
+	sig_t = {cfg: ini.read(cfg).number("tracker", "sigma_threshold", 0.15) for cfg, _ in plan.values()}
+	seeds = experiments.EVAL_SEEDS if a.seed0 == approaches.FAMILY_EVAL_SEED0 else experiments.TUNE_SEEDS
+	seeds = seeds[:a.preset_seeds] if a.preset_seeds is not None else seeds
+	with ProcessPoolExecutor(max(1, a.jobs)) as ex:
+		fut = {"/".join(map(str, mk)): ex.submit(_member, env, mk[0], cfg, mk[1], mk[2], sig_t[cfg])
+		       for mk, (cfg, _) in plan.items()}
+		for sc in PRESETS:
+			for s in seeds:
+				fut[f"{sc}/{s}"] = ex.submit(_preset, env, sc, s)
+		runs = {k: f.result() for k, f in fut.items()}
+	limit = ini.read(env.config).number("tracker", "tip_sigma_limit", 0.010)
+	p = pool(runs, limit)
+	md = markdown(p)
+	if a.json:
+		import json
+		with open(a.json, "w", encoding="utf-8") as f:
+			json.dump(p, f, indent=1, default=lambda o: None if isinstance(o, float) else o.item())
+	if a.out:
+		with open(a.out, "w", encoding="utf-8") as f:
+			f.write(md)
+	if a.doc:
+		from .__main__ import refresh_doc
+		refresh_doc(a.doc, md, BEGIN, END)
+	print(md)
+	return 0
+
+
+BEGIN = "<!-- honesty table: generated by make figures, do not edit -->"
+END = "<!-- end of honesty table -->"
+
+if __name__ == "__main__":
+	sys.exit(main())
