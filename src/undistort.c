@@ -478,6 +478,10 @@ static int lengths_at(struct bkd_undistort *u, const struct bkd_linkage *m, cons
 	rc = assembly_length_slopes(m, q, ldv, dl, d2l);
 	if (rc < 0)
 		return -1;
+	/* the slope where the angle may be: |L'| less what L'' makes of
+	 * the filter's own uncertainty */
+	for (int c = 0; c < 3; c++)
+		dl[c] = fmax(fabs(dl[c]) - fabs(d2l[c]) * sqrt(u->p[c][0]), 0.0);
 	resolution(dl, d2l, u->length_noise, var);
 	if (isfinite(var[0]) && isfinite(var[1]) && isfinite(var[2]))
 		memcpy(u->var, var, sizeof(var));
