@@ -92,7 +92,39 @@ def markdown(p):
 def _member(env, machine, cfg, place, seed, sigma_t):
 	tr = runner.make_family_trace(env, machine, cfg, place, seed)
 	r = runner.run(env, tr, dict(experiments.METHODS[2][2]), 200.0, cfg, False, sigma_t)
-	return {k: r[k] for k in KEYS}
+	out = {k: r[k] for k in KEYS}
+	if place.startswith("bucket-toggle"):
+		out["bound"] = _bound(cfg, tr)
+	return out
+
+
+def _bound(cfg, tr):
+	"""The member's two-point bound (toggle_bound.member_bound(), d' = 1)."""
+	import json
+
+	from bucketsim import geometry
+
+	from . import toggle_bound
+	g = geometry.Geometry(geometry.load_machine(cfg))
+	with open(tr[:-4] + ".meta.json", encoding="utf-8") as f:
+		noise = json.load(f)["family"]["noise"]
+	return toggle_bound.member_bound(g, metrics.read_truth(tr[:-4] + ".truth.csv"), noise, 1.0)[0]
+
+
+def bound_ratios(runs):
+	"""Per machine and bucket-toggle place, the members' maximum tip error
+	over their two-point bound (issue 25, item 4): a markdown table."""
+	groups = {}
+	for name, r in runs.items():
+		if r.get("bound"):
+			machine, place, _ = name.split("/")
+			groups.setdefault((machine, place), []).append(r["max"] / r["bound"])
+	out = ["| machine | place | members | median of max / bound | 95 % | worst |", "|---|---|---:|---:|---:|---:|"]
+	for (machine, place), x in sorted(groups.items()):
+		x = np.array(x)
+		out.append(f"| {machine} | {place} | {len(x)} | {np.median(x):.2f} | {np.percentile(x, 95):.2f} | "
+			   f"{x.max():.2f} |")
+	return "\n".join(out) + "\n"
 
 
 def _preset(env, sc, seed):
@@ -130,17 +162,19 @@ def main(argv=None):
 	limit = ini.read(env.config).number("tracker", "tip_sigma_limit", 0.010)
 	p = pool(runs, limit)
 	md = markdown(p)
+	ratios = bound_ratios(runs)
 	if a.json:
 		import json
 		with open(a.json, "w", encoding="utf-8") as f:
 			json.dump(p, f, indent=1, default=lambda o: None if isinstance(o, float) else o.item())
 	if a.out:
 		with open(a.out, "w", encoding="utf-8") as f:
-			f.write(md)
+			f.write(md + "\n" + ratios)
 	if a.doc:
 		from .__main__ import refresh_doc
 		refresh_doc(a.doc, md, BEGIN, END)
 	print(md)
+	print(ratios)
 	return 0
 
 
