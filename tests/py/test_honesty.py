@@ -32,11 +32,11 @@ def pooled(tmp_path_factory):
 	env = dict(os.environ, PYTHONPATH=os.path.join(REPO, "tools"))
 	r = subprocess.run([sys.executable, "-m", "figures.honesty", "--work", str(d / "work"), "--members", "1",
 			    "--preset-seeds", "1", "--jobs", "2", "--json", str(d / "h.json"),
-			    "--out", str(d / "h.md")], env=env, cwd=REPO, capture_output=True, text=True,
+			    "--out", str(d / "table.txt")], env=env, cwd=REPO, capture_output=True, text=True,
 			   timeout=1500)
 	assert r.returncode == 0, r.stderr[-4000:]
 	with open(d / "h.json") as f:
-		return json.load(f), (d / "h.md").read_text()
+		return json.load(f), (d / "table.txt").read_text()
 
 
 def test_tip_sigma_is_honest(pooled):
