@@ -1,7 +1,7 @@
 """Issue 15, the input side, in replay on randomized traces.
 
-Each test draws its seeds at random (printed, so a failure can be
-reproduced with tools/tracegen --seed), makes traces with the harness's
+Each test runs the fixed seeds SEEDS (outside the other suites' ranges),
+makes traces with the harness's
 generator (tools/tracegen, tools/bucketsim), replays them through
 build/bucketd --replay and judges every BucketTip frame against the
 truth at the samples its tick could know of: for each cylinder the true
@@ -12,7 +12,7 @@ withheld by the speed rule, a silent sensor) shows as error.
 
 - fast-dump: the bucket cylinder moves faster than [sensors] max_speed
   during each dump. Every Valid output, flagged or not, stays within
-  FAST_DUMP_TIP_MAX_M (measured 17-21 mm; 200-240 mm before the speed
+  FAST_DUMP_TIP_MAX_M (measured 18.6-21.1 mm on SEEDS; 200-240 mm before the speed
   rule held and confirmed fast frames),
   the motion is counted as real (fast_motion in --stats) and nothing of
   it is rejected as too fast.
@@ -21,12 +21,12 @@ withheld by the speed rule, a silent sensor) shows as error.
   the accuracy of normal tracking: the worst error on the normal scenario
   with the same seed plus UNFLAGGED_MARGIN_M, both judged against the
   truth at the tick time (an output whose inputs are late must say so, so
-  here the age of the inputs is charged; on the reference machine normal
-  tracking measures 13-15 mm this way, a silent sensor unflagged 50-75 mm
-  before the overdue rule).
+  here the age of the inputs is charged; on SEEDS normal tracking
+  measures 9.7-12.6 mm this way and the silent runs' unflagged outputs
+  9.3-12.1 mm; a silent sensor unflagged gave 50-75 mm before the overdue
+  rule).
 """
 import os
-import random
 import re
 import subprocess
 import sys
@@ -47,17 +47,19 @@ from bucketsim.geometry import Geometry, Machine, load_machine  # noqa: E402
 # Through a fast dump, the issue's goal for the tip error (m).
 FAST_DUMP_TIP_MAX_M = 0.030
 # What an unflagged output may add to normal tracking's worst error (m):
-# the sensor noise (0.2 mm of stroke) moves the tip by a few mm.
-UNFLAGGED_MARGIN_M = 0.005
+# the two runs draw the noise alike but not the same path, and the
+# unflagged outputs of the silent runs measure 0.4-0.6 mm below the normal
+# runs' worst.
+UNFLAGGED_MARGIN_M = 0.002
 TRUTH_RATE_HZ = 2000  # fine enough to interpolate the truth at sample times
-SEEDS = 3
+# Fixed seeds, so that the limits above are judged on the draws they were
+# measured on (docs/testing.md); a failure is reproduced with
+# tools/tracegen --seed.
+SEEDS = (150101, 150102, 150103)
 
 
 def _seeds():
-    rng = random.Random()
-    seeds = [rng.randrange(1, 1 << 30) for _ in range(SEEDS)]
-    print(f"seeds: {seeds}")
-    return seeds
+    return SEEDS
 
 
 def _trace(tmp, scenario, seed):
