@@ -61,17 +61,10 @@ def without_calibrated(src, dst):
 
 
 def replayable(ini, tmp):
-    """The calibrated file as bucketd takes it: as it is once bucketd
-    knows [machine] calibrated, else with that line left out."""
+    """The calibrated file, which bucketd must take as it is."""
     r = subprocess.run([str(BUCKETD), "--check-config", "-c", str(ini)], capture_output=True, text=True)
-    if r.returncode == 0:
-        return ini
-    said = r.stdout + r.stderr
-    assert "calibrated" in said and "unknown key" in said, said
-    stripped = without_calibrated(ini, Path(tmp) / (Path(ini).stem + ".nokey.ini"))
-    r = subprocess.run([str(BUCKETD), "--check-config", "-c", str(stripped)], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
-    return stripped
+    return ini
 
 
 def sample_times(log):
@@ -176,14 +169,11 @@ def test_output_differs_only_in_fitted_values(tmp_path):
     assert r2.returncode == 0 and r2.stdout.replace("o2.cal", "o.cal") == r.stdout
     assert (tmp_path / "o2.cal.ini").read_bytes() == (tmp_path / "o.cal.ini").read_bytes()
     # calibrating a calibrated file replaces its two lines, never adds more
-    # (where bucketd does not know the key yet, the calibrated file is refused as nominal)
     r3 = calibrate(log, survey, tmp_path / "o3.cal.ini", config=tmp_path / "o.cal.ini")
-    if r3.returncode == 0:
-        t3 = (tmp_path / "o3.cal.ini").read_text()
-        assert t3.count("calibrated = yes") == 1 and t3.count("; calibrated by") == 1
-        assert t3.split("\n").index("calibrated = yes") == after.index("calibrated = yes")
-    else:
-        assert "calibrated: unknown key" in r3.stderr, r3.stderr
+    assert r3.returncode == 0, r3.stderr
+    t3 = (tmp_path / "o3.cal.ini").read_text()
+    assert t3.count("calibrated = yes") == 1 and t3.count("; calibrated by") == 1
+    assert t3.split("\n").index("calibrated = yes") == after.index("calibrated = yes")
 
 
 def test_report_names_parameters(tmp_path):
@@ -374,6 +364,74 @@ def test_refuses_a_window_that_is_not_still(session, tmp_path):
     rs[2][1] = f"{float(rs[2][1]) - 2.0:.6f}"
     r = calibrate(log, write_rows(tmp_path / "moving.csv", h, rs), tmp_path / "x.ini")
     refused(r, "pose p03", "was not still")
+
+
+BOOM_ID = f"{trace.load_dbc().get_message_by_name(trace.MESSAGES['boom']).frame_id:08X}"
+STILL_LIMIT = 0.003   # m, bucketd-calibrate's --still default
+GAP_LIMIT = 0.05      # s, stale_after of the reference machine
+
+
+def edit_boom_in_window(log, out, t0, t1, edit):
+    """A copy of log in which edit(t, raw) rewrites each BoomCylinder frame
+    stamped within t0..t1 (raw: its Stroke in the DBC's 10 um units): a
+    new raw value, or None to leave the frame out."""
+    lines = []
+    for line in Path(log).read_text().splitlines():
+        head, _, data = line.partition("#")
+        t = float(head[1:head.index(")")]) if head.startswith("(") else None
+        if t is None or not head.endswith(" " + BOOM_ID) or not t0 <= t <= t1:
+            lines.append(line)
+            continue
+        b = bytearray.fromhex(data)
+        raw = edit(t, int.from_bytes(b[0:4], "little"))
+        if raw is not None:
+            b[0:4] = raw.to_bytes(4, "little")
+            lines.append(f"{head}#{b.hex().upper()}")
+    Path(out).write_text("\n".join(lines) + "\n")
+    return out
+
+
+@pytest.mark.parametrize("moved, ok", [(0.8 * STILL_LIMIT, True), (1.1 * STILL_LIMIT, False)])
+def test_still_limit_at_its_value(session, tmp_path, moved, ok):
+    """Pose p01's boom frames all at one stroke but one, moved by 0.8 and
+    by 1.1 times the --still limit: the first is still, the second is
+    refused and the message says by how much it moved."""
+    d, log, survey = session
+    _, rs = rows(survey)
+    t0, t1 = float(rs[0][1]), float(rs[0][2])
+    base, mid = [], 0.5 * (t0 + t1)
+
+    def edit(t, raw):
+        base.append(base[0] if base else raw)
+        return base[0] + (round(moved / 1e-5) if abs(t - mid) < 0.003 else 0)
+    edited = edit_boom_in_window(log, tmp_path / "moved.log", t0, t1, edit)
+    r = calibrate(edited, survey, tmp_path / "x.ini")
+    if ok:
+        assert r.returncode == 0, r.stderr
+    else:
+        refused(r, "pose p01: the machine was not still: the boom stroke",
+                f"moved {moved * 1e3:.1f} mm", f"--still {STILL_LIMIT * 1e3:.1f} mm")
+
+
+@pytest.mark.parametrize("gap, ok", [(0.7 * GAP_LIMIT, True), (1.2 * GAP_LIMIT, False)])
+def test_gap_inside_a_window(session, tmp_path, gap, ok):
+    """Pose p01's boom frames left out for a stretch in the middle of its
+    window, the sensor's other frames there: a gap of 0.7 stale_after is
+    taken, one of 1.2 is refused as not covering the window."""
+    d, log, survey = session
+    _, rs = rows(survey)
+    t0, t1 = float(rs[0][1]), float(rs[0][2])
+    mid = 0.5 * (t0 + t1)
+    # the frames around the stretch are 5 ms apart: the gap is the
+    # stretch plus one period at most
+    stretch = gap - 0.005
+    edited = edit_boom_in_window(log, tmp_path / "gap.log", t0, t1,
+                                 lambda t, raw: None if mid < t < mid + stretch else raw)
+    r = calibrate(edited, survey, tmp_path / "x.ini")
+    if ok:
+        assert r.returncode == 0, r.stderr
+    else:
+        refused(r, "pose p01: the boom cylinder's frames do not cover its window", "longest gap")
 
 
 def test_refuses_a_blunder_and_names_its_pose(session, tmp_path):
