@@ -2,7 +2,8 @@
 /*
  * test_calibrate.c - the calibration fit: the pins at given strokes, an
  * exact recovery from a survey without noise, the prior's behaviour for
- * what a survey cannot see, and the refusals of calib_check().
+ * what a survey cannot see, the standardised residual against a leverage
+ * measured without the hat matrix, and the refusals of calib_check().
  */
 #include <math.h>
 #include <setjmp.h>
@@ -237,6 +238,49 @@ static void test_check_refuses(void **state)
 	assert_non_null(strstr(err, "pin a is the frame's origin"));
 }
 
+/*
+ * The standardised residual is the residual over its own standard
+ * deviation, sd * sqrt(1 - h) with h the point's leverage. The leverage is
+ * measured here without the fit's hat matrix: on an exact survey, moving
+ * one surveyed coordinate by delta leaves (1 - h) delta of it in its own
+ * residual (and h_xy delta in the other coordinate's). Pose 0's tip moved
+ * in x, then in y, gives both rows' 1 - h; the fit's std_resid must be
+ * the larger of the two rows' |r| / (sd sqrt(1 - h)).
+ */
+static void test_standardised_residual_by_leverage(void **state)
+{
+	const double delta = 0.0005;
+	struct bkd_config nominal;
+	char err[BKD_ERR_MAX];
+	double rx[2], ry[2], one_minus_h[2], want, got;
+
+	(void)state;
+	config_defaults(&nominal);
+	for (int k = 0; k < 2; k++) {
+		survey(&nominal, &nominal, 10, "t", 9);
+		if (k == 0)
+			pb.point[0].x += delta;
+		else
+			pb.point[0].y += delta;
+		assert_int_equal(calib_fit(&pb, &res, err, sizeof(err)), 0);
+		rx[k] = res.resid[0][0];
+		ry[k] = res.resid[0][1];
+		if (k == 0)
+			got = res.std_resid[0];
+	}
+	one_minus_h[0] = -rx[0] / delta;
+	one_minus_h[1] = -ry[1] / delta;
+	print_message("pose 0's tip: 1 - h = %.3f (x), %.3f (y)\n", one_minus_h[0], one_minus_h[1]);
+	/* the leverage is far from 0 (else the term would not matter) and
+	 * from 1 (else the residual would tell nothing) */
+	for (int k = 0; k < 2; k++)
+		assert_true(one_minus_h[k] > 0.05 && one_minus_h[k] < 0.8);
+	want = fmax(fabs(rx[0]) / sqrt(one_minus_h[0]), fabs(ry[0]) / sqrt(one_minus_h[1])) /
+	       pb.survey_sd;
+	if (!(fabs(got - want) < 0.01 * want))
+		fail_msg("std_resid %.4f, the residuals and leverages give %.4f", got, want);
+}
+
 static void test_names(void **state)
 {
 	char buf[32];
@@ -257,6 +301,7 @@ int main(void)
 		cmocka_unit_test(test_exact_recovery_tip),
 		cmocka_unit_test(test_prior_keeps_the_unseen),
 		cmocka_unit_test(test_check_refuses),
+		cmocka_unit_test(test_standardised_residual_by_leverage),
 		cmocka_unit_test(test_names),
 	};
 
