@@ -725,6 +725,46 @@ static void test_rates_follow_strokes(void **state)
 	free(r);
 }
 
+/*
+ * BucketRates' fit window, counted in samples: all three cylinders every
+ * 5 ms from 1 ms after a tick. The tick after frame i fits the frames of
+ * the last smoothing_window before the newest (80 ms: n = min(i + 1, 17)
+ * of them), valid only once they cover that span to within the overdue
+ * allowance (2 periods: 5 (n - 1) + 10 >= 80 ms, n >= 15), and SampleAge
+ * is the tick's distance from the middle of their times, 4 ms + 2.5 (n - 1)
+ * ms, to the frame's 1 ms.
+ */
+static void test_rates_age_and_span(void **state)
+{
+	struct rig *r = rig_new();
+	uint64_t t = T0 + 1 * MS;
+	int first_valid = -1;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	assert_true(fabs(r->cfg.smoothing_window - 0.08) < 1e-12);
+	for (int i = 0; i < 40; i++, t += 5 * MS) {
+		struct bkd_decoded d;
+		int n = i + 1 < 17 ? i + 1 : 17;
+
+		for (int c = 0; c < BKD_CYL_COUNT; c++)
+			feed(r, c, t, r->pin_stroke[c] + 0.05 * (double)i * 5e-3 - 0.1 * (c == 2), 0);
+		r->cap.n = 0;
+		run_before(r, t + 5 * MS);
+		assert_true(count_msg(&r->cap, BKD_MSG_BUCKET_RATES) == 1);
+		d = last_msg(&r->cap, BKD_MSG_BUCKET_RATES, NULL);
+		if (!d.u.rates.bits.valid)
+			continue;
+		if (first_valid < 0)
+			first_valid = i;
+		if (!(fabs(d.u.rates.sample_age - (4.0 + 2.5 * (n - 1)) * 1e-3) <= 0.5e-3 + 1e-9))
+			fail_msg("frame %d: SampleAge %.4f s, %d samples give %.4f s", i,
+				 d.u.rates.sample_age, n, (4.0 + 2.5 * (n - 1)) * 1e-3);
+	}
+	assert_int_equal(first_valid, 14);
+	free(r);
+}
+
 /* A lone frame that disagrees with both neighbours is a glitch, also in
  * the middle of a fast motion; the motion goes on being tracked. */
 /* Motion just past max_speed for one frame, which the next frame confirms
@@ -1585,6 +1625,7 @@ int main(void)
 		cmocka_unit_test(test_just_past_the_limit),
 		cmocka_unit_test(test_glitch_in_fast_motion),
 		cmocka_unit_test(test_rates_follow_strokes),
+		cmocka_unit_test(test_rates_age_and_span),
 		cmocka_unit_test(test_sensor_fault_flags_at_once),
 		cmocka_unit_test(test_swing_range_and_speed),
 		cmocka_unit_test(test_end_stop_tolerance),
