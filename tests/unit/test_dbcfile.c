@@ -402,6 +402,8 @@ static void test_matching(void **state)
 	assert_int_equal(dbc_j1939_pgn(0x18FF0102), 0xFF01);
 	assert_int_equal(dbc_j1939_pgn(0x18EF3302), 0xEF00);   /* PS is the DA */
 	assert_int_equal(dbc_j1939_pgn(0x1BFF0102), 0x3FF01);  /* EDP and DP */
+	assert_int_equal(dbc_j1939_pgn(0x18F00401), 0xF004);   /* PF 240: PDU2, PS is the GE */
+	assert_int_equal(dbc_j1939_pgn(0x18EFFF01), 0xEF00);   /* PF 239: PDU1 */
 	assert_int_equal(dbc_j1939_sa(0x18FF0102), 0x02);
 
 	f = frame(0x18FF0102, true);

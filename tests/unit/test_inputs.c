@@ -404,6 +404,89 @@ static void test_matching_and_filters(void **state)
 	free(e);
 }
 
+/*
+ * inputs_filter() passes exactly the frames inputs_matches() takes: for
+ * a PDU1 group (PF < 240: PS is a destination address), a PDU2 group at
+ * PF = 240, the first whose PS is part of the PGN, and one at PF = 255,
+ * under each match, every identifier that differs from the message's in
+ * the priority, the data page, PF, PS or the source address (one bit
+ * each, and all of them) is passed by the filter if and only if it
+ * matches. PDU1 groups match whatever the destination, PDU2 groups only
+ * with their own PS.
+ */
+static void test_filter_agrees_with_matching(void **state)
+{
+	static const uint32_t ids[] = { 0x18EF3302, 0x18F00402, 0x18FF0102 };
+	static const uint32_t flips[] = { 0x04000000, 0x01000000, 0x00010000, 0x00100000,
+					  0x00000100, 0x00008000, 0x00000001, 0x00000080,
+					  0x1D11FF81 };
+	static const enum bkd_dbc_match how[] = { BKD_DBC_MATCH_ID, BKD_DBC_MATCH_PGN_SA,
+						  BKD_DBC_MATCH_PGN };
+	const uint8_t d[8] = { 0 };
+
+	(void)state;
+	for (size_t i = 0; i < sizeof(ids) / sizeof(ids[0]); i++) {
+		for (size_t h = 0; h < sizeof(how) / sizeof(how[0]); h++) {
+			struct bkd_input_map m = { .ref = "M.S", .match = how[h] };
+			struct bkd_filter fl;
+
+			m.msg.id = ids[i];
+			m.msg.extended = true;
+			fl = inputs_filter(&m);
+			assert_true(fl.extended);
+			assert_int_equal(fl.id & fl.mask, ids[i] & fl.mask);
+			for (size_t k = 0; k < sizeof(flips) / sizeof(flips[0]); k++) {
+				struct bkd_frame f = frame((ids[i] ^ flips[k]) & 0x1FFFFFFF, true, 8, d);
+				bool passed = (f.id & fl.mask) == (fl.id & fl.mask);
+
+				if (passed != inputs_matches(&m, &f))
+					fail_msg("message %08X, match %d, frame %08X: filter %s, "
+						 "matching %s", (unsigned)ids[i], (int)how[h],
+						 (unsigned)f.id, passed ? "passes" : "drops",
+						 passed ? "refuses" : "takes");
+			}
+			/* a PDU1 group from its sender to another destination */
+			{
+				struct bkd_frame f = frame(ids[i] ^ 0x00005500, true, 8, d);
+				bool pdu1 = ((ids[i] >> 16) & 0xFF) < 240;
+
+				assert_int_equal(inputs_matches(&m, &f), pdu1 && how[h] != BKD_DBC_MATCH_ID);
+			}
+		}
+	}
+	{
+		struct bkd_input_map m = { .ref = "M.S", .match = BKD_DBC_MATCH_ID };
+
+		m.msg.id = 0x181;
+		assert_int_equal(inputs_filter(&m).mask, 0x7FF);
+		assert_false(inputs_filter(&m).extended);
+	}
+}
+
+/* With a health signal and no *_status_ok, 0 is the one healthy value. */
+static void test_health_without_ok_list(void **state)
+{
+	struct bkd_config cfg;
+	double v;
+
+	(void)state;
+	parse_ok(BASE_INPUTS "bucket_status = Bucket.Raw\n", &cfg);
+	for (uint16_t raw = 0; raw < 4; raw++) {
+		uint8_t d[6] = { 0x10, 0x27, 0, 0, (uint8_t)raw, 0 };
+		struct bkd_frame f = frame(0x181, false, 6, d);
+
+		assert_int_equal(inputs_read(&cfg.inputs.in[BKD_INPUT_BUCKET], &f, &v),
+				 raw == 0 ? -1 : BKD_REJECT_SENSOR_FAULT);
+	}
+	/* the boom's list (0, 3) still applies to the boom alone */
+	{
+		uint8_t d[8] = { 0x10, 0x27, 0, 0, 0, 3, 0, 0xFF };
+		struct bkd_frame f = frame(0x18FF0081, true, 8, d);
+
+		assert_int_equal(inputs_read(&cfg.inputs.in[BKD_INPUT_BOOM], &f, &v), -1);
+	}
+}
+
 /* ------------------------------------------------------------ engine */
 
 struct rig {
@@ -676,6 +759,8 @@ int main(void)
 		cmocka_unit_test(test_faults),
 		cmocka_unit_test(test_read_stroke),
 		cmocka_unit_test(test_matching_and_filters),
+		cmocka_unit_test(test_filter_agrees_with_matching),
+		cmocka_unit_test(test_health_without_ok_list),
 		cmocka_unit_test(test_tilt_rotates_tip),
 		cmocka_unit_test(test_no_tilt_level),
 		cmocka_unit_test(test_stale_tilt_flagged),
