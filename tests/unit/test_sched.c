@@ -199,6 +199,21 @@ static void test_held_frames_keep_order(void **state)
 	expect_events("t100 f503000 f499500");
 }
 
+/* A held frame stamped exactly on a tick's time belongs before that tick,
+ * as a frame fed at once does (test_frames_held_across_ticks): held behind
+ * an earlier frame, it still goes before tick 101, not after it. */
+static void test_held_frame_on_a_tick(void **state)
+{
+	(void)state;
+	setup_200(400);
+	sched_start(&sc, 100); /* pending tick at 500000 */
+	offer(503000);         /* held */
+	offer(505000);         /* exactly on tick 101, held behind it */
+	expect_events("");
+	assert_int_equal(sched_run_through(&sc, 510000), 3);
+	expect_events("t100 f503000 f505000 t101 t102");
+}
+
 /* Ticks missed by a late wake-up run in order, each after its frames:
  * the output is the same function of the input as without the delay. */
 static void test_missed_ticks_run_in_order(void **state)
@@ -525,6 +540,7 @@ int main(void)
 		cmocka_unit_test(test_grid_non_integer_period),
 		cmocka_unit_test(test_frames_held_across_ticks),
 		cmocka_unit_test(test_held_frames_keep_order),
+		cmocka_unit_test(test_held_frame_on_a_tick),
 		cmocka_unit_test(test_missed_ticks_run_in_order),
 		cmocka_unit_test(test_replay_and_live_agree),
 		cmocka_unit_test(test_replay_rule),
