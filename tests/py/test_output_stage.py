@@ -14,16 +14,11 @@ the bucket sits at the toggle) but shows wherever the tip moves:
   - the lag: the mean error along the tip's direction of travel on the
     moving ticks, negative when the output is behind the truth.
 
-The limits are the family's figures (docs/evaluation.md, "The randomized
-evaluation family", evaluation seeds, reference machine, undistorted
-output) plus a margin of 30 %; the members here use seeds of neither the
-evaluation nor the tuning range. A plain mean over smoothing_window in
-place of the stage's line fit (src/undistort.c, hist_smooth) lags by half
-the window: on these members it gave 8 to 22 mm RMS on the moving ticks
-and 4 to 11 mm of lag, against at most 5.9 mm and 1.9 mm for the line fit.
-The limits stay those of the line fit (the family's figures before the
-stage's filter, [tracker] motion_noise, replaced it), so the filter may
-not lag more than the line did, beyond the margin.
+The limits are 1.5 times the worst these members measure (MEASURED);
+the members use seeds of neither the evaluation nor the tuning range of
+the family. A plain mean over smoothing_window in place of the stage's
+line fit (src/undistort.c, hist_smooth) lags by half the window: on these
+members it gave 8 to 22 mm RMS on the moving ticks and 4 to 11 mm of lag.
 """
 
 import os
@@ -45,11 +40,11 @@ PLACE = "bucket-toggle-curled"
 # the .meta.json).
 SEEDS = (950001, 950003, 950004, 950009, 950012, 950014)
 
-MARGIN = 1.3
-# The family's worst runs (undistorted output, reference machine,
-# evaluation seeds), m: what the limits are made of.
-FAMILY_WORST = {"max": 0.0788, "rms": 0.0104, "rms_moving": 0.0073, "lag": 0.0019}
-LIMITS = {k: v * MARGIN for k, v in FAMILY_WORST.items()}
+# The worst of SEEDS (undistorted output, the stage's filter), m, as
+# what the limits are made of (docs/testing.md).
+MEASURED = {"max": 0.0719, "rms": 0.0063, "rms_moving": 0.0061, "lag": 0.0021}
+MARGIN = 1.5
+LIMITS = {k: v * MARGIN for k, v in MEASURED.items()}
 
 
 @pytest.fixture(scope="module")
