@@ -12,7 +12,8 @@ rows).
   Valid, non-Distorted frames, RMS <= 0.01 rad/s and max <= 0.05 rad/s
   for each of the three rates (the goal of issue 16).
 - Through the bucket toggle: every Valid frame that is not Distorted lies
-  within 0.5 rad/s of the truth.
+  within TOGGLE_LIMITS of the truth (1.5 times the worst of TOGGLE_SEEDS:
+  0.0039, 0.0080 and 0.067 rad/s).
 - Valid = 0 with zero rates wherever BucketAngles is Valid = 0.
 - The check can fail: the same comparison of the negated rates, and of
   rates differenced from BucketAngles, breaks the limits.
@@ -43,7 +44,7 @@ NORMAL_RUNS = ((730011, 0.00005), (730023, 0.0001), (730037, 0.00015), (730041, 
 TOGGLE_SEEDS = (730103, 730117)
 RMS_LIMIT = 0.01     # rad/s
 MAX_LIMIT = 0.05     # rad/s
-TOGGLE_LIMIT = 0.5   # rad/s, unflagged frames through the toggle
+TOGGLE_LIMITS = (0.006, 0.012, 0.1)  # rad/s (boom, stick, bucket), unflagged frames through the toggle
 RATES = (("BoomRate", "boom_rate", "BoomAngle"), ("StickRate", "stick_rate", "StickAngle"),
          ("BucketRate", "bucket_rate", "BucketAngle"))
 
@@ -139,7 +140,7 @@ def test_toggle_unflagged_within_limit(tmp_path, db, seed):
     truth, frames = replay(tmp_path, f"t{seed}", db, ["--scenario", "toggle", "--seed", str(seed)])
     assert truth["sigma"].min() < 1e-3, "the run does not reach the toggle"
     e = errors(truth, usable(frames))
-    assert np.abs(e).max() <= TOGGLE_LIMIT, f"seed {seed}: max {np.abs(e).max(axis=0)} rad/s"
+    assert (np.abs(e).max(axis=0) <= TOGGLE_LIMITS).all(), f"seed {seed}: max {np.abs(e).max(axis=0)} rad/s"
     assert any(s["Distorted"] for _, s in frames["BucketRates"]), "nothing flagged at the toggle"
 
 
