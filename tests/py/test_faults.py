@@ -6,7 +6,8 @@ decodes every output frame with cantools from the DBC, and checks what
 bucketd did and how it said so on the bus: the Stale and Valid bits of
 BucketTip, StaleSensors and Reseeded of TrackerStatus, and the per-class
 counts of TrackerCounters. Recovery is judged against the truth CSV: the
-tip error after a fault must come back to what it was before it.
+tip error after a fault must come back to that of the fault-free replay
+of the same seed over the same window.
 
 The live-only rows (interface down and up, SIGTERM of the live loop) are in
 tests/live/test_live.py; the sockets and system calls in
@@ -129,20 +130,29 @@ def baseline(db, workdir):
     return replay(db, log, truth)
 
 
-def assert_recovers(run, end, before):
+# How much the tip error after a fault may exceed the fault-free replay's
+# over the same window (the faulted traces draw the same noise: only the
+# fault differs). Measured: the same to 0.001 mm (2.8 to 7.5 mm RMS) after
+# every fault of this file; 1.1 lets through well under a millimetre.
+RECOVERY_RATIO = 1.1
+
+
+def assert_recovers(run, end, baseline):
     """After a fault ending at `end`, outputs are valid again and the tip
-    error is back to what it was before the fault."""
+    error is back to what the fault-free replay of the same seed has over
+    the same window."""
     after_valid = [s["Valid"] for t, s in run.tips(end + 0.5, end + 3.0)]
     assert after_valid and all(after_valid), "outputs not valid again 0.5 s after the fault"
-    e0, e1 = run.tip_errors(*before), run.tip_errors(end + 0.5, end + 3.0)
+    e0, e1 = baseline.tip_errors(end + 0.5, end + 3.0), run.tip_errors(end + 0.5, end + 3.0)
     rms0, rms1 = math.sqrt(np.mean(e0 ** 2)), math.sqrt(np.mean(e1 ** 2))
-    assert rms1 <= 2 * rms0 + 0.005, f"tip error after the fault {rms1:.4f} m, before {rms0:.4f} m"
+    assert rms1 <= RECOVERY_RATIO * rms0, \
+        f"tip error after the fault {rms1 * 1e3:.2f} mm RMS, fault-free {rms0 * 1e3:.2f} mm"
 
 
 # ------------------------------------------------------------------ dropouts
 
 @pytest.mark.parametrize("dur", [0.05, 0.5, 5.0])
-def test_sensor_dropout(db, workdir, dur):
+def test_sensor_dropout(db, workdir, baseline, dur):
     log, truth = tracegen(workdir, f"dropout-{dur}", "--dropout", f"bucket:{FAULT_AT}:{dur}")
     run = replay(db, log, truth)
     end = FAULT_AT + dur
@@ -172,12 +182,12 @@ def test_sensor_dropout(db, workdir, dur):
     else:
         # Shorter than stale + invalid: bucketd rides through on the held sample.
         assert all(s["Valid"] for t, s in window), "a short dropout made outputs invalid"
-    assert_recovers(run, end, (1.0, FAULT_AT))
+    assert_recovers(run, end, baseline)
 
 
 # ------------------------------------------------------------ bad samples
 
-def test_stuck_sensor(db, workdir):
+def test_stuck_sensor(db, workdir, baseline):
     # A stuck sensor repeats a plausible value: nothing in one frame tells it
     # from a boom at rest, so the outputs stay valid (documented limitation,
     # docs/reliability.md). When it moves again the jump is rejected as too
@@ -187,7 +197,7 @@ def test_stuck_sensor(db, workdir):
     end = FAULT_AT + 3
     assert all(s["Valid"] for t, s in run.tips(FAULT_AT + 0.1, end - 0.1)), \
         "stuck sensor flagged: update docs/reliability.md"
-    assert_recovers(run, end, (1.0, FAULT_AT))
+    assert_recovers(run, end, baseline)
 
 
 def test_glitch_rejected(db, workdir, baseline):
@@ -207,7 +217,7 @@ def test_glitch_rejected(db, workdir, baseline):
     ("bad-dlc", "stick:{t}:0.5:5", "BadDlc"),
     ("sensor-fault", "boom:{t}:0.5:17", "SensorFault"),
 ])
-def test_rejected_frames(db, workdir, kind, spec, counter):
+def test_rejected_frames(db, workdir, baseline, kind, spec, counter):
     # 0.5 s of frames that are refused: each counted in its class, the
     # sensor goes stale, the outputs invalid, then it recovers by itself.
     log, truth = tracegen(workdir, kind, f"--{kind}", spec.format(t=FAULT_AT))
@@ -219,7 +229,7 @@ def test_rejected_frames(db, workdir, kind, spec, counter):
     window = run.tips(FAULT_AT, FAULT_AT + 0.5)
     assert any(s["Stale"] for t, s in window), "refused frames did not make the sensor stale"
     assert any(not s["Valid"] for t, s in window), "0.5 s of refused frames left outputs valid"
-    assert_recovers(run, FAULT_AT + 0.5, (1.0, FAULT_AT))
+    assert_recovers(run, FAULT_AT + 0.5, baseline)
 
 
 # ----------------------------------------------------------- bus traffic
