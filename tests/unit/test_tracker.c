@@ -806,7 +806,7 @@ static void test_motion_noise(void **state)
  * any pose of the true geometry: where the undistorted stage cannot
  * resolve, the deformed pose it falls back to is reported only when it
  * explains the lengths to within residual_limit, and otherwise without
- * Valid. */
+ * Valid; each refusal breaks the stage's history. */
 static void test_unresolved_never_valid_off_limit(void **state)
 {
 	struct bkd_config cfg;
@@ -849,6 +849,10 @@ static void test_unresolved_never_valid_off_limit(void **state)
 		tracker_step(t, fed, &e);
 		steps++;
 		unresolved += (e.flags & BKD_EST_UNRESOLVED) != 0;
+		/* a refusal breaks the stage's history: the next sample starts
+		 * it afresh (test_undistort.c, test_break_starts_afresh) */
+		if (e.flags & BKD_EST_UNRESOLVED)
+			assert_true(t->und.n == 0 && !t->und.filtering);
 		if (e.flags & BKD_EST_VALID) {
 			assert_int_equal(assembly_inverse(&tr.truth, e.boom_angle, e.stick_angle,
 							  e.bucket_angle, dv, NULL), 0);
