@@ -728,7 +728,7 @@ static double deviation_from_samples(double window, double motion_noise)
 	struct trace_rng r;
 	char err[BKD_ERR_MAX];
 	double dev = 0.0;
-	int compared = 0, n;
+	int compared = 0, n, filtered = 0;
 
 	make_truth(&tr, 0.0, 1);
 	toggle_approach(&tr);
@@ -750,6 +750,17 @@ static double deviation_from_samples(double window, double motion_noise)
 		if (!(e.flags & BKD_EST_VALID) || !(e.deformation > 0.0) ||
 		    (e.flags & BKD_EST_UNRESOLVED))
 			continue;
+		/* the filter goes on from the pose reported, also where that
+		 * was pulled back into the closure */
+		if (t.und.filtering) {
+			const double out[3] = { e.boom_angle, e.stick_angle, e.bucket_angle };
+
+			for (int c = 0; c < 3; c++)
+				if (!(fabs(linkage_wrap(t.und.x[c][0] - out[c])) < 1e-12))
+					fail_msg("step %d: filter angle %d %.9f, reported %.9f", i, c,
+						 t.und.x[c][0], out[c]);
+			filtered++;
+		}
 		if (assembly_solve(&t.model, s.dv, th))
 			continue;
 		{
@@ -764,6 +775,8 @@ static double deviation_from_samples(double window, double motion_noise)
 	print_message("smoothing_window %.2f s, motion_noise %g: %d undistorted steps, max |bucket "
 		      "angle - per-sample pose| %.2e rad\n", window, motion_noise, compared, dev);
 	assert_true(compared > 20);
+	if (motion_noise > 0.0)
+		assert_true(filtered > 20);
 	return dev;
 }
 

@@ -3,7 +3,8 @@
  * test_undistort.c - the undistorted output stage (src/undistort.c) on
  * its own, for the paths the tracker's traces do not take: lengths no
  * pose of the geometry has, a smoothed pose that misses the lengths by
- * more than residual_limit, and the fresh start after undistort_break().
+ * more than residual_limit, the fresh start after undistort_break(), and
+ * the filter's start from the line through the history.
  * The tracker's side of a refusal (the flag, the break) is
  * test_tracker.c's test_unresolved_never_valid_off_limit.
  */
@@ -161,12 +162,47 @@ static void test_break_starts_afresh(void **state)
 	assert_true(dev[0] > 1e-5);
 }
 
+/*
+ * The filter starts from the line through the history (filter_start()):
+ * the angles and their rate. Exact samples of the bucket turning at a
+ * steady rate (the angles linear in time), first as exact poses
+ * (undistort_push_exact()), then through the stage: every output is the
+ * sample's own pose, since the line, and the filter's prediction from
+ * it, are exact on such a motion. A filter started without the line's
+ * rate lags behind by a share of each sample's motion.
+ */
+static void test_filter_starts_with_the_lines_rate(void **state)
+{
+	const double rate = 0.2; /* rad/s of the bucket */
+	double worst = 0.0;
+
+	(void)state;
+	undistort_init(&u, WINDOW, 1.0 / RATE_HZ, ACCEL_PSD, LENGTH_NOISE);
+	for (int i = -WINDOW; i < 20; i++) {
+		double q[3] = { q0[0], q0[1], q0[2] + rate * i / RATE_HZ }, dv[BKD_NDV];
+		struct bkd_pose pose, want;
+
+		assert_int_equal(assembly_inverse(&m, q[0], q[1], q[2], dv, NULL), 0);
+		exact_pose(dv, &want);
+		if (i < 0) {
+			undistort_push_exact(&u, &want);
+			continue;
+		}
+		assert_int_equal(undistort_step(&u, &m, dv, th0, NULL, 1e-3, &pose), 0);
+		worst = fmax(worst, fabs(linkage_wrap(pose.bucket_angle - want.bucket_angle)));
+	}
+	print_message("steady turn: worst output - sample %.2e rad (one sample's motion "
+		      "%.2e rad)\n", worst, rate / RATE_HZ);
+	assert_true(worst < 1e-6 * rate / RATE_HZ);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_refuses_lengths_of_no_pose),
 		cmocka_unit_test(test_refuses_a_smoothed_pose_off_the_lengths),
 		cmocka_unit_test(test_break_starts_afresh),
+		cmocka_unit_test(test_filter_starts_with_the_lines_rate),
 	};
 
 	return cmocka_run_group_tests(tests, setup, NULL);
