@@ -4,7 +4,8 @@
 # make test       install what is missing, build, run every suite (CI)
 # make demo       the reference machine over virtual CAN, summary + plot
 # make bench      benchmarks (figures, never pass/fail)
-# make figures    docs/figures/ from the generator and the real binary
+# make figures    docs/figures/ from the generator and the real binary, and
+#                 the reduced plan's tables of tests/figures/quick/
 # make fuzz       every libFuzzer target for FUZZ_SECONDS (default 60) each
 # make bench-check  the tracker's instruction budgets (tests/bench/budgets.txt)
 # make help       every target
@@ -84,7 +85,7 @@ LIB       := $(BUILD)/libbucketd.a
 
 .PHONY: all lib cmds units benches deps test test-unit test-asan test-regress \
         test-py test-live test-deploy test-valgrind test-fuzz regress-rebuild \
-        demo bench bench-check bench-live figures fuzz soak install uninstall deb cross \
+        demo bench bench-check bench-live figures figures-quick fuzz soak install uninstall deb cross \
         test-cross codec clean help FORCE
 .DEFAULT_GOAL := all
 # Keep the objects that pattern chains build (make would delete them).
@@ -146,7 +147,7 @@ test:
 # or a suite target installs nothing; nor does DEPS_AUTO=0 (a package
 # build, whose build dependencies are declared elsewhere).
 DEPS_AUTO  ?= 1
-JOBS_ASKED := $(if $(filter 1,$(DEPS_AUTO)),$(filter demo test bench figures fuzz install deb bench-check,$(MAKECMDGOALS)))
+JOBS_ASKED := $(if $(filter 1,$(DEPS_AUTO)),$(filter demo test bench figures figures-quick fuzz install deb bench-check,$(MAKECMDGOALS)))
 ifneq ($(JOBS_ASKED),)
 -include $(BUILD)/deps.mk
 $(BUILD)/deps.mk: FORCE
@@ -216,6 +217,10 @@ $(BUILD)/tools/%: tools/%.c $(LIB) Makefile
 figures: cmds
 	tools/figures.sh
 
+# The reduced plan alone, into tests/figures/quick/ (make figures does it too).
+figures-quick: cmds
+	FIGURES_QUICK=1 tools/figures.sh
+
 # make fuzz: FUZZ_SECONDS (default 60) per target, then it ends.
 fuzz:
 	tools/fuzz.sh run
@@ -230,7 +235,8 @@ help:
 	@sed -n 's/^# make /make /p' Makefile
 	@echo "targets: all test test-unit test-asan test-regress test-py test-live"
 	@echo "         test-deploy test-valgrind test-fuzz regress-rebuild codec"
-	@echo "         demo bench bench-check bench-live figures fuzz soak install uninstall"
+	@echo "         demo bench bench-check bench-live figures figures-quick fuzz soak"
+	@echo "         install uninstall"
 	@echo "         deb cross test-cross clean"
 
 # ---------------------------------------------------------------- install

@@ -68,6 +68,7 @@ demo        build python vcan
 bench       build python valgrind bench
 bench-check build valgrind
 figures     build python
+figures-quick build python
 fuzz        build fuzz
 deb         build deb
 test        build python vcan fuzz valgrind deploy bench deb

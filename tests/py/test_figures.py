@@ -7,19 +7,41 @@ within the trace, Algorithms 2+3 never losing the closure on normal
 cycles, the deformed output distorted on the bucket toggle and nowhere
 on normal cycles. Any of these fails if the figures code or bucketd
 regresses.
+
+The reduced run's tables must also be exactly the committed ones of
+tests/figures/quick/ (which `make figures` writes with the full plan's,
+and `make figures-quick` alone): a change of bucketd, the generator or
+the figures code that moves a number fails here until the figures are
+regenerated and committed. The full plan takes too long for `make test`;
+its committed tables are checked against each other and against
+docs/evaluation.md, which is cheap.
 """
 
 import csv
+import difflib
 import json
 import math
 import os
 import subprocess
+import sys
 
 import pytest
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 FIGURES_SH = os.path.join(REPO, "tools", "figures.sh")
 BUCKETD = os.path.join(REPO, "build", "bucketd")
+QUICK_DIR = os.path.join(REPO, "tests", "figures", "quick")
+DOCS_FIGURES = os.path.join(REPO, "docs", "figures")
+EVALUATION = os.path.join(REPO, "docs", "evaluation.md")
+# The reduced plan's outputs that are committed; "commands" in
+# results.json names the work directory, which is the test's own here.
+QUICK_TABLES = ("table.csv", "table.md", "family.md", "results.json")
+sys.path.insert(0, os.path.join(REPO, "tools"))
+from figures import __main__ as fm  # noqa: E402
+from figures import approaches  # noqa: E402
+
+REGENERATE = ("regenerate with `make figures` (the full plan and tests/figures/quick/; "
+	      "`make figures-quick` for tests/figures/quick/ alone) and commit the result")
 PNGS = ("fig4-tip-paths.png", "fig5-sigma.png", "fig6-rate.png", "fig7-alpha-beta.png",
 	"fig8-sigma-threshold.png", "fig9-smoothing-window.png", "fig10-family-max-cdf.png",
 	"fig11-family-worst.png")
@@ -141,3 +163,59 @@ def test_family_summary_consistent(quick):
 	# worse there than the undistorted one.
 	(dfm,) = [r for r in rows if r["machine"] == "all" and r["method"] == METHODS[1]]
 	assert dfm["max_worst_m"] > total["max_worst_m"]
+
+
+def _text(path, name):
+	with open(path, encoding="utf-8") as f:
+		text = f.read()
+	if name == "results.json":
+		data = json.loads(text)
+		data.pop("commands", None)
+		text = json.dumps(data, indent=1, sort_keys=True) + "\n"
+	return text
+
+
+@pytest.mark.parametrize("name", QUICK_TABLES)
+def test_committed_quick_tables_are_what_the_code_produces(quick, name):
+	"""The reduced run's tables, byte for byte, against tests/figures/quick/."""
+	committed = os.path.join(QUICK_DIR, name)
+	assert os.path.exists(committed), f"{committed} missing: {REGENERATE}"
+	want, got = _text(committed, name), _text(quick / name, name)
+	if want != got:
+		diff = "".join(difflib.unified_diff(want.splitlines(True), got.splitlines(True),
+						    f"committed {os.path.relpath(committed, REPO)}",
+						    "produced now", n=0))
+		pytest.fail(f"tests/figures/quick/{name} is not what the code produces now; "
+			    f"{REGENERATE}\n{diff[:6000]}", pytrace=False)
+
+
+def _block(text, begin, end):
+	i, j = text.find(begin), text.find(end)
+	assert 0 <= i < j, f"{EVALUATION}: no {begin!r} ... {end!r}"
+	return text[i + len(begin):j].strip("\n")
+
+
+def test_full_tables_agree_with_each_other_and_the_report():
+	"""docs/figures/ and docs/evaluation.md come from one full run: the
+	report's two generated tables are table.md and family.md, and
+	results.json holds the same rows as table.csv and family.md."""
+	with open(EVALUATION, encoding="utf-8") as f:
+		doc = f.read()
+	for name, begin, end in (("table.md", fm.BEGIN, fm.END),
+				 ("family.md", fm.FAMILY_BEGIN, fm.FAMILY_END)):
+		with open(os.path.join(DOCS_FIGURES, name), encoding="utf-8") as f:
+			md = f.read().strip("\n")
+		assert _block(doc, begin, end) == md, \
+			f"docs/evaluation.md's table is not docs/figures/{name}; {REGENERATE}"
+	with open(os.path.join(DOCS_FIGURES, "results.json"), encoding="utf-8") as f:
+		res = json.load(f)
+	assert res["quick"] is False
+	with open(os.path.join(DOCS_FIGURES, "table.csv"), newline="") as f:
+		rows = list(csv.DictReader(f))
+	assert len(rows) == len(res["table"])
+	for a, b in zip(res["table"], rows):
+		assert (a["method"], a["scenario"]) == (b["method"], b["scenario"])
+		assert math.isclose(a["rms_m"], float(b["rms_m"]), rel_tol=1e-5), REGENERATE
+	with open(os.path.join(DOCS_FIGURES, "family.md"), encoding="utf-8") as f:
+		assert approaches.markdown(res["family"]["rows"]) == f.read(), \
+			f"docs/figures/family.md is not results.json's family; {REGENERATE}"

@@ -127,3 +127,22 @@ def test_distorted_time_counts_flagged_ticks():
 	r = metrics.compare(_fake(tr["time"], tr["tip_x"].copy(), np.zeros(500), rate, distorted=d), tr,
 			    [tr["time"]] * 3, rate)
 	assert r["distorted_s"] == pytest.approx(1.0)
+
+
+def test_reseeds_count_only_recoveries():
+	"""The first seed is no recovery, whether its Reseeded shows on the
+	first valid status frame (no address-claim hold) or on none (the
+	claim held the first frames back): two later re-seeds count 2 both
+	ways, as does a status series that starts invalid."""
+	rate = 200.0
+	tr = _truth(2000, rate)
+	sensors = [tr["time"]] * 3
+	for first_shown in (True, False):
+		for invalid_before in (0, 50):
+			o = _fake(tr["time"], tr["tip_x"].copy(), np.zeros(2000), rate)
+			st = o["TrackerStatus"]
+			st["Valid"][:invalid_before] = 0
+			st["Reseeded"][invalid_before] = 1 if first_shown else 0
+			st["Reseeded"][[700, 1500]] = 1
+			r = metrics.compare(o, tr, sensors, rate)
+			assert r["reseeds"] == 2, (first_shown, invalid_before)

@@ -198,7 +198,6 @@ def main(argv=None):
 					 "run": {k: v for k, v in r.items() if k != "command"}, "draw": d}
 					for mk, bad, r, d in fails]},
 		"runs": len(res) + len(fres) * len(experiments.METHODS), "traces": len(traces) + len(sj) + len(fres),
-		"elapsed_s": time.time() - t0,
 	}
 	with open(os.path.join(a.out, "results.json"), "w", encoding="utf-8") as f:
 		json.dump(summary, f, indent=1, sort_keys=True, default=_json_default)
@@ -208,7 +207,7 @@ def main(argv=None):
 		refresh_doc(a.doc, fmd, FAMILY_BEGIN, FAMILY_END)
 	print(md)
 	print(f"figures: wrote {', '.join(summary['figures'])}, table.csv, table.md, results.json to {a.out} "
-	      f"in {summary['elapsed_s']:.0f} s", file=sys.stderr)
+	      f"in {time.time() - t0:.0f} s", file=sys.stderr)
 	return 0
 
 

@@ -153,7 +153,13 @@ def compare(out, truth, sensor_t, rate_hz, sigma_t=None):
 	if len(st["t"]):
 		sv = st["Valid"] == 1
 		res["sigma_ref_min"] = float(st["Sigma"][sv].min()) if np.any(sv) else float("nan")
-		res["reseeds"] = int(np.sum(st["Reseeded"] == 1))
+		# Re-seeds after the first seed, each a recovery: Reseeded on the
+		# status frames after the first valid one. Whether the first
+		# seed shows at all depends on whether a status frame covers its
+		# tick (bucketd's J1939 address claim holds the first frames back
+		# 250 ms), so it is left out either way.
+		first = int(np.argmax(sv)) if np.any(sv) else len(sv)
+		res["reseeds"] = int(np.sum(st["Reseeded"][first + 1:] == 1))
 		# Status goes out every tick in these runs (--status-rate = rate).
 		res["singular_s"] = float(np.sum(st["Singular"] == 1) * dt)
 	if sigma_t is not None:

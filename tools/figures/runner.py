@@ -182,7 +182,8 @@ def run(env, trace, opts, rate=200.0, config=None, series=False, sigma_t=None):
 	o = decode.decode_outputs(lay, out)
 	truth, sensor_t = _inputs(lay, trace)
 	res = metrics.compare(o, truth, sensor_t, rate, sigma_t)
-	res["command"] = " ".join(os.path.relpath(c, os.getcwd()) if os.path.isabs(c) else c for c in cmd)
+	# relative to the repository, not to where make figures was started
+	res["command"] = " ".join(os.path.relpath(c, ROOT) if os.path.isabs(c) else c for c in cmd)
 	if series:
 		res["out"] = o
 		res["truth"] = truth

@@ -25,8 +25,8 @@ def pool(results):
 		"singular_s": float(np.mean([r.get("singular_s", 0.0) for r in results])),
 		"invalid_s": float(np.mean([r["invalid_s"] for r in results])),
 		"trace_s": float(np.mean([r["duration_s"] for r in results])),
-		# The first seed is not a recovery.
-		"extra_reseeds": float(np.mean([max(r.get("reseeds", 1) - 1, 0) for r in results])),
+		# metrics.compare() counts the re-seeds after the first seed.
+		"extra_reseeds": float(np.mean([r.get("reseeds", 0) for r in results])),
 		"sigma_true_min": min(r["sigma_true_min"] for r in results),
 		"sigma_ref_min": min(r.get("sigma_ref_min", float("nan")) for r in results),
 		"rms_tick_m": math.sqrt(sum(r["rms_tick"] ** 2 * r["n"] for r in results if r["n"]) / n) if n else float("nan"),
