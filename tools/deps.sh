@@ -70,6 +70,7 @@ bench       build python valgrind bench
 bench-check build valgrind
 figures     build python
 fleet       build python
+figures-quick build python
 fuzz        build fuzz
 deb         build deb
 test        build python vcan fuzz valgrind deploy bench deb
