@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * candump.c - parse and format candump -l log lines (see candump.h for the
- * forms accepted and written).
+ * candump.c - parse and format candump log lines: -l, and -ta as candump
+ * prints to a terminal (see candump.h for the forms accepted and written).
  *
  * Hand-written scanning rather than sscanf(): a log is untrusted input, and
  * every refusal must say where and why so replay can report the first bad
@@ -21,6 +21,11 @@
 #define EFF_MASK 0x1FFFFFFFu
 #define SEC_DIGITS_MAX 12 /* keeps seconds * 1e6 far inside 64 bits */
 #define FRAC_DIGITS_MAX 9
+/* candump -ta and -l write seconds since the epoch as 10 digits at least;
+ * -td and -tz write 3 (or more past 999 s). */
+#define ABS_SEC_DIGITS 10
+/* What to do with a log whose lines have no absolute time. */
+#define RECORD_HINT "record with candump -l or candump -ta"
 
 static int hexval(char c)
 {
@@ -44,27 +49,10 @@ static bool at_end(char c)
 	return c == '\0' || is_space(c);
 }
 
-int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t errlen)
+/* The identifier of digits hex digits: 3 (standard, up to 7FF) or 8
+ * (extended, or an error frame with CAN_ERR_FLAG); into f. */
+static int take_id(uint32_t id, int digits, struct bkd_frame *f, char *err, size_t errlen)
 {
-	const char *p = s;
-	uint32_t id = 0;
-	int digits = 0;
-
-	memset(f, 0, sizeof(*f));
-	while (*p != '#') {
-		int v = hexval(*p);
-
-		if (at_end(*p))
-			return bkd_fail(err, errlen, "frame: no '#' after the identifier");
-		if (v < 0)
-			return bkd_fail(err, errlen, "frame: '%c' in the identifier is not a hex digit", *p);
-		if (++digits > 8)
-			return bkd_fail(err, errlen, "frame: identifier longer than 8 hex digits");
-		id = id << 4 | (uint32_t)v;
-		p++;
-	}
-	p++; /* '#' */
-
 	if (digits == 3) {
 		if (id > SFF_MASK)
 			return bkd_fail(err, errlen, "frame: standard identifier %03X is above 7FF", id);
@@ -82,11 +70,76 @@ int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t er
 	} else {
 		return bkd_fail(err, errlen, "frame: identifier has %d hex digits, expected 3 or 8", digits);
 	}
+	return 0;
+}
 
-	if (*p == '#')
-		return bkd_fail(err, errlen, "frame: CAN FD (##) is not supported");
+/* The hex identifier at *pp up to the first character that is not a hex
+ * digit (which ok_end must accept), into f. */
+static int parse_id(const char **pp, bool (*ok_end)(char), const char *want,
+		    struct bkd_frame *f, char *err, size_t errlen)
+{
+	const char *p = *pp;
+	uint32_t id = 0;
+	int digits = 0, v;
 
-	if (*p == 'R' || *p == 'r') {
+	for (; (v = hexval(*p)) >= 0; p++) {
+		if (++digits > 8)
+			return bkd_fail(err, errlen, "frame: identifier longer than 8 hex digits");
+		id = id << 4 | (uint32_t)v;
+	}
+	if (!ok_end(*p)) {
+		if (at_end(*p))
+			return bkd_fail(err, errlen, "frame: no %s after the identifier", want);
+		return bkd_fail(err, errlen, "frame: '%c' in the identifier is not a hex digit", *p);
+	}
+	*pp = p;
+	return take_id(id, digits, f, err, errlen);
+}
+
+static bool is_hash(char c)
+{
+	return c == '#';
+}
+
+/* A byte's two hex digits at p into *b; false if they are not. */
+static bool hex_byte(const char *p, uint8_t *b)
+{
+	int hi = hexval(p[0]), lo = hi < 0 ? -1 : hexval(p[1]);
+
+	if (lo < 0)
+		return false;
+	*b = (uint8_t)(hi << 4 | lo);
+	return true;
+}
+
+/* Keep a data byte: the first 8; a CAN FD frame's others are cut, as the
+ * socket module cuts them (struct bkd_frame). */
+static void keep_byte(struct bkd_frame *f, uint8_t b)
+{
+	if (f->len < 8)
+		f->data[f->len++] = b;
+}
+
+int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t errlen)
+{
+	const char *p = s;
+	unsigned max = 8, n = 0;
+
+	memset(f, 0, sizeof(*f));
+	if (parse_id(&p, is_hash, "'#'", f, err, errlen) < 0)
+		return -1;
+	p++; /* '#' */
+
+	if (*p == '#') {
+		/* CAN FD: "##", a hex digit of flags, up to 64 bytes. */
+		if (hexval(p[1]) < 0)
+			return bkd_fail(err, errlen, "frame: no flags digit after '##'");
+		if (f->error)
+			return bkd_fail(err, errlen, "frame: an error frame cannot be CAN FD");
+		f->fd = true;
+		max = 64;
+		p += 2;
+	} else if (*p == 'R' || *p == 'r') {
 		if (f->error)
 			return bkd_fail(err, errlen, "frame: an error frame cannot be a remote request");
 		f->rtr = true;
@@ -99,7 +152,7 @@ int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t er
 	}
 
 	while (!at_end(*p)) {
-		int hi, lo;
+		uint8_t b;
 
 		if (*p == '.') {
 			p++;
@@ -107,22 +160,88 @@ int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t er
 		}
 		if (*p == '_')
 			return bkd_fail(err, errlen, "frame: a raw DLC (_) is not supported");
-		hi = hexval(p[0]);
-		if (hi < 0)
+		if (hexval(*p) < 0)
 			return bkd_fail(err, errlen, "frame: '%c' in the data is not a hex digit", *p);
-		lo = hexval(p[1]);
-		if (lo < 0)
+		if (!hex_byte(p, &b))
 			return bkd_fail(err, errlen, "frame: odd number of hex digits in the data");
-		if (f->len == 8)
-			return bkd_fail(err, errlen, "frame: more than 8 data bytes");
-		f->data[f->len++] = (uint8_t)(hi << 4 | lo);
+		if (n == max)
+			return bkd_fail(err, errlen, "frame: more than %u data bytes", max);
+		n++;
+		keep_byte(f, b);
 		p += 2;
 	}
 	return (int)(p - s);
 }
 
+/*
+ * The frame as candump prints it without -l (can-utils'
+ * snprintf_long_canframe()): "18FF1081   [8]  CE 72 00 ...",
+ * "123   [2]  remote request", CAN FD with a 2-digit length
+ * "123  [12]  00 11 ...". Returns the characters consumed, or -1.
+ */
+static int parse_long_frame(const char *s, struct bkd_frame *f, char *err, size_t errlen)
+{
+	const char *p = s;
+	unsigned len = 0, n = 0, digits = 0;
+
+	memset(f, 0, sizeof(*f));
+	if (parse_id(&p, is_space, "length", f, err, errlen) < 0)
+		return -1;
+	p += strspn(p, " \t");
+	if (*p != '[')
+		return bkd_fail(err, errlen, "frame: expected '[' and the length after the identifier");
+	for (p++; *p >= '0' && *p <= '9' && digits < 3; p++, digits++)
+		len = len * 10 + (unsigned)(*p - '0');
+	if (digits == 0 || digits > 2 || *p++ != ']')
+		return bkd_fail(err, errlen, "frame: expected the length as [8] (CAN) or [64] (CAN FD)");
+	if (digits == 2 && f->error)
+		return bkd_fail(err, errlen, "frame: an error frame cannot be CAN FD");
+	f->fd = digits == 2;
+	if (len > (f->fd ? 64u : 8u))
+		return bkd_fail(err, errlen, "frame: length %u is above %u", len, f->fd ? 64u : 8u);
+	p += strspn(p, " \t");
+	if (strncmp(p, "remote request", 14) == 0 && at_end(p[14])) {
+		if (f->error || f->fd)
+			return bkd_fail(err, errlen, "frame: only a CAN frame can be a remote request");
+		f->rtr = true;
+		f->len = (uint8_t)len;
+		return (int)(p + 14 - s);
+	}
+	for (; n < len; n++) {
+		uint8_t b;
+
+		if (!hex_byte(p, &b) || !at_end(p[2]))
+			return bkd_fail(err, errlen, "frame: byte %u of %u is not two hex digits", n + 1, len);
+		keep_byte(f, b);
+		p += 2;
+		p += strspn(p, " \t");
+	}
+	return (int)(p - s);
+}
+
+/* A token of anything but white space at p; its end. */
+static const char *skip_token(const char *p)
+{
+	return p + strcspn(p, " \t\r\n");
+}
+
+/* "IFACE ID [": the start of a line candump writes without -t. */
+static bool looks_untimed(const char *p)
+{
+	const char *q = skip_token(p);
+
+	if (q == p || !is_space(*q))
+		return false;
+	p = q + strspn(q, " \t");
+	q = p + strspn(p, "0123456789ABCDEFabcdef");
+	if (q == p || !is_space(*q))
+		return false;
+	q += strspn(q, " \t");
+	return *q == '[';
+}
+
 /* Parse "(SECONDS.FRACTION)" at *pp into microseconds. */
-static int parse_stamp(const char **pp, uint64_t *t_us, char *err, size_t errlen)
+static int parse_stamp(const char **pp, uint64_t *t_us, int *sec_digits, char *err, size_t errlen)
 {
 	const char *p = *pp;
 	uint64_t sec = 0, usec = 0;
@@ -138,6 +257,10 @@ static int parse_stamp(const char **pp, uint64_t *t_us, char *err, size_t errlen
 	}
 	if (n == 0)
 		return bkd_fail(err, errlen, "timestamp: no seconds after '('");
+	*sec_digits = n;
+	if (*p == '-')
+		return bkd_fail(err, errlen, "timestamp: a local date and time (candump -tA) has no "
+			    "time zone; " RECORD_HINT);
 	if (*p != '.')
 		return bkd_fail(err, errlen, "timestamp: expected '.' after the seconds");
 	p++;
@@ -243,12 +366,26 @@ static bool parse_fixed(const char *p, struct bkd_candump_line *out)
 	return true;
 }
 
+/* The frame after the interface: candump -l's "ID#DATA", or the form of
+ * candump -ta ("ID [LEN] ..."), which needs an absolute time (sec_digits). */
+static int parse_any_frame(const char *p, int sec_digits, struct bkd_frame *f, char *err,
+			   size_t errlen)
+{
+	const char *end = skip_token(p);
+
+	if (end[strspn(end, " \t")] != '[')
+		return candump_parse_frame(p, f, err, errlen);
+	if (sec_digits < ABS_SEC_DIGITS)
+		return bkd_fail(err, errlen, "timestamp: relative time (candump -td or -tz); " RECORD_HINT);
+	return parse_long_frame(p, f, err, errlen);
+}
+
 enum bkd_candump_kind candump_parse_line(const char *line, struct bkd_candump_line *out,
 					 char *err, size_t errlen)
 {
 	const char *p = line;
 	size_t n = 0;
-	int used;
+	int used, sec_digits = 0;
 
 	memset(out, 0, sizeof(*out));
 	if (parse_fixed(line, out))
@@ -260,8 +397,11 @@ enum bkd_candump_kind candump_parse_line(const char *line, struct bkd_candump_li
 		return BKD_CANDUMP_BLANK;
 	if (*p == '#')
 		return BKD_CANDUMP_BLANK;
+	if (*p != '(' && looks_untimed(p))
+		return bkd_fail(err, errlen, "no time stamps (candump without -t); " RECORD_HINT),
+		       BKD_CANDUMP_BAD;
 
-	if (parse_stamp(&p, &out->sf.t_us, err, errlen) < 0)
+	if (parse_stamp(&p, &out->sf.t_us, &sec_digits, err, errlen) < 0)
 		return BKD_CANDUMP_BAD;
 
 	if (*p != ' ' && *p != '\t')
@@ -283,7 +423,7 @@ enum bkd_candump_kind candump_parse_line(const char *line, struct bkd_candump_li
 	while (*p == ' ' || *p == '\t')
 		p++;
 
-	used = candump_parse_frame(p, &out->sf.f, err, errlen);
+	used = parse_any_frame(p, sec_digits, &out->sf.f, err, errlen);
 	if (used < 0)
 		return BKD_CANDUMP_BAD;
 	p += used;
@@ -327,7 +467,11 @@ size_t candump_put_frame(const struct bkd_frame *f, char *p)
 	else
 		n = put_hex(p, f->id & SFF_MASK, 3);
 	p[n++] = '#';
-	if (f->rtr && !f->error) {
+	if (f->fd && !f->error && !f->rtr) {
+		p[n++] = '#';
+		p[n++] = '0';
+	}
+	if (f->rtr && !f->error && !f->fd) {
 		p[n++] = 'R';
 		if (dlc)
 			p[n++] = (char)('0' + dlc);

@@ -71,7 +71,7 @@ void options_usage(FILE *f, const char *prog)
 		"\n"
 		"Modes:\n"
 		"  -i, --interface IFACE      live mode on the CAN interface IFACE (e.g. can0)\n"
-		"      --replay FILE          replay a candump -l log (FILE or - for stdin);\n"
+		"      --replay FILE          replay a candump -l or -ta log (FILE or - for stdin);\n"
 		"                             output frames go to stdout in candump -l format\n"
 		"      --check-config         parse and validate the configuration, print a\n"
 		"                             summary, exit 0 if valid, 1 if not\n"

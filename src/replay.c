@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 /*
- * replay.c - replay a candump -l log through the engine on its own clock.
+ * replay.c - replay a candump log (-l or -ta) through the engine on its
+ * own clock.
  *
  * Reads and writes in 64 KiB blocks, no stdio call per line (the throughput is
  * in docs/performance.md).
@@ -366,6 +367,30 @@ int replay_run(struct bkd_engine *e, FILE *in, FILE *out, struct bkd_replay_stat
 		rc = -1;
 	}
 	return rc;
+}
+
+int replay_check_read(const struct bkd_replay_stats *st, const struct bkd_counters *c,
+		      char *err, size_t errlen)
+{
+	uint64_t frame_lines = st->lines - st->comments - st->bad_lines;
+
+	if (st->lines == st->comments) {
+		snprintf(err, errlen, "the log has no frame lines (%llu line%s read)",
+			 (unsigned long long)st->lines, st->lines == 1 ? "" : "s");
+		return -1;
+	}
+	if (frame_lines == 0) {
+		snprintf(err, errlen, "no line of the log could be read; line %llu: %s",
+			 (unsigned long long)st->first_bad_line, st->first_bad_reason);
+		return -1;
+	}
+	if (c->frames_in == 0) {
+		snprintf(err, errlen, "the engine accepted none of the log's %llu frame%s: none "
+			 "is a sensor frame that [inputs] names (see --stats for what was rejected)",
+			 (unsigned long long)frame_lines, frame_lines == 1 ? "" : "s");
+		return -1;
+	}
+	return 0;
 }
 
 void replay_log_summary(const struct bkd_replay_stats *st)

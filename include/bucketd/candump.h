@@ -5,6 +5,10 @@
  *
  *   (1700000000.123456) can0 18FF1081#0011223344556677
  *
+ * and read the lines candump -ta prints to a terminal:
+ *
+ *   (1700000000.123456)  can0  18FF1081   [8]  00 11 22 33 44 55 66 77
+ *
  * Pure: strings in, strings out; no I/O, no allocation.
  */
 #ifndef BUCKETD_CANDUMP_H
@@ -44,8 +48,11 @@ enum bkd_candump_kind {
  *   "123#R", "18FF1081#R8"      remote request, optional length digit 0..8
  *   "20000080#0000000000000000" error frame: CAN_ERR_FLAG in an 8-digit id;
  *                               f->error set, f->id holds the class bits
- * Refused, with a reason in err: CAN FD ("123##1AABB"), an id of another
- * width, more than 8 data bytes, odd hex digits, anything trailing.
+ *   "123##1AABB"                CAN FD: a flags digit, up to 64 bytes; f->fd
+ *                               set, the data cut to 8 as the socket module
+ *                               cuts it (the engine refuses and counts it)
+ * Refused, with a reason in err: an id of another width, more than 8 data
+ * bytes (64 for CAN FD), odd hex digits, anything trailing.
  * s need not be terminated after the frame: parsing stops at the first
  * white space or the end of the string. Returns the number of characters
  * consumed, or -1.
@@ -53,16 +60,24 @@ enum bkd_candump_kind {
 int candump_parse_frame(const char *s, struct bkd_frame *f, char *err, size_t errlen);
 
 /*
- * Parse one line of a candump -l log (without or with its '\n' / "\r\n"):
- *   "(1700000000.123456) can0 18FF1081#0011223344556677"
+ * Parse one line of a candump log (without or with its '\n' / "\r\n"):
+ *   -l:  "(1700000000.123456) can0 18FF1081#0011223344556677"
+ *   -ta: "(1700000000.123456)  can0  18FF1081   [8]  00 11 22 33 44 55 66 77"
+ *        "(1700000000.123456)  can0  123   [2]  remote request"
+ *        "(1700000000.123456)  can0  123  [12]  00 11 ... (CAN FD, 2-digit length)"
+ *        "(1700000000.123456)  can0  20000004   [8]  00 08 ... (error frame)"
  * The time stamp has seconds, a '.', and 1 to 9 decimals (candump writes 6;
  * beyond the microsecond the decimals are cut). The interface name is 1 to
  * 15 characters. Nothing may follow the frame but white space and, as
  * python-can writes it, a direction " R" or " T" (ignored).
+ * candump's forms without absolute time are refused with what to record
+ * instead: no time stamp, -td and -tz (seconds of fewer than 10 digits in
+ * the -ta form; -ta and -l pad to 10) and -tA (a local date).
  * Returns BKD_CANDUMP_FRAME with out filled, BKD_CANDUMP_BLANK for an empty
  * line or a comment ("# recorded on ..."), or BKD_CANDUMP_BAD with a reason
- * in err such as "timestamp: expected '(' at column 1" or "frame: CAN FD
- * (##) is not supported".
+ * in err such as "timestamp: expected '(' at the start of the line" or
+ * "timestamp: relative time (candump -td or -tz); record with candump -l or
+ * candump -ta".
  */
 enum bkd_candump_kind candump_parse_line(const char *line, struct bkd_candump_line *out,
 					 char *err, size_t errlen);
@@ -71,7 +86,8 @@ enum bkd_candump_kind candump_parse_line(const char *line, struct bkd_candump_li
  * Format a frame as candump does (can-utils' snprintf_canframe()):
  *   standard "123#DEADBEEF", extended "18FF20B0#0011223344556677",
  *   remote "123#R" or "123#R4" (length shown when not 0),
- *   error "20000004#0000080000000000" (CAN_ERR_FLAG | class bits).
+ *   error "20000004#0000080000000000" (CAN_ERR_FLAG | class bits),
+ *   CAN FD "123##0AABB" (flags not kept: written as 0).
  * Hex digits are upper case. Returns the length (snprintf semantics: the
  * output is truncated to fit buf and always terminated when len > 0).
  */

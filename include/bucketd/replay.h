@@ -87,6 +87,16 @@ struct bkd_replay_stats {
 int replay_run(struct bkd_engine *e, FILE *in, FILE *out, struct bkd_replay_stats *st,
 	       char *err, size_t errlen);
 
+/*
+ * Whether a finished replay read anything: -1 with the reason in err if
+ * no line of the log was a frame (an empty log, or every line corrupt: the
+ * first line's reason, as for a log candump wrote without absolute time)
+ * or the engine accepted none of its frames (c: none names an [inputs]
+ * sensor); the caller exits non-zero. 0 otherwise.
+ */
+int replay_check_read(const struct bkd_replay_stats *st, const struct bkd_counters *c,
+		      char *err, size_t errlen);
+
 /* The end-of-replay warnings (corrupt lines, backward frames, gaps). */
 void replay_log_summary(const struct bkd_replay_stats *st);
 

@@ -50,7 +50,7 @@ static void usage(FILE *to)
 		"      --dbc FILE         also decode every message of this DBC by its identifier\n"
 		"  -i, --interface IFACE  read live from a SocketCAN interface (raw socket,\n"
 		"                         receive only; error frames included)\n"
-		"  FILE                   read a candump -l log; '-' or none: standard input\n"
+		"  FILE                   read a candump -l or -ta log; '-' or none: standard input\n"
 		"  -o, --only-ours        leave out frames that are not bucketd's\n"
 		"  -n, --count COUNT      stop after COUNT frames (with --format: rows)\n"
 		"  -f, --format FORMAT    csv or jsonl: one row per output tick, a column per\n"
@@ -285,7 +285,7 @@ static int decode_log(const struct opts *o)
 	FILE *in = stdin;
 	char *buf = NULL;
 	size_t cap = 0;
-	unsigned long long lineno = 0, bad = 0, shown = 0, first_bad = 0;
+	unsigned long long lineno = 0, bad = 0, shown = 0, first_bad = 0, frames = 0;
 	int rc = 0;
 
 	if (o->path && strcmp(o->path, "-") != 0) {
@@ -302,6 +302,7 @@ static int decode_log(const struct opts *o)
 		lineno++;
 		switch (candump_parse_line(buf, &l, err, sizeof(err))) {
 		case BKD_CANDUMP_FRAME:
+			frames++;
 			if (show(o, &l.sf, l.ifname) && o->count && ++shown >= o->count)
 				goto done;
 			break;
@@ -324,6 +325,12 @@ done:
 	end_table(o, shown);
 	if (bad)
 		fprintf(stderr, PROG ": %llu bad line(s) skipped, the first at line %llu\n", bad, first_bad);
+	if (bad && !frames) {
+		/* Nothing could be read: a log candump wrote without absolute
+		 * time, or not a log at all; the reason is on the first line. */
+		fprintf(stderr, PROG ": %s: no line could be read\n", o->path ? o->path : "-");
+		rc = 1;
+	}
 	free(buf);
 	if (in != stdin)
 		fclose(in);

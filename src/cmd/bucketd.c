@@ -143,7 +143,7 @@ static int run_replay(const struct bkd_options *o, const struct bkd_config *cfg)
 	replay_log_summary(&st);
 	if (o->stats)
 		replay_print_stats(stderr, &st, engine_counters(&engine), wall_seconds() - t0);
-	if (rc) {
+	if (rc || replay_check_read(&st, engine_counters(&engine), err, sizeof(err))) {
 		log_err("replay: %s", err);
 		return BKD_EXIT_FAILURE;
 	}

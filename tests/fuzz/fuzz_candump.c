@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 /*
- * fuzz_candump.c - the candump -l log reader (candump.h) on arbitrary text.
+ * fuzz_candump.c - the candump -l and -ta log reader (candump.h) on
+ * arbitrary text.
  *
  * Replay mode reads logs that come from anywhere (a field recorder, a
  * converted ASC file, a truncated copy), so every line must parse or be
@@ -8,8 +9,9 @@
  *
  * Properties:
  *   - candump_parse_line() returns FRAME, BLANK or BAD; BAD has a reason;
- *   - a FRAME is well formed: len <= 8, the id fits its width, the
- *     interface name is 1..15 characters;
+ *   - a FRAME is well formed: len <= 8, the id fits its width, a CAN FD
+ *     frame is neither remote nor an error frame, the interface name is
+ *     1..15 characters;
  *   - format then parse gives the same frame, time and interface back, and
  *     formatting that again gives the same text (a replay's output is
  *     itself a valid replay input);
@@ -29,6 +31,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 static void check_frame(const struct bkd_frame *f, const char *where)
 {
 	FUZZ_CHECK(f->len <= 8, "%s: len %u", where, f->len);
+	FUZZ_CHECK(!f->fd || (!f->rtr && !f->error), "%s: CAN FD and remote or error", where);
 	if (!f->error)
 		FUZZ_CHECK(f->id <= (f->extended ? 0x1fffffffu : 0x7ffu), "%s: id 0x%x does not fit",
 			   where, f->id);
@@ -111,7 +114,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		   (unsigned long long)a.sf.t_us, (unsigned long long)b.sf.t_us, text);
 	FUZZ_CHECK(strcmp(a.ifname, b.ifname) == 0, "interface '%s' came back as '%s'", a.ifname, b.ifname);
 	FUZZ_CHECK(a.sf.f.id == b.sf.f.id && a.sf.f.extended == b.sf.f.extended &&
-		   a.sf.f.error == b.sf.f.error && a.sf.f.rtr == b.sf.f.rtr &&
+		   a.sf.f.error == b.sf.f.error && a.sf.f.rtr == b.sf.f.rtr && a.sf.f.fd == b.sf.f.fd &&
 		   a.sf.f.len == b.sf.f.len &&
 		   (a.sf.f.rtr || memcmp(a.sf.f.data, b.sf.f.data, a.sf.f.len) == 0),
 		   "frame changed in a round trip: '%s' -> '%s'", line, text);

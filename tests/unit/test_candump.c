@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* test_candump.c - the candump -l reader and writer on good and bad lines. */
+/* test_candump.c - the candump -l and -ta reader and the writer on good and bad lines. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -119,8 +119,26 @@ static void test_blank_and_comment(void **state)
 static void test_malformed(void **state)
 {
 	static const struct { const char *line, *reason; } bad[] = {
-		{ "(1.000000) can0 123##1AABB", "CAN FD" },
-		{ "(1.000000) can0 18FF1081##0AABB", "CAN FD" },
+		{ "(1.000000) can0 123##", "flags digit" },
+		{ "(1.000000) can0 20000080##0AABB", "CAN FD" },
+		{ "(1.000000) can0 123  [2]  11 22", "relative time" },
+		{ "(000.100000)  can0  18FF1081   [2]  11 22", "candump -l or candump -ta" },
+		{ "  can0  18FF1081   [2]  11 22", "no time stamps" },
+		{ "can0 123 [0]", "candump -l or candump -ta" },
+		{ "(2026-12-13 00:00:00.001539)  can0  123   [0]", "candump -tA" },
+		{ "(1700000000.000000)  can0  123   [2]  11", "byte 2 of 2" },
+		{ "(1700000000.000000)  can0  123   [1]  11 22", "after the frame" },
+		{ "(1700000000.000000)  can0  123   [1]  1G", "byte 1 of 1" },
+		{ "(1700000000.000000)  can0  123   [9]  11", "above 8" },
+		{ "(1700000000.000000)  can0  123  [65]  11", "above 64" },
+		{ "(1700000000.000000)  can0  123  [100]  11", "[64]" },
+		{ "(1700000000.000000)  can0  123   [x]  11", "[8] (CAN)" },
+		{ "(1700000000.000000)  can0  1234   [1]  11", "4 hex digits" },
+		{ "(1700000000.000000)  can0  12G   [1]  11", "not a hex digit" },
+		{ "(1700000000.000000)  can0  123G  [1]  11", "not a hex digit" },
+		{ "(1700000000.000000)  can0  20000004  [08]  00", "CAN FD" },
+		{ "(1700000000.000000)  can0  123  [08]  remote request", "only a CAN frame" },
+		{ "(1700000000.000000)  can0  123   [1]  remote requests", "byte 1 of 1" },
 		{ "1.000000 can0 123#00", "'('" },
 		{ "(1000000) can0 123#00", "'.'" },
 		{ "(1.) can0 123#00", "decimals" },
@@ -161,6 +179,86 @@ static void test_malformed(void **state)
 		if (!strstr(err, bad[i].reason))
 			fail_msg("\"%s\": reason \"%s\" lacks \"%s\"", bad[i].line, err, bad[i].reason);
 	}
+}
+
+/* The lines candump -ta prints: classic, extended, remote, error, CAN FD. */
+static void test_absolute_time_form(void **state)
+{
+	struct bkd_candump_line l;
+	char err[256] = "";
+	const uint8_t want[8] = { 0xCE, 0x72, 0x00, 0x11, 0x22, 0x33, 0x44, 0x55 };
+
+	(void)state;
+	assert_int_equal(parse("(1765584000.001539)  can0  18FF1081   [8]  CE 72 00 11 22 33 44 55",
+			       &l, err), BKD_CANDUMP_FRAME);
+	assert_true(l.sf.t_us == 1765584000001539ull);
+	assert_string_equal(l.ifname, "can0");
+	assert_true(l.sf.f.extended && !l.sf.f.fd && !l.sf.f.rtr && !l.sf.f.error);
+	assert_int_equal(l.sf.f.id, 0x18FF1081);
+	assert_int_equal(l.sf.f.len, 8);
+	assert_memory_equal(l.sf.f.data, want, 8);
+
+	/* candump's leading space, a right-aligned name, CRLF */
+	assert_int_equal(parse(" (1765584000.000002)   vcan0  123   [0]  \r\n", &l, err), BKD_CANDUMP_FRAME);
+	assert_string_equal(l.ifname, "vcan0");
+	assert_true(!l.sf.f.extended && l.sf.f.id == 0x123 && l.sf.f.len == 0);
+
+	assert_int_equal(parse("(1765584000.000003)  can0  7FF   [3]  remote request", &l, err),
+			 BKD_CANDUMP_FRAME);
+	assert_true(l.sf.f.rtr && l.sf.f.id == 0x7FF && l.sf.f.len == 3);
+
+	assert_int_equal(parse("(1765584000.000004)  can0  20000004   [8]  00 08 00 00 00 00 00 00",
+			       &l, err), BKD_CANDUMP_FRAME);
+	assert_true(l.sf.f.error && !l.sf.f.extended && l.sf.f.id == 0x4 && l.sf.f.data[1] == 0x08);
+
+	/* CAN FD: a 2-digit length; the data cut to 8 as the socket module does */
+	assert_int_equal(parse("(1765584000.000005)  can0  123  [12]  CE 72 00 11 22 33 44 55 66 77 88 99",
+			       &l, err), BKD_CANDUMP_FRAME);
+	assert_true(l.sf.f.fd && l.sf.f.len == 8);
+	assert_memory_equal(l.sf.f.data, want, 8);
+	assert_int_equal(parse("(1765584000.000006)  can0  18FF1081  [02]  CE 72", &l, err),
+			 BKD_CANDUMP_FRAME);
+	assert_true(l.sf.f.fd && l.sf.f.extended && l.sf.f.len == 2);
+}
+
+/* The same frame in both forms parses to the same thing. */
+static void test_forms_agree(void **state)
+{
+	static const char *const pairs[][2] = {
+		{ "(1765584000.001539) can0 18FF1081#CE7200", "(1765584000.001539)  can0  18FF1081   [3]  CE 72 00" },
+		{ "(1765584000.001539) can0 123#R2", "(1765584000.001539)  can0  123   [2]  remote request" },
+		{ "(1765584000.001539) can0 20000100#0000000000000000",
+		  "(1765584000.001539)  can0  20000100   [8]  00 00 00 00 00 00 00 00" },
+		{ "(1765584000.001539) can0 123##1CE72", "(1765584000.001539)  can0  123  [02]  CE 72" },
+		{ "(0000000001.000000) can0 123#", "(0000000001.000000)  can0  123   [0]" },
+	};
+	struct bkd_candump_line a, b;
+	char err[256];
+
+	(void)state;
+	for (size_t i = 0; i < sizeof(pairs) / sizeof(pairs[0]); i++) {
+		if (parse(pairs[i][0], &a, err) != BKD_CANDUMP_FRAME)
+			fail_msg("\"%s\": %s", pairs[i][0], err);
+		if (parse(pairs[i][1], &b, err) != BKD_CANDUMP_FRAME)
+			fail_msg("\"%s\": %s", pairs[i][1], err);
+		assert_memory_equal(&a, &b, sizeof(a));
+	}
+}
+
+/* A CAN FD frame is written with "##" and reads back as one. */
+static void test_fd_round_trip(void **state)
+{
+	struct bkd_candump_line l, back;
+	char err[256], text[BKD_CANDUMP_LINE_MAX];
+
+	(void)state;
+	assert_int_equal(parse("(1765584000.000001) can0 18FF1081##3" "00112233445566778899AABB", &l, err),
+			 BKD_CANDUMP_FRAME);
+	assert_true(l.sf.f.fd && l.sf.f.len == 8);
+	candump_format_line(&l.sf, l.ifname, text, sizeof(text));
+	assert_string_equal(text, "(1765584000.000001) can0 18FF1081##00011223344556677");
+	assert_int_equal(parse(text, &back, err), BKD_CANDUMP_FRAME);
+	assert_memory_equal(&l, &back, sizeof(l));
 }
 
 static void test_format(void **state)
@@ -340,6 +438,9 @@ int main(void)
 		cmocka_unit_test(test_timestamp_decimals),
 		cmocka_unit_test(test_blank_and_comment),
 		cmocka_unit_test(test_malformed),
+		cmocka_unit_test(test_absolute_time_form),
+		cmocka_unit_test(test_forms_agree),
+		cmocka_unit_test(test_fd_round_trip),
 		cmocka_unit_test(test_format),
 		cmocka_unit_test(test_format_truncates_like_snprintf),
 		cmocka_unit_test(test_round_trip),

@@ -198,7 +198,7 @@ static void test_corrupt_lines_skipped(void **state)
 	add_line("# a header comment");
 	add_samples(0, 100);               /* lines 2..301 */
 	add_line("garbage");               /* line 302: the first bad one */
-	add_line("(1765584000.5) vcan7 18FF1081##1AABB"); /* CAN FD */
+	add_line("(1765584000.5) vcan7 18FF1081##"); /* CAN FD without its flags */
 	add_line("");
 	add_samples(100, 100);
 	memset(longline, '0', sizeof(longline) - 1);
@@ -365,6 +365,72 @@ static void test_empty_input(void **state)
 	assert_int_equal(st.comments, 2);
 	assert_int_equal(outlen, 0);
 	free(out);
+	/* ... and a replay of nothing is one that read nothing */
+	assert_int_equal(replay_check_read(&st, engine_counters(&eng), err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "no frame lines"));
+}
+
+/* A log candump wrote as -ta replays as its -l form, byte for byte. */
+static void test_absolute_time_form(void **state)
+{
+	static char ta[LOG_MAX];
+	struct bkd_replay_stats st_l, st_ta;
+	char err[256], *out_l = NULL, *out_ta = NULL;
+	size_t len_l = 0, len_ta = 0, n = 0;
+
+	(void)state;
+	add_samples(0, 300);
+	for (const char *p = logbuf; *p; p = strchr(p, '\n') + 1) {
+		struct bkd_candump_line l;
+		char line[BKD_CANDUMP_LINE_MAX];
+
+		snprintf(line, sizeof(line), "%.*s", (int)(strchr(p, '\n') - p), p);
+		assert_int_equal(candump_parse_line(line, &l, err, sizeof(err)), BKD_CANDUMP_FRAME);
+		n += (size_t)snprintf(ta + n, sizeof(ta) - n, " (%010llu.%06llu)  %s  %08X   [%u] ",
+				      (unsigned long long)(l.sf.t_us / 1000000u),
+				      (unsigned long long)(l.sf.t_us % 1000000u), l.ifname,
+				      (unsigned)l.sf.f.id, l.sf.f.len);
+		for (unsigned i = 0; i < l.sf.f.len; i++)
+			n += (size_t)snprintf(ta + n, sizeof(ta) - n, " %02X", l.sf.f.data[i]);
+		n += (size_t)snprintf(ta + n, sizeof(ta) - n, "\n");
+		assert_true(n < sizeof(ta));
+	}
+	assert_int_equal(replay_text(logbuf, loglen, &out_l, &len_l, &st_l, err, sizeof(err)), 0);
+	if (replay_text(ta, n, &out_ta, &len_ta, &st_ta, err, sizeof(err)))
+		fail_msg("%s", err);
+	assert_int_equal(st_ta.bad_lines, 0);
+	assert_int_equal(st_ta.frames_in, 900);
+	assert_int_equal(replay_check_read(&st_ta, engine_counters(&eng), err, sizeof(err)), 0);
+	assert_true(len_l > 0 && len_l == len_ta);
+	assert_memory_equal(out_l, out_ta, len_l);
+	free(out_l);
+	free(out_ta);
+}
+
+/* Every line refused, or no frame accepted: the replay read nothing. */
+static void test_nothing_read(void **state)
+{
+	static const char rel[] = "(000.000000)  vcan7  18FF1081   [2]  11 22\n"
+				  "(000.000700)  vcan7  18FF1182   [2]  11 22\n";
+	static const char other[] = "(1765584000.000000) vcan7 123#00\n"
+				    "(1765584000.001000) vcan7 124#00\n";
+	struct bkd_replay_stats st;
+	char err[256], *out = NULL;
+	size_t outlen = 0;
+
+	(void)state;
+	assert_int_equal(replay_text(rel, sizeof(rel) - 1, &out, &outlen, &st, err, sizeof(err)), 0);
+	free(out);
+	assert_int_equal(st.bad_lines, 2);
+	assert_int_equal(replay_check_read(&st, engine_counters(&eng), err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "no line of the log could be read; line 1: "));
+	assert_non_null(strstr(err, "record with candump -l or candump -ta"));
+
+	assert_int_equal(replay_text(other, sizeof(other) - 1, &out, &outlen, &st, err, sizeof(err)), 0);
+	free(out);
+	assert_int_equal(st.frames_in, 2);
+	assert_int_equal(replay_check_read(&st, engine_counters(&eng), err, sizeof(err)), -1);
+	assert_non_null(strstr(err, "accepted none of the log's 2 frames"));
 }
 
 /* A gap of a day between two frames does not run 17 million ticks. */
@@ -450,6 +516,8 @@ int main(void)
 		cmocka_unit_test_setup(test_clock_step_back_restarts, setup),
 		cmocka_unit_test_setup(test_nul_is_one_corrupt_line, setup),
 		cmocka_unit_test_setup(test_empty_input, setup),
+		cmocka_unit_test_setup(test_absolute_time_form, setup),
+		cmocka_unit_test_setup(test_nothing_read, setup),
 		cmocka_unit_test_setup(test_long_gap, setup),
 		cmocka_unit_test_setup(test_closed_output, setup),
 		cmocka_unit_test_setup(test_full_disk, setup),
