@@ -21,6 +21,7 @@
 #include <string.h>
 
 #include "bucketd/errmsg.h"
+#include "bucketd/canopen.h"
 #include "bucketd/config.h"
 
 /* Longest line we accept; a longer one is refused rather than split. */
@@ -128,6 +129,10 @@ struct key {
  * squares lose every digit (and a typo loses the robust algorithm). */
 #define WEIGHT { 0.0, 1e9, true }
 #define SECONDS { 0.0, 3600.0, true }
+/* 0, the default: not a CANopen node */
+#define CANOPEN_NODE { 0.0, CANOPEN_NODE_MAX, false }
+/* A CANopen heartbeat's producer time is 16 bits of milliseconds. */
+#define HEARTBEAT_TIMEOUT_MAX 65.535
 #define PIN_ROW_(u, n) { SEC_PINS, n, K_PIN, OFF(pin[BKD_PIN_##u]), true, COORD, "m", NULL },
 #define CYL_ROWS_(u, n)                                                                   \
 	{ SEC_CYLINDERS, n "_retracted", K_REAL, OFF(retracted[BKD_CYL_##u]), true, POS, "m", NULL }, \
@@ -140,7 +145,8 @@ struct key {
 	{ SEC_INPUTS, n "_status_ok", K_LIST, INPUT_OFF_(u, status_ok), false, ANY, NULL, NULL }, \
 	{ SEC_INPUTS, n "_zero", K_REAL, INPUT_OFF_(u, zero), false, ANY, NULL, NULL },        \
 	{ SEC_INPUTS, n "_scale", K_SCALE, INPUT_OFF_(u, scale), false, ANY, NULL, NULL },     \
-	{ SEC_INPUTS, n "_match", K_ENUM, INPUT_OFF_(u, match), false, ANY, NULL, bkd_dbc_match_names },
+	{ SEC_INPUTS, n "_match", K_ENUM, INPUT_OFF_(u, match), false, ANY, NULL, bkd_dbc_match_names }, \
+	{ SEC_INPUTS, n "_canopen_node", K_INT, INPUT_OFF_(u, canopen_node), false, CANOPEN_NODE, NULL, NULL },
 
 static const struct key keys[] = {
 	{ SEC_MACHINE, "name", K_NAME, OFF(name), true, ANY, NULL, NULL },
@@ -194,6 +200,8 @@ static const struct key keys[] = {
 	{ SEC_BUS, "status_rate_hz", K_REAL, OFF(status_rate_hz), false, RATE, "Hz", NULL },
 
 	{ SEC_INPUTS, "dbc", K_PATH, OFF(inputs.dbc), false, ANY, NULL, NULL },
+	{ SEC_INPUTS, "heartbeat_timeout", K_REAL, OFF(inputs.heartbeat_timeout_s), false,
+	  { 0.0, HEARTBEAT_TIMEOUT_MAX, true }, "s", NULL },
 	BKD_INPUT_LIST(INPUT_ROWS_)
 };
 
@@ -668,6 +676,7 @@ static void keep_line(struct bkd_config *cfg, const struct key *k, int line)
 		[BKD_IKEY_ZERO] = offsetof(struct bkd_input_map, zero),
 		[BKD_IKEY_SCALE] = offsetof(struct bkd_input_map, scale),
 		[BKD_IKEY_MATCH] = offsetof(struct bkd_input_map, match),
+		[BKD_IKEY_CANOPEN_NODE] = offsetof(struct bkd_input_map, canopen_node),
 	};
 
 	if (k->sec != SEC_INPUTS)
@@ -765,6 +774,7 @@ static int parse_pair(struct parse_state *ps, char *s, struct bkd_config *cfg,
 static const char *const input_key_suffix[BKD_IKEY_COUNT] = {
 	[BKD_IKEY_SIGNAL] = "", [BKD_IKEY_STATUS] = "_status", [BKD_IKEY_STATUS_OK] = "_status_ok",
 	[BKD_IKEY_ZERO] = "_zero", [BKD_IKEY_SCALE] = "_scale", [BKD_IKEY_MATCH] = "_match",
+	[BKD_IKEY_CANOPEN_NODE] = "_canopen_node",
 };
 
 static int input_fail(const struct bkd_input_map *m, int i, enum bkd_input_key k, char *err,

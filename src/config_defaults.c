@@ -63,4 +63,6 @@ void config_defaults(struct bkd_config *cfg)
 	cfg->priority = BKD_PRIORITY_DEFAULT;
 	cfg->output_rate_hz = 200.0;
 	cfg->status_rate_hz = 20.0;
+
+	cfg->inputs.heartbeat_timeout_s = 1.0;
 }

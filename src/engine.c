@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "bucketd/canopen.h"
 #include "bucketd/clock.h"
 #include "bucketd/errmsg.h"
 #include "bucketd/engine.h"
@@ -53,6 +54,32 @@ static int j1939_init(struct bkd_engine *e, char *err, size_t errlen)
 			       errlen);
 }
 
+/* A node per distinct [inputs] X_canopen_node (pitch and roll may share
+ * one inclinometer). */
+static void canopen_setup(struct bkd_engine *e)
+{
+	e->heartbeat_timeout_us = bkd_seconds_to_us(e->cfg.inputs.heartbeat_timeout_s);
+	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
+		int id = e->cfg.inputs.present ? e->cfg.inputs.in[i].canopen_node : 0;
+		int j = 0;
+
+		e->canopen_of[i] = -1;
+		if (!id)
+			continue;
+		while (j < e->canopen_count && e->canopen[j].id != id)
+			j++;
+		if (j == e->canopen_count)
+			canopen_init(&e->canopen[e->canopen_count++], (uint8_t)id);
+		e->canopen_of[i] = j;
+	}
+}
+
+/* Whether mapped input i is a CANopen node at fault (canopen_fault()). */
+static bool canopen_faulted(const struct bkd_engine *e, int i)
+{
+	return e->canopen_of[i] >= 0 && canopen_fault(&e->canopen[e->canopen_of[i]]);
+}
+
 int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, size_t errlen)
 {
 	memset(e, 0, sizeof(*e));
@@ -79,6 +106,7 @@ int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, s
 	e->swing_id = frames_id(BKD_MSG_SWING, 0);
 	e->stale_mask = BKD_STALE_BIT(BKD_CYL_BOOM) | BKD_STALE_BIT(BKD_CYL_STICK) |
 			BKD_STALE_BIT(BKD_CYL_BUCKET);
+	canopen_setup(e);
 
 	if (tracker_init(&e->tracker, cfg, err, errlen) < 0)
 		return -1;
@@ -515,7 +543,8 @@ static bool on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 		if (!inputs_matches(m, &sf->f))
 			continue;
 		mine = true;
-		why = inputs_read(m, &sf->f, &v);
+		/* a CANopen node at fault: as a SensorStatus that is not ok */
+		why = canopen_faulted(e, i) ? BKD_REJECT_SENSOR_FAULT : inputs_read(m, &sf->f, &v);
 		if (why != BKD_REJECT_BAD_DLC)
 			note_arrival(e, input_sample(e, i), sf->t_us);
 		if (why == BKD_REJECT_SENSOR_FAULT)
@@ -599,6 +628,9 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 	}
 	if (on_j1939(e, sf))
 		return;
+	for (int j = 0; j < e->canopen_count; j++)
+		if (canopen_on_frame(&e->canopen[j], sf))
+			return;
 	if (e->cfg.inputs.present) {
 		if (!on_mapped(e, sf))
 			e->counters.unknown_id++;
@@ -935,15 +967,32 @@ static void set_faults(struct bkd_engine *e, uint32_t on)
 	j1939_diag_set_active(&e->diag, codes, n);
 }
 
+/* The CANopen nodes at tick time t: their heartbeats judged, a node at
+ * fault flags its inputs' samples (as SensorStatus does, until a sample
+ * is accepted), and the due NMT Starts into out (at most
+ * BKD_INPUT_COUNT). The count written. */
+static size_t canopen_tick(struct bkd_engine *e, uint64_t t, struct bkd_frame *out)
+{
+	size_t n = 0;
+
+	for (int j = 0; j < e->canopen_count; j++)
+		n += canopen_on_tick(&e->canopen[j], t, e->heartbeat_timeout_us, &out[n]);
+	for (int i = 0; i < BKD_INPUT_COUNT; i++)
+		if (canopen_faulted(e, i))
+			input_sample(e, i)->fault = true;
+	return n;
+}
+
 size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD_ENGINE_MAX_OUT])
 {
 	const uint64_t t = engine_tick_time(e, k);
 	const uint8_t counter = (uint8_t)(k & BKD_COUNTER_MASK);
 	struct bkd_estimate est;
 	struct j1939_ac_note note;
+	struct bkd_frame nmt[BKD_INPUT_COUNT];
 	bool all_seen, expired, valid, tracked, may;
 	uint8_t stale, sa;
-	size_t n, own;
+	size_t n, own, n_nmt;
 
 	if (!e->ticked) {
 		e->ticked = true;
@@ -955,6 +1004,8 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	may = j1939_ac_may_send(&e->ac, t);
 	sa = j1939_ac_address(&e->ac);
 
+	/* before staleness: a CANopen node at fault flags this tick's outputs */
+	n_nmt = canopen_tick(e, t, nmt);
 	stale = stale_at(e, t, &expired, &all_seen);
 	e->stale_mask = stale;
 	track(e, expired, k % e->status_every == 0, &est);
@@ -991,6 +1042,8 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 
 	set_faults(e, active_faults(e, t, tracked, stale));
 	n += j1939_diag_on_tick(&e->diag, t, may, sa, &out[n]);
+	memcpy(&out[n], nmt, n_nmt * sizeof(nmt[0]));
+	n += n_nmt;
 
 	e->counters.frames_out += (uint32_t)n;
 	return n;
@@ -1026,6 +1079,8 @@ size_t engine_filters(const struct bkd_engine *e, struct bkd_filter *out, size_t
 		if (n < max)
 			out[n++] = (struct bkd_filter){ e->swing_id, 0x1FFFFFFFu, true };
 	}
+	for (int j = 0; j < e->canopen_count && n < max; j++)
+		out[n++] = canopen_filter(&e->canopen[j]);
 	/* then address claims and requests from anyone, to anyone */
 	for (size_t i = 0; i < sizeof(j1939_pgns) / sizeof(j1939_pgns[0]) && n < max; i++)
 		out[n++] = (struct bkd_filter){ j1939_pgns[i] << 8, J1939_PF_FILTER_MASK, true };

@@ -125,7 +125,7 @@ struct bkd_real_list {
  * store the line they were read on). */
 enum bkd_input_key {
 	BKD_IKEY_SIGNAL, BKD_IKEY_STATUS, BKD_IKEY_STATUS_OK, BKD_IKEY_ZERO,
-	BKD_IKEY_SCALE, BKD_IKEY_MATCH, BKD_IKEY_COUNT
+	BKD_IKEY_SCALE, BKD_IKEY_MATCH, BKD_IKEY_CANOPEN_NODE, BKD_IKEY_COUNT
 };
 
 /* One input mapped to a signal: stroke (m) or angle (rad) =
@@ -137,6 +137,7 @@ struct bkd_input_map {
 	double zero;                        /* in the signal's unit, default 0 */
 	double scale;                       /* m or rad per unit; 0: from the unit */
 	enum bkd_dbc_match match;           /* id (default) | pgn_sa | pgn */
+	int canopen_node;                   /* its CANopen node id (canopen.h); 0: not CANopen */
 	int line[BKD_IKEY_COUNT];           /* where each key was set, 0: not set */
 
 	/* Copied from the DBC by config_resolve_inputs(): */
@@ -153,6 +154,7 @@ struct bkd_inputs {
 	char dbc[BKD_PATH_MAX];  /* as written; relative to the configuration */
 	int dbc_line;
 	struct bkd_input_map in[BKD_INPUT_COUNT];
+	double heartbeat_timeout_s; /* a CANopen node's heartbeat missing longer: a fault */
 };
 
 struct bkd_config {

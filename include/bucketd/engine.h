@@ -54,7 +54,9 @@ struct bkd_bus_tally {
 /* Most frames one tick can produce: bucketd's own messages, then the
  * address claim and the diagnostics (j1939.h). */
 #define BKD_ENGINE_OWN_OUT 8
-#define BKD_ENGINE_MAX_OUT (BKD_ENGINE_OWN_OUT + J1939_AC_OUT_MAX + J1939_DIAG_OUT_MAX)
+/* ... and an NMT Start per CANopen sensor (canopen.h) */
+#define BKD_ENGINE_MAX_OUT (BKD_ENGINE_OWN_OUT + J1939_AC_OUT_MAX + J1939_DIAG_OUT_MAX + \
+			    BKD_INPUT_COUNT)
 
 /* A sample older than this many of its sensor's measured periods is
  * overdue and the outputs say Stale (never later than stale_after). */

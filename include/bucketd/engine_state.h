@@ -12,6 +12,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "bucketd/canopen.h"
 #include "bucketd/config.h"
 #include "bucketd/j1939.h"
 #include "bucketd/tracker.h"
@@ -105,6 +106,13 @@ struct bkd_engine {
 	uint64_t first_tick_us;
 	bool ticked_faults;          /* faults holds the set the diagnostics have */
 	uint32_t faults;             /* the active faults, engine.c's DTC_BIT()s */
+
+	/* The CANopen sensors (canopen.h): each node id of [inputs] once,
+	 * and the node of each input (-1: not CANopen). */
+	struct canopen_node canopen[BKD_INPUT_COUNT];
+	int canopen_count;
+	int canopen_of[BKD_INPUT_COUNT];
+	uint64_t heartbeat_timeout_us;
 };
 
 #endif

@@ -12,6 +12,7 @@
 #include <stdlib.h>
 
 #include "bucketd/engine.h"
+#include "bucketd/canopen.h"
 #include "bucketd/frames.h"
 #include "bucketd/tracker.h"
 
@@ -74,6 +75,12 @@ static inline int fuzz_check_output_values(uint64_t k, const struct bkd_frame *o
 
 		if (fuzz_is_j1939(&out[i]))
 			continue;
+		if (!out[i].extended) {
+			/* the only 11-bit output: a CANopen NMT Start (canopen.h) */
+			FUZZ_CHECK(out[i].id == CANOPEN_NMT_ID && out[i].len == 2 &&
+				   out[i].data[0] == CANOPEN_NMT_START, "11-bit output 0x%x", out[i].id);
+			continue;
+		}
 		FUZZ_CHECK(frames_decode(&out[i], &d, NULL, 0) == 0, "output id 0x%x undecodable",
 			   out[i].id);
 		switch (d.msg) {

@@ -75,6 +75,26 @@ error_frames() {
 	'
 }
 
+# The CANopen side of the E-Series sensors (nodes 1, 2, 3 of e-canopen.ini):
+# a heartbeat from each every 100 ms (60 lines), Operational (05); the
+# bucket (node 3) reboots at about 4.5 s (boot-up 00, then Pre-operational
+# 7F until its heartbeat after bucketd's NMT Start says 05); the stick's
+# heartbeat (node 2) stops from about 7 s to 8.5 s (lost after the 1 s
+# heartbeat_timeout). bucketd's own NMT Starts are not in the log: the
+# replay sends them.
+canopen_nmt() {
+	awk '
+	NR % 60 == 0 {
+		print $1 " vcan0 701#05"
+		if (NR < 4200 || NR >= 5100) print $1 " vcan0 702#05"
+		if (NR < 2700 || NR >= 2820) print $1 " vcan0 703#05"
+		else if (NR > 2700) print $1 " vcan0 703#7F"
+	}
+	NR == 2700 { print $1 " vcan0 703#00" }                     # the bucket boots
+	{ print }
+	'
+}
+
 # J1939 contention for bucketd's address 0xB0 (docs/bus.md, "J1939"): at
 # about 1 s another ECU claims 0x80; at about 2 s an ECU with a lower NAME
 # (0x0000010000000001, higher priority) claims 0xB0, and at about 3 s a
@@ -120,7 +140,7 @@ trace swing "normal cycles with the optional swing sensor: BucketTip3D is sent t
 trace mh-j1939 "normal cycles from Temposonics MH J1939 sensors (dbc/sensors/temposonics-mh-j1939.dbc, mapped by mh-j1939.ini's [inputs]): an ErrorCode != 0 on the boom for 0.3 s (sensor fault), short frames from the stick, a bucket dropout" "" "" \
 	--scenario normal --duration 10 --seed 7 --sensor-fault boom:3:0.3:3 --bad-dlc stick:5:0.2:4 \
 	--dropout bucket:7:0.1
-trace e-canopen "normal cycles from Temposonics E-Series CANopen sensors (11-bit TPDO1, DLC 6, dbc/sensors/temposonics-e-canopen.dbc, mapped by e-canopen.ini's [inputs]), with short frames from the bucket and a stroke out of range on the stick" "" "" \
+trace e-canopen "normal cycles from Temposonics E-Series CANopen sensors (11-bit TPDO1, DLC 6, dbc/sensors/temposonics-e-canopen.dbc, mapped by e-canopen.ini's [inputs]), with short frames from the bucket and a stroke out of range on the stick; heartbeats, the bucket reboots at 4.5 s, the stick's heartbeat is lost from 7 s to 8.5 s (NMT Starts at the first tick, after the boot-up and after the loss)" canopen_nmt "" \
 	--scenario normal --duration 10 --seed 8 --bad-dlc bucket:4:0.2:4 --out-of-range stick:6:0.3:0.05
 trace claim-move "J1939: a lower NAME claims bucketd's 0xB0 at 2 s; with an address range bucketd moves to 0x81 (0x80 is claimed by a third ECU), sends from it after 250 ms and answers the request from there" lower_name_claims "--address-range 128-247" \
 	--scenario normal --duration 5 --seed 9

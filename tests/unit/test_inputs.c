@@ -159,6 +159,11 @@ static void test_refusals(void **state)
 		{ "swing = Bucket.Raw\n", false, true,
 		  { "[inputs] swing: unit 'counts' of Bucket.Raw is not an angle", "swing_scale" } },
 		{ "swing = Boom.Pos\n", false, true, { "unit 'mm' of Boom.Pos is not an angle" } },
+		{ "swing_canopen_node = 3\n", false, false,
+		  { "[inputs] swing_canopen_node: not mapped", "line " } },
+		{ "bucket_canopen_node = 128\n", false, false, { "bucket_canopen_node", "<= 127" } },
+		{ "bucket_canopen_node = 1.5\n", false, false, { "bucket_canopen_node" } },
+		{ "heartbeat_timeout = 0\n", false, false, { "[inputs] heartbeat_timeout" } },
 	};
 	char inputs[2048], err[BKD_ERR_MAX];
 
@@ -632,6 +637,158 @@ static void test_engine_counts(void **state)
 	free(r);
 }
 
+/* ------------------------------------------------------------ CANopen */
+
+#define CANOPEN_INPUTS BASE_INPUTS "bucket_canopen_node = 1\nheartbeat_timeout = 0.5\n"
+
+/* One tick of step() without the bucket's PDO unless pdo, a heartbeat
+ * of state hb (< 0: none) before it; the NMT Starts it sent in *nmt
+ * (node of the last in *node) and the stale mask after it. */
+struct co_tick {
+	int nmt;
+	uint8_t node;
+	uint8_t stale;
+};
+
+static struct co_tick co_step(struct rig *r, bool pdo, int hb)
+{
+	uint64_t t = engine_tick_time(&r->e, r->k);
+	uint8_t d[8] = { 0 };
+	struct bkd_frame out[BKD_ENGINE_MAX_OUT];
+	struct co_tick ct = { 0, 0, 0 };
+	size_t n;
+
+	put_le(d, (uint64_t)llround(r->stroke[0] * 1e4), 2);
+	feed(r, t - 1000, frame(0x18FF0081, true, 8, d));
+	memset(d, 0, 8);
+	{
+		uint32_t raw = (uint32_t)llround((r->stroke[1] * 1e3 - 20.0) * 100.0);
+
+		d[0] = (uint8_t)(raw >> 16), d[1] = (uint8_t)(raw >> 8), d[2] = (uint8_t)raw;
+	}
+	feed(r, t - 1000, frame(0x18FF0082, true, 8, d));
+	if (hb >= 0) {
+		uint8_t h[1] = { (uint8_t)hb };
+
+		feed(r, t - 900, frame(0x701, false, 1, h));
+	}
+	if (pdo) {
+		memset(d, 0, 8);
+		put_le(d, (uint64_t)llround(r->stroke[2] * 1e3 / 0.005), 4);
+		feed(r, t - 800, frame(0x181, false, 6, d));
+	}
+	n = engine_on_tick(&r->e, r->k++, out);
+	for (size_t i = 0; i < n; i++) {
+		if (out[i].extended)
+			continue;
+		assert_int_equal(out[i].id, 0x000);
+		assert_int_equal(out[i].len, 2);
+		assert_int_equal(out[i].data[0], 0x01);
+		ct.nmt++;
+		ct.node = out[i].data[1];
+	}
+	ct.stale = engine_stale_mask(&r->e);
+	return ct;
+}
+
+/* NMT Start at the first tick, after a boot-up and after a heartbeat
+ * loss, and only then; a node not Operational or not heard is a sensor
+ * fault: its PDOs are refused, its cylinder is stale. */
+static void test_canopen_master(void **state)
+{
+	struct rig *r = rig_new(CANOPEN_INPUTS);
+	const struct bkd_counters *c = engine_counters(&r->e);
+	const uint8_t bucket = BKD_STALE_BIT(BKD_CYL_BUCKET);
+	struct co_tick ct;
+	int starts = 0, i;
+
+	(void)state;
+	ct = co_step(r, false, 0x7F); /* pre-operational: no PDOs */
+	assert_int_equal(ct.nmt, 1);
+	assert_int_equal(ct.node, 1);
+	assert_true(ct.stale & bucket);
+	/* it goes Operational: heartbeats every 100 ms, PDOs every tick */
+	for (i = 0; i < 400; i++) {
+		ct = co_step(r, true, i % 20 == 0 ? 0x05 : -1);
+		starts += ct.nmt;
+		if (i > 0)
+			assert_int_equal(ct.stale, 0);
+	}
+	assert_int_equal(starts, 0);
+	assert_int_equal(c->rejected[BKD_REJECT_SENSOR_FAULT], 0);
+
+	/* it reboots: boot-up, then pre-operational, no PDOs until started */
+	ct = co_step(r, false, 0x00);
+	assert_int_equal(ct.nmt, 1);
+	assert_true(ct.stale & bucket);
+	ct = co_step(r, true, 0x7F); /* a PDO while not Operational: refused */
+	assert_int_equal(ct.nmt, 0);
+	assert_int_equal(c->rejected[BKD_REJECT_SENSOR_FAULT], 1);
+	assert_true(ct.stale & bucket);
+	ct = co_step(r, true, 0x85); /* Operational, the toggle bit set */
+	assert_int_equal(ct.nmt, 0);
+	assert_int_equal(ct.stale, 0);
+
+	/* its heartbeat (0.9 ms before that tick) stops, PDOs go on: lost
+	 * once more than 0.5 s old, at the 100th tick */
+	for (i = 0; i < 99; i++) {
+		ct = co_step(r, true, -1);
+		assert_int_equal(ct.nmt, 0);
+		assert_int_equal(ct.stale, 0);
+	}
+	ct = co_step(r, true, -1);
+	assert_int_equal(ct.nmt, 1);
+	assert_true(ct.stale & bucket);
+	for (i = 0; i < 300; i++) {
+		ct = co_step(r, true, -1);
+		assert_int_equal(ct.nmt, 0); /* one Start per loss */
+		assert_true(ct.stale & bucket);
+	}
+	ct = co_step(r, true, 0x05);
+	assert_int_equal(ct.stale, 0);
+	free(r);
+}
+
+/* Never heard: a fault once the timeout has passed since the first
+ * tick, with one more NMT Start then; the heartbeat is filtered in. */
+static void test_canopen_silent_node(void **state)
+{
+	struct rig *r = rig_new(CANOPEN_INPUTS);
+	struct bkd_filter fl[16];
+	size_t n;
+	int starts = 0, i;
+	bool found = false;
+
+	(void)state;
+	for (i = 0; i <= 100; i++) {
+		struct co_tick ct = co_step(r, true, -1);
+
+		starts += ct.nmt;
+		assert_int_equal(ct.stale, 0);
+	}
+	assert_int_equal(starts, 1);
+	assert_int_equal(co_step(r, true, -1).nmt, 1);
+	assert_true(co_step(r, true, -1).stale & BKD_STALE_BIT(BKD_CYL_BUCKET));
+	n = engine_filters(&r->e, fl, 16);
+	for (size_t j = 0; j < n; j++)
+		found |= fl[j].id == 0x701 && fl[j].mask == 0x7FF && !fl[j].extended;
+	assert_true(found);
+	free(r);
+}
+
+/* Two inputs of one node: one node, one NMT Start. */
+static void test_canopen_shared_node(void **state)
+{
+	struct rig *r = rig_new(CANOPEN_INPUTS "stick_canopen_node = 1\n");
+	struct co_tick ct = co_step(r, false, 0x7F);
+
+	(void)state;
+	assert_int_equal(ct.nmt, 1);
+	/* the stick (not a PDO of node 1 here) is at fault with its node */
+	assert_true(ct.stale & BKD_STALE_BIT(BKD_CYL_STICK));
+	free(r);
+}
+
 /* config_load reads the DBC relative to the configuration file. */
 static void test_load_relative(void **state)
 {
@@ -680,6 +837,9 @@ int main(void)
 		cmocka_unit_test(test_no_tilt_level),
 		cmocka_unit_test(test_stale_tilt_flagged),
 		cmocka_unit_test(test_engine_counts),
+		cmocka_unit_test(test_canopen_master),
+		cmocka_unit_test(test_canopen_silent_node),
+		cmocka_unit_test(test_canopen_shared_node),
 		cmocka_unit_test(test_load_relative),
 	};
 
