@@ -75,22 +75,20 @@ error_frames() {
 	'
 }
 
-# The CANopen side of the E-Series sensors (nodes 1, 2, 3 of e-canopen.ini):
-# a heartbeat from each every 100 ms (60 lines), Operational (05); the
-# bucket (node 3) reboots at about 4.5 s (boot-up 00, then Pre-operational
-# 7F until its heartbeat after bucketd's NMT Start says 05); the stick's
-# heartbeat (node 2) stops from about 7 s to 8.5 s (lost after the 1 s
+# The CANopen side of the E-Series sensors (nodes 1, 2, 3 of e-canopen.ini;
+# tracegen writes each one's heartbeat, Operational, every 100 ms): the
+# bucket (node 3) reboots at 4.5 s (boot-up 00, then Pre-operational 7F
+# until its heartbeat after bucketd's NMT Start says 05, at 4.7 s); the
+# stick's heartbeat (node 2) stops from 7 s to 8.5 s (lost after the 1 s
 # heartbeat_timeout). bucketd's own NMT Starts are not in the log: the
 # replay sends them.
 canopen_nmt() {
 	awk '
-	NR % 60 == 0 {
-		print $1 " vcan0 701#05"
-		if (NR < 4200 || NR >= 5100) print $1 " vcan0 702#05"
-		if (NR < 2700 || NR >= 2820) print $1 " vcan0 703#05"
-		else if (NR > 2700) print $1 " vcan0 703#7F"
+	{ t = substr($1, 2, 17) - 1765584000 }                  # s into the trace
+	$3 ~ /^702#/ && t >= 6.95 && t < 8.45 { next }          # the stick: silent
+	$3 ~ /^703#/ && t >= 4.45 && t < 4.65 {                 # the bucket reboots
+		print $1 " vcan0 " (booted++ ? "703#7F" : "703#00"); next
 	}
-	NR == 2700 { print $1 " vcan0 703#00" }                     # the bucket boots
 	{ print }
 	'
 }

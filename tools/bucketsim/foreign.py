@@ -106,6 +106,9 @@ class InputMap:
 		for n in CYLINDER_INPUTS:
 			if n not in self.inputs:
 				raise ValueError(f"{path}: [inputs] {n}: missing")
+		# the CANopen sensors' node ids (X_canopen_node), each once
+		self.canopen_nodes = sorted({int(sec[f"{n}_canopen_node"]) for n in self.inputs
+					     if int(sec.get(f"{n}_canopen_node", "0"))})
 
 	def ids(self):
 		return [m.msg.frame_id for m in self.inputs.values()]

@@ -23,6 +23,7 @@ REPO = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DEFAULT_DBC = os.path.join(REPO, "dbc", "bucketd.dbc")
 MESSAGES = {"boom": "BoomCylinder", "stick": "StickCylinder", "bucket": "BucketCylinder"}
 SWING_MESSAGE = "Swing"
+CANOPEN_HEARTBEAT_S = 0.1  # a CANopen sensor's heartbeat producer time (object 0x1017)
 DEFAULT_START = 1765584000  # 2025-12-13 00:00:00 UTC: whole seconds keep truth on the tick grid
 TRUTH_COLUMNS = ("time", "boom_angle", "stick_angle", "bucket_angle", "tip_x", "tip_y", "sigma",
 		 "boom_stroke", "stick_stroke", "bucket_stroke", "swing_angle",
@@ -195,6 +196,15 @@ def generate(machine, path, sensors, duration, seed, start=DEFAULT_START, truth_
 		for msg, data, lens in inputs.encode_tilt(tilt[0], tilt[1], len(t)):
 			frames.add(start + t, msg.frame_id, msg.is_extended_frame, lens, data)
 			counts[msg.name] = int(len(t))
+	# CANopen sensors are Operational: a heartbeat (0x700 + node, state
+	# 05) every CANOPEN_HEARTBEAT_S from each, the first one period in (a
+	# sensor frame starts the log, and the tick grid, as without them)
+	for node in (inputs.canopen_nodes if inputs is not None else []):
+		t = np.arange(CANOPEN_HEARTBEAT_S, duration, CANOPEN_HEARTBEAT_S)
+		data = np.zeros((len(t), 8), np.uint8)
+		data[:, 0] = 0x05
+		frames.add(start + t, 0x700 + node, False, 1, data)
+		counts[f"heartbeat of node {node}"] = int(len(t))
 	ours = [m.frame_id for m in db.messages] + (inputs.ids() if inputs is not None else [])
 	ft = foreign_traffic(duration, foreign_load, bitrate, np.random.default_rng([seed, 3]), ours)
 	if ft is not None:
