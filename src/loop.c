@@ -101,13 +101,16 @@ static void status_line(const struct live *l, char *buf, size_t len);
 /* The address claim's changes: to the log, and to STATUS= at once. */
 static void report_note(struct live *l)
 {
-	struct j1939_ac_note note;
+	struct bkd_j1939_note n;
 	char status[STATUS_MAX];
-	uint64_t t_us;
+	bool any = false;
 
-	if (!engine_take_j1939_note(l->engine, &note, &t_us))
+	while (engine_take_j1939_note(l->engine, &n)) {
+		log_j1939_note(&n.ac, n.count, n.t_us - n.since_us, "");
+		any = true;
+	}
+	if (!any)
 		return;
-	log_j1939_note(&note, "");
 	status_line(l, status, sizeof(status));
 	notify_status(&l->notify, mono_us(), status);
 }
@@ -151,11 +154,11 @@ static void op_tick(void *ctx, uint64_t k)
 	}
 }
 
-static void op_clock_step(void *ctx)
+static void op_clock_step(void *ctx, uint64_t t_us)
 {
 	struct live *l = ctx;
 
-	engine_clock_step(l->engine);
+	engine_clock_step(l->engine, t_us);
 }
 
 static const struct bkd_sched_ops live_ops = {
@@ -424,9 +427,10 @@ static void after_ticks(struct live *l, uint64_t ran, uint64_t now)
 	}
 	if (l->sched.steps != l->logged_steps) {
 		log_warn("CLOCK_REALTIME stepped by more than %u ms: tick grid restarted, samples "
-			 "stamped on the old clock dropped (%llu steps, %llu frames stamped ahead so far)",
+			 "stamped on the old clock dropped (%llu steps, %llu frames stamped ahead, "
+			 "%llu before a step so far)",
 			 BKD_SCHED_STEP_US / 1000u, (unsigned long long)l->sched.steps,
-			 (unsigned long long)l->sched.future);
+			 (unsigned long long)l->sched.future, (unsigned long long)l->sched.before_step);
 		l->logged_steps = l->sched.steps;
 	}
 }
@@ -495,11 +499,12 @@ static void log_stopped(const struct live *l)
 		 (unsigned long long)l->bus.rx_truncated, (unsigned long long)log_dropped());
 	log_info("ticks: %llu run, %llu late wake-ups (at most %llu ticks at once), "
 		 "%llu frames held for a pending tick, %llu late frames, %llu grid restarts, "
-		 "%llu clock steps, %llu frames stamped ahead of the clock",
+		 "%llu clock steps, %llu frames stamped ahead of the clock, %llu before a step",
 		 (unsigned long long)l->sched.ticks, (unsigned long long)l->sched.catchups,
 		 (unsigned long long)l->sched.max_run, (unsigned long long)l->sched.held_total,
 		 (unsigned long long)l->sched.late, (unsigned long long)l->sched.gaps,
-		 (unsigned long long)l->sched.steps, (unsigned long long)l->sched.future);
+		 (unsigned long long)l->sched.steps, (unsigned long long)l->sched.future,
+		 (unsigned long long)l->sched.before_step);
 }
 
 int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const char *source)
@@ -558,8 +563,11 @@ int loop_run(const struct bkd_options *o, const struct bkd_config *cfg, const ch
 out:
 	log_set_nonblocking(false);
 	notify_stopping(&l->notify);
-	if (l->engine_ok)
+	if (l->engine_ok) {
+		engine_flush_j1939_notes(l->engine);
+		report_note(l);
 		log_stopped(l);
+	}
 	teardown(l);
 	free(l);
 	return rc;

@@ -62,6 +62,21 @@ struct bkd_bus_tally {
  * overdue and the outputs say Stale (never later than stale_after). */
 #define BKD_OVERDUE_PERIODS 2
 
+/* The address claim's changes for the log and STATUS=, limited per
+ * event so that no peer can make a line per frame: the first note of an
+ * event is shown at once; later ones of the same event within
+ * BKD_J1939_NOTE_WINDOW_US of the last shown are counted, and the last
+ * of them is shown with the count at the first tick after the window
+ * (engine_flush_j1939_notes() at the end of a run). */
+#define BKD_J1939_NOTE_WINDOW_US 1000000u
+
+struct bkd_j1939_note {
+	struct j1939_ac_note ac;
+	uint64_t t_us;     /* the time of the frame or tick that made it */
+	uint32_t count;    /* the notes it stands for: 1, or n made since since_us */
+	uint64_t since_us; /* count > 1: when the previous note shown of the event was made */
+};
+
 #include "bucketd/engine_state.h" /* struct bkd_engine, complete */
 
 int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, size_t errlen);
@@ -70,10 +85,16 @@ int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, s
 uint64_t engine_tick_index_at_or_after(const struct bkd_engine *e, uint64_t t_us);
 uint64_t engine_tick_time(const struct bkd_engine *e, uint64_t k);
 
-/* The clock stepped (sched.h): every stored sample is stamped on the old
- * clock, so none can be judged fresh or stale on the new one; forget them
- * (the outputs go invalid until each sensor has spoken again). */
-void engine_clock_step(struct bkd_engine *e);
+/* The clock stepped to t_us (sched.h), either way: every stored sample is
+ * stamped on the old clock, so none can be judged fresh or stale on the
+ * new one. Each input's sample (cylinders, swing, tilt, mapped or not), a
+ * frame held by the speed rule, the stroke history of the rates and the
+ * sensors' periods are forgotten, and the tracker (with the undistorted
+ * stage) re-seeds: the outputs are invalid until each sensor has spoken
+ * again, as after a start. The stale-sensor trouble codes wait
+ * stale_after on the new clock; the J1939 timers are re-based to t_us
+ * (j1939_clock_step()). */
+void engine_clock_step(struct bkd_engine *e, uint64_t t_us);
 
 /* The shell's bus tally, for the next BusHealth frame (live only). */
 void engine_note_bus(struct bkd_engine *e, const struct bkd_bus_tally *b);
@@ -88,10 +109,12 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf);
  * address is claimed again at the next tick (j1939_ac_bus_reset()). */
 void engine_bus_reset(struct bkd_engine *e);
 
-/* The address claim's latest change since the last call (true) and the
- * time of the frame or tick that made it, for the log and STATUS=; false
- * when nothing changed. */
-bool engine_take_j1939_note(struct bkd_engine *e, struct j1939_ac_note *note, uint64_t *t_us);
+/* The address claim's changes (see BKD_J1939_NOTE_WINDOW_US above). A
+ * note to show (true; the earliest first), false when none is due. The
+ * shell calls it after every frame and tick until it returns false. */
+bool engine_take_j1939_note(struct bkd_engine *e, struct bkd_j1939_note *out);
+/* The end of a run: every count still held is due. */
+void engine_flush_j1939_notes(struct bkd_engine *e);
 
 /* The claim procedure's state and address, for the status line. */
 const struct j1939_ac *engine_j1939_ac(const struct bkd_engine *e);

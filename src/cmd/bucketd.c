@@ -19,6 +19,7 @@
 
 #include "bucketd/clock.h"
 #include "bucketd/engine.h"
+#include "bucketd/j1939.h"
 #include "bucketd/log.h"
 #include "bucketd/loop.h"
 #include "bucketd/options.h"
@@ -39,13 +40,17 @@ static void print_inputs(FILE *f, const struct bkd_inputs *in)
 	fprintf(f, "inputs:        [inputs] of %s\n", in->dbc);
 	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
 		const struct bkd_input_map *m = &in->in[i];
+		char page[BKD_DBC_NAME_MAX + 32] = "";
 
 		if (!m->ref[0])
 			continue;
-		fprintf(f, "  %-6s       %s, id 0x%0*X%s, (reading - %g) x %g%s%s\n",
+		if (m->sig.mux == BKD_DBC_MULTIPLEXED)
+			snprintf(page, sizeof(page), " when %s = %u", m->mux.name,
+				 (unsigned)m->sig.mux_value);
+		fprintf(f, "  %-6s       %s, id 0x%0*X%s%s, (reading - %g) x %g%s%s\n",
 			bkd_input_to_string((enum bkd_input)i), m->ref, m->msg.extended ? 8 : 3,
 			(unsigned)m->msg.id, m->match == BKD_DBC_MATCH_PGN_SA ? " by PGN+SA" :
-			m->match == BKD_DBC_MATCH_PGN ? " by PGN, any address" : "",
+			m->match == BKD_DBC_MATCH_PGN ? " by PGN, any address" : "", page,
 			m->zero, m->unit_scale, m->has_status ? ", health " : "",
 			m->has_status ? m->status_ref : "");
 	}
@@ -73,7 +78,11 @@ static void print_summary(FILE *f, const struct bkd_config *c, const char *sourc
 	fprintf(f, "bus:           source address 0x%02X, outputs %g Hz, status %g Hz, "
 		   "priority %d\n",
 		c->source_address, c->output_rate_hz, c->status_rate_hz, c->priority);
-	fprintf(f, "J1939:         NAME 0x%016llX%s", (unsigned long long)c->j1939_name,
+	fprintf(f, "J1939:         NAME 0x%016llX%s%s", (unsigned long long)c->j1939_name,
+		c->j1939_name == j1939_name_default()
+			? " (the default: set [bus] name with this machine's manufacturer code "
+			  "and identity number, docs/j1939.md)"
+			: "",
 		c->j1939_name >> 63 ? ", arbitrary address capable" : "");
 	if (c->address_range.set)
 		fprintf(f, ", address range 0x%02X-0x%02X\n", c->address_range.lo,

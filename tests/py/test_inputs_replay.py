@@ -172,12 +172,10 @@ def level_tip(r, h, pitch, roll, swing):
 	return vx * np.cos(swing) - vy * np.sin(swing), vx * np.sin(swing) + vy * np.cos(swing), vz
 
 
-@pytest.mark.parametrize("pitch_deg,roll_deg", [(4.0, -2.5), (-6.0, 3.0)])
-def test_tilt_through_slope_sensor(tmp_path, built, pitch_deg, roll_deg):
+def tilt_config(tmp_path):
 	"""An MH cylinder set, bucketd's Swing and a J1939 slope sensor (SSI,
 	dbc/sensors/j1939-slope-sensor.dbc) merged into one DBC as an integrator
-	would: BucketTip3D is levelled (TiltApplied 1) and its height agrees
-	with the generator's truth levelled by the documented convention."""
+	would, and its configuration (checked)."""
 	import cantools
 	db = cantools.database.load_file(os.path.join(ROOT, "dbc", "sensors", "temposonics-mh-j1939.dbc"))
 	db.add_dbc_file(os.path.join(ROOT, "dbc", "sensors", "j1939-slope-sensor.dbc"))
@@ -192,6 +190,15 @@ def test_tilt_through_slope_sensor(tmp_path, built, pitch_deg, roll_deg):
 		       "pitch = SSI.PitchAngle\npitch_status = SSI.PitchAngleFigureOfMerit\npitch_match = pgn_sa\n"
 		       "roll = SSI.RollAngle\nroll_status = SSI.RollAngleFigureOfMerit\nroll_match = pgn_sa\n")
 	run([BUCKETD, "--check-config", "-c", str(cfg)])
+	return cfg
+
+
+@pytest.mark.parametrize("pitch_deg,roll_deg", [(4.0, -2.5), (-6.0, 3.0)])
+def test_tilt_through_slope_sensor(tmp_path, built, pitch_deg, roll_deg):
+	"""tilt_config()'s machine: BucketTip3D is levelled (TiltApplied 1) and
+	its height agrees with the generator's truth levelled by the documented
+	convention."""
+	cfg = tilt_config(tmp_path)
 	log = str(tmp_path / "tilt.log")
 	run([TRACEGEN, "--config", str(cfg), "--inputs", str(cfg), "--scenario", "swing", "--duration", "6",
 	     "--seed", "21", "--swing", f"--tilt={pitch_deg},{roll_deg}", "-o", log])
@@ -221,7 +228,138 @@ def test_tilt_through_slope_sensor(tmp_path, built, pitch_deg, roll_deg):
 	assert np.sqrt(np.mean(flat ** 2)) > 10 * lim  # the tilt is not a detail
 
 
+def test_tilt_after_clock_step_back(tmp_path, built):
+	"""issue 23: 10 s at tilt 0/0, then a log stamped 50 s earlier at pitch
+	10 deg, roll 5 deg (the recording's clock stepped back; replay restarts
+	its virtual clock). The step forgets every sample, the tilt with the
+	rest, and re-seeds: from the second log's first BucketTip3D on, every
+	one is the frame the second log alone gives at that tick. (Before the
+	fix the old tilt stayed, stamped 50 s ahead and so "fresh": the new
+	tilt samples were refused as older, and the tip was Valid, TiltApplied
+	and metres off.)"""
+	cfg = tilt_config(tmp_path)
+	t0 = 1765584050
+	logs = []
+	for name, start, tilt, seed in (("a", t0, "0,0", 21), ("b", t0 - 50, "10,5", 22)):
+		logs.append(str(tmp_path / f"{name}.log"))
+		run([TRACEGEN, "--config", str(cfg), "--inputs", str(cfg), "--scenario", "swing", "--duration", "10",
+		     "--seed", str(seed), "--swing", f"--tilt={tilt}", "--start-time", str(start), "-o", logs[-1]])
+	joined = str(tmp_path / "joined.log")
+	with open(joined, "w", encoding="ascii") as f:
+		for log in logs:
+			f.write(open(log, encoding="ascii").read())
+	both = replay(joined, str(cfg), str(tmp_path / "joined.out"))
+	alone = replay(logs[1], str(cfg), str(tmp_path / "b.out"))
+	t3, t3b = both.table("BucketTip3D"), alone.table("BucketTip3D")
+	assert len(t3b["t"]) > 1000 and t3b["Valid"][-1] == 1 and t3b["TiltApplied"][-1] == 1
+	after = t3["t"] < t0  # the second log's ticks
+	assert after.sum() >= len(t3b["t"])
+	at = {round(t, 6): i for i, t in enumerate(t3["t"]) if t < t0}
+	same = 0
+	for i, t in enumerate(t3b["t"]):
+		j = at.get(round(t, 6))
+		assert j is not None, f"no BucketTip3D at {t:.6f} after the step"
+		for sig in ("Valid", "Stale", "TiltApplied", "TipX3D", "TipY3D", "TipZ3D"):
+			assert t3[sig][j] == t3b[sig][i], f"{sig} at {t:.6f}: {t3[sig][j]} after the step, {t3b[sig][i]} alone"
+		same += 1
+	print(f"{same} BucketTip3D frames after the step, each the second log's own")
+
+
 def load_machine_ini():
 	from bucketsim.geometry import load_machine
 	m = load_machine(REF)
 	return {"ahead": m.boom_foot_ahead_of_swing, "height": m.boom_foot_height}
+
+
+def test_one_signal_two_inputs_refused(tmp_path, built):
+	"""--check-config refuses a mapping that gives one signal to two
+	inputs, naming the line and both inputs (issue 23, item 4)."""
+	section = inputs_section("mh-j1939", [25.0, 25.0, 25.0]).replace(
+		"stick = MH_Stick.Position", "stick = MH_Boom.Position").replace(
+		"stick_status = MH_Stick.ErrorCode", "stick_status = MH_Boom.ErrorCode")
+	cfg = tmp_path / "twice.ini"
+	cfg.write_text(open(REF, encoding="utf-8").read() + "\n" + section)
+	r = subprocess.run([BUCKETD, "--check-config", "-c", str(cfg)], capture_output=True, text=True)
+	out = r.stdout + r.stderr
+	assert r.returncode != 0
+	assert "[inputs] stick: MH_Boom.Position is already boom's signal (line " in out, out
+	assert str(cfg) in out
+
+
+def test_status_ok_with_a_factor(tmp_path, built):
+	"""A health signal with factor 0.1 and status_ok = 0.3 (raw 3, whose
+	physical value is 0.30000000000000004) is healthy at raw 3: the
+	replay of a normal cycle counts no sensor fault and tracks as the
+	same cycle with ErrorCode 0 does (issue 23, item 5)."""
+	dbc_src = os.path.join(ROOT, "dbc", "sensors", "temposonics-mh-j1939.dbc")
+	text = open(dbc_src, encoding="utf-8").read()
+	assert text.count('SG_ ErrorCode : 40|8@1+ (1,0)') == 3
+	dbc = tmp_path / "factor.dbc"
+	dbc.write_text(text.replace('SG_ ErrorCode : 40|8@1+ (1,0)', 'SG_ ErrorCode : 40|8@1+ (0.1,0)'))
+	section = inputs_section("mh-j1939", [25.0, 25.0, 25.0])
+	plain = tmp_path / "plain.ini"
+	plain.write_text(open(REF, encoding="utf-8").read() + "\n" + section)
+	cfg = tmp_path / "factor.ini"
+	section = section.replace(f"dbc = {dbc_src}", f"dbc = {dbc}").replace("_status_ok = 0", "_status_ok = 0.3")
+	cfg.write_text(open(REF, encoding="utf-8").read() + "\n" + section)
+	log = tmp_path / "plain.log"
+	run([TRACEGEN, "--config", str(plain), "--inputs", str(plain), "--scenario", "normal",
+	     "--duration", "3", "--seed", "5", "--quant", QUANT, "-o", str(log)])
+	lines, changed = [], 0
+	for line in open(log, encoding="ascii"):
+		f = line.split()
+		if len(f) == 3 and f[2][:8] in ("18FF0081", "18FF0082", "18FF0083"):
+			fid, data = f[2].split("#")
+			assert data[10:12] == "00"
+			f[2] = f"{fid}#{data[:10]}03{data[12:]}"
+			line, changed = " ".join(f) + "\n", changed + 1
+		lines.append(line)
+	assert changed > 100
+	shifted = tmp_path / "status3.log"
+	shifted.write_text("".join(lines))
+	o_plain = replay(str(log), str(plain), str(tmp_path / "plain.out"))
+	o_fac = replay(str(shifted), str(cfg), str(tmp_path / "factor.out"))
+	c, c_plain = o_fac.table("TrackerCounters"), o_plain.table("TrackerCounters")
+	assert c["SensorFault"][-1] == 0
+	for sig in ("BadDlc", "OutOfRange", "TooFast", "SensorFault", "UnknownId"):
+		assert np.array_equal(c[sig], c_plain[sig]), sig
+	t_plain, t_fac = o_plain.table("BucketTip"), o_fac.table("BucketTip")
+	assert np.array_equal(t_plain["Valid"], t_fac["Valid"]) and t_fac["Valid"].sum() > 0
+
+
+def test_multiplexed_sensor_tracks_as_own(tmp_path, built):
+	"""Three cylinders multiplexed onto one identifier (tests/dbc/
+	multiplexed.dbc: the multiplexor Which, pages 1-3): each input reads
+	only its page's frames, and the replay tracks as the same cycle in
+	bucketd's own frames does, frame for frame (issue 26, item 2)."""
+	dbc = os.path.join(ROOT, "tests", "dbc", "multiplexed.dbc")
+	cfg = tmp_path / "mux.ini"
+	cfg.write_text(open(REF, encoding="utf-8").read() + "\n[inputs]\n"
+		       f"dbc = {dbc}\nboom = CylinderPages.Boom\nboom_zero = 20\n"
+		       "stick = CylinderPages.Stick\nstick_zero = 20\n"
+		       "bucket = CylinderPages.Bucket\nbucket_zero = 20\n")
+	r = run([BUCKETD, "--check-config", "-c", str(cfg)])
+	assert "when Which = 2" in r.stdout + r.stderr
+	common = ["--scenario", "normal", "--duration", "6", "--seed", "26", "--quant", QUANT]
+	own, mux = str(tmp_path / "own.log"), str(tmp_path / "mux.log")
+	run([TRACEGEN, "--config", REF, *common, "-o", own])
+	run([TRACEGEN, "--config", str(cfg), "--inputs", str(cfg), *common, "-o", mux])
+	pages = {line.split("#")[1][:2] for line in open(mux, encoding="ascii") if "18FF1101#" in line}
+	assert pages == {"01", "02", "03"}
+	truth = trace.read_truth(str(tmp_path / "own.truth.csv"))
+	o_own = replay(own, REF, str(tmp_path / "own.out"))
+	o_mux = replay(mux, str(cfg), str(tmp_path / "mux.out"))
+	e_own = compare.tip_errors(o_own, truth, valid_only=False)
+	e_mux = compare.tip_errors(o_mux, truth, valid_only=False)
+	assert np.array_equal(e_own["t"], e_mux["t"])
+	t_own, t_mux = o_own.table("BucketTip"), o_mux.table("BucketTip")
+	for flag in ("Valid", "Distorted", "Stale"):
+		assert np.array_equal(t_own[flag], t_mux[flag]), flag
+	valid = e_own["valid"] == 1
+	assert valid.sum() > 0.8 * len(valid)
+	rms_own = float(np.sqrt(np.mean(e_own["err"][valid] ** 2)))
+	rms_mux = float(np.sqrt(np.mean(e_mux["err"][valid] ** 2)))
+	assert abs(rms_own - rms_mux) <= RMS_TOL
+	c = o_mux.table("TrackerCounters")
+	for sig in ("BadDlc", "OutOfRange", "TooFast", "SensorFault", "UnknownId"):
+		assert c[sig][-1] == o_own.table("TrackerCounters")[sig][-1], sig

@@ -50,9 +50,26 @@ static const char test_dbc[] =
 	"BO_ 2364543875 Slope: 8 S\n"      /* 0x0CF01383: PGN 61459 from 0x83 */
 	" SG_ Pitch : 0|16@1+ (0.002,-64) [0|0] \"deg\" BUCKETD\n"
 	" SG_ Roll : 16|16@1+ (0.002,-64) [0|0] \"deg\" BUCKETD\n"
+	"BO_ 512 Lap: 4 S\n"               /* 0x200: B lies inside A */
+	" SG_ A : 0|16@1+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
+	" SG_ B : 8|8@1+ (1,0) [0|0] \"\" BUCKETD\n"
+	"BO_ 513 Fac: 4 S\n"               /* 0x201: a status with a factor */
+	" SG_ P : 7|16@0+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
+	" SG_ St : 16|8@1- (0.1,-0.5) [0|0] \"\" BUCKETD\n"
+	"BO_ 514 Pages: 8 S\n"             /* 0x202: multiplexed, page 1 and 2 */
+	" SG_ Page M : 0|8@1+ (1,0) [0|0] \"\" BUCKETD\n"
+	" SG_ BoomPos m1 : 8|16@1+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
+	" SG_ StickPos m2 : 8|16@1+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
+	" SG_ StickErr m2 : 24|8@1+ (1,0) [0|0] \"\" BUCKETD\n"
+	" SG_ Health : 56|8@1+ (1,0) [0|0] \"\" BUCKETD\n"
+	"BO_ 515 Flt: 8 S\n"               /* 0x203: an IEEE float */
+	" SG_ Pos : 0|32@1- (1,0) [0|0] \"m\" BUCKETD\n"
+	"BO_ 516 Long: 20 S\n"             /* 0x204: longer than a classic frame */
+	" SG_ Pos : 0|16@1+ (0.1,0) [0|0] \"mm\" BUCKETD\n"
 	"BA_DEF_ \"ProtocolType\" STRING ;\n"
 	"BA_DEF_DEF_ \"ProtocolType\" \"\";\n"
-	"BA_ \"ProtocolType\" \"J1939\";\n";
+	"BA_ \"ProtocolType\" \"J1939\";\n"
+	"SIG_VALTYPE_ 515 Pos : 1;\n";
 
 #define BASE_INPUTS                                     \
 	"[inputs]\n"                                    \
@@ -164,6 +181,32 @@ static void test_refusals(void **state)
 		{ "bucket_canopen_node = 128\n", false, false, { "bucket_canopen_node", "<= 127" } },
 		{ "bucket_canopen_node = 1.5\n", false, false, { "bucket_canopen_node" } },
 		{ "heartbeat_timeout = 0\n", false, false, { "[inputs] heartbeat_timeout" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Boom.Pos\nstick = Boom.Pos\nbucket = Bucket.Pos\n",
+		  true, true, { "line ", "[inputs] stick: Boom.Pos is already boom's signal (line ",
+				"cannot be two inputs" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Boom.Pos\nstick = Stick.Pos\nbucket = Boom.Pos\n",
+		  true, true, { "[inputs] bucket: Boom.Pos is already boom's signal" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Boom.Pos\nstick = Stick.Pos\nbucket = Long.Pos\n",
+		  true, true, { "[inputs] bucket: test.dbc:", ": Long.Pos: 20 bytes: a CAN FD frame",
+				"map a signal of a classic frame" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Pages.BoomPos\nboom_status = Pages.StickErr\n"
+		  "stick = Stick.Pos\nbucket = Bucket.Pos\n", true, true,
+		  { "[inputs] boom_status: Pages.StickErr is sent only when Pages.Page is 2" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Boom.Pos\nstick = Stick.Nope\nbucket = Long.Pos\n"
+		  "swing = Nope.Angle\n", true, true,
+		  { "[inputs] stick: message Stick has no signal Nope", "; line ",
+		    "[inputs] swing: no message Nope" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Lap.A\nstick = Stick.Pos\nbucket = Bucket.Pos\n",
+		  true, true, { "[inputs] boom: Lap.A (test.dbc:", "shares bits with Lap.B (test.dbc:",
+				"correct the DBC" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Fac.P\nboom_status = Lap.B\nstick = Stick.Pos\n"
+		  "bucket = Bucket.Pos\n", true, true, { "[inputs] boom_status: must be a signal of Fac" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Fac.P\nboom_status = Fac.St\nboom_status_ok = 0.3, 0.35\n"
+		  "stick = Stick.Pos\nbucket = Bucket.Pos\n", true, true,
+		  { "[inputs] boom_status_ok: 0.35 is no value of Fac.St", "8 bits signed" } },
+		{ "[inputs]\ndbc = test.dbc\nboom = Fac.P\nboom_status = Fac.St\nboom_status_ok = 12.3\n"
+		  "stick = Stick.Pos\nbucket = Bucket.Pos\n", true, true,
+		  { "[inputs] boom_status_ok: 12.3 is no value of Fac.St" } },
 	};
 	char inputs[2048], err[BKD_ERR_MAX];
 
@@ -308,6 +351,69 @@ static void test_faults(void **state)
 
 		assert_int_equal(inputs_read(&cfg.inputs.in[BKD_INPUT_BOOM], &f, &v), cases[i].want);
 	}
+}
+
+/* *_status_ok values are compared as the status signal's raw values:
+ * 0.3 and -0.5 (raw 3 and 0 of factor 0.1, offset -0.5, whose physical
+ * values are no exact decimals) match, raw 4 and -1 do not. */
+static void test_status_ok_by_raw(void **state)
+{
+	static const struct { uint8_t st; int want; } cases[] = {
+		{ 8, -1 }, { 0, -1 }, { 4, BKD_REJECT_SENSOR_FAULT },
+		{ 0xFF, BKD_REJECT_SENSOR_FAULT }, { 0xF8, BKD_REJECT_SENSOR_FAULT },
+	};
+	struct bkd_config cfg;
+	double v;
+
+	(void)state;
+	parse_ok("[inputs]\ndbc = test.dbc\nboom = Fac.P\nboom_status = Fac.St\n"
+		 "boom_status_ok = 0.3, -0.5\nstick = Stick.Pos\nbucket = Bucket.Pos\n", &cfg);
+	assert_int_equal(cfg.inputs.in[BKD_INPUT_BOOM].n_status_ok_raw, 2);
+	for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+		uint8_t d[4] = { 0x27, 0x10, cases[i].st, 0 };
+		struct bkd_frame f = frame(0x201, false, 4, d);
+
+		assert_int_equal(inputs_read(&cfg.inputs.in[BKD_INPUT_BOOM], &f, &v), cases[i].want);
+		if (cases[i].want == -1)
+			near(v, 1.0, 1e-12);
+	}
+}
+
+/* A multiplexed signal is an input of the frames whose multiplexor has
+ * its value only; a float signal is read as the IEEE number its bits are. */
+static void test_multiplexed_and_float(void **state)
+{
+	struct bkd_config cfg;
+	const struct bkd_input_map *boom, *stick, *bucket;
+	uint8_t page1[8] = { 1, 0x10, 0x27, 0, 0, 0, 0, 0 };
+	uint8_t page2[8] = { 2, 0x20, 0x4E, 0, 0, 0, 0, 0 };
+	uint8_t flt[8] = { 0x00, 0x00, 0xA0, 0x3F, 0, 0, 0, 0 }; /* 1.25f */
+	struct bkd_frame f1 = frame(0x202, false, 8, page1), f2 = frame(0x202, false, 8, page2);
+	struct bkd_frame f3 = frame(0x203, false, 8, flt);
+	double v;
+
+	(void)state;
+	parse_ok("[inputs]\ndbc = test.dbc\nboom = Pages.BoomPos\nboom_status = Pages.Health\n"
+		 "stick = Pages.StickPos\nstick_status = Pages.StickErr\nbucket = Flt.Pos\n", &cfg);
+	boom = &cfg.inputs.in[BKD_INPUT_BOOM];
+	stick = &cfg.inputs.in[BKD_INPUT_STICK];
+	bucket = &cfg.inputs.in[BKD_INPUT_BUCKET];
+	assert_true(inputs_matches(boom, &f1) && !inputs_matches(stick, &f1));
+	assert_true(inputs_matches(stick, &f2) && !inputs_matches(boom, &f2));
+	assert_int_equal(inputs_read(boom, &f1, &v), -1);
+	near(v, 1.0, 1e-12);
+	assert_int_equal(inputs_read(stick, &f2, &v), -1);
+	near(v, 2.0, 1e-12);
+	page2[3] = 7;                                      /* StickErr: a fault */
+	f2 = frame(0x202, false, 8, page2);
+	assert_int_equal(inputs_read(stick, &f2, &v), BKD_REJECT_SENSOR_FAULT);
+	page1[0] = 3;                                      /* a page of no input */
+	f1 = frame(0x202, false, 8, page1);
+	assert_false(inputs_matches(boom, &f1) || inputs_matches(stick, &f1));
+	assert_true(inputs_matches(bucket, &f3));
+	assert_int_equal(inputs_read(bucket, &f3, &v), -1);
+	assert_true(v == 1.25);
+	assert_true(inputs_half_step(bucket) == 0.0);
 }
 
 /* A stroke by the engine's end-stop band, 0..stroke widened by
@@ -545,6 +651,36 @@ static void test_tilt_rotates_tip(void **state)
 	near(d.u.tip3d.z, h * cos(ph), 0.0011);
 	assert_true(d.u.tip3d.y < -0.5);
 	free(r);
+}
+
+/* A clock step back (issue 23): the tilt is forgotten with every other
+ * sample, so the new clock's tilt is the one applied. Kept, the old tilt
+ * lay ahead of the new ticks, fresh, and every new tilt sample was
+ * refused as older than it: the tip was Valid, TiltApplied, and level. */
+static void test_clock_step_forgets_tilt(void **state)
+{
+	struct rig *r = rig_new(BASE_INPUTS TILT_INPUTS), *fresh = rig_new(BASE_INPUTS TILT_INPUTS);
+	uint64_t t1;
+	struct bkd_decoded a, b;
+
+	(void)state;
+	for (int i = 0; i < 40; i++)
+		step(r, true, 0.0, 0.0);
+	t1 = engine_tick_time(&r->e, r->k) - 50000000ull;
+	engine_clock_step(&r->e, t1);
+	r->k = engine_tick_index_at_or_after(&r->e, t1);
+	for (int i = 0; i < 40; i++) {
+		step(r, true, 10.0, 5.0);
+		step(fresh, true, 10.0, 5.0);
+	}
+	decoded(&r->last3d, &a);
+	decoded(&fresh->last3d, &b);
+	assert_true(a.u.tip3d.bits.valid && a.u.tip3d.tilt_applied && !a.u.tip3d.bits.stale);
+	near(a.u.tip3d.x, b.u.tip3d.x, 1e-9);
+	near(a.u.tip3d.y, b.u.tip3d.y, 1e-9);
+	near(a.u.tip3d.z, b.u.tip3d.z, 1e-9);
+	free(r);
+	free(fresh);
 }
 
 /* No tilt mapped: TiltApplied 0 and the level tip, as without [inputs]. */
@@ -831,9 +967,12 @@ int main(void)
 		cmocka_unit_test(test_refusal_cites_line),
 		cmocka_unit_test(test_byte_orders_and_signs),
 		cmocka_unit_test(test_faults),
+		cmocka_unit_test(test_status_ok_by_raw),
+		cmocka_unit_test(test_multiplexed_and_float),
 		cmocka_unit_test(test_read_stroke),
 		cmocka_unit_test(test_matching_and_filters),
 		cmocka_unit_test(test_tilt_rotates_tip),
+		cmocka_unit_test(test_clock_step_forgets_tilt),
 		cmocka_unit_test(test_no_tilt_level),
 		cmocka_unit_test(test_stale_tilt_flagged),
 		cmocka_unit_test(test_engine_counts),
