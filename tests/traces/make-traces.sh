@@ -75,6 +75,24 @@ error_frames() {
 	'
 }
 
+# The CANopen side of the E-Series sensors (nodes 1, 2, 3 of e-canopen.ini;
+# tracegen writes each one's heartbeat, Operational, every 100 ms): the
+# bucket (node 3) reboots at 4.5 s (boot-up 00, then Pre-operational 7F
+# until its heartbeat after bucketd's NMT Start says 05, at 4.7 s); the
+# stick's heartbeat (node 2) stops from 7 s to 8.5 s (lost after the 1 s
+# heartbeat_timeout). bucketd's own NMT Starts are not in the log: the
+# replay sends them.
+canopen_nmt() {
+	awk '
+	{ t = substr($1, 2, 17) - 1765584000 }                  # s into the trace
+	$3 ~ /^702#/ && t >= 6.95 && t < 8.45 { next }          # the stick: silent
+	$3 ~ /^703#/ && t >= 4.45 && t < 4.65 {                 # the bucket reboots
+		print $1 " vcan0 " (booted++ ? "703#7F" : "703#00"); next
+	}
+	{ print }
+	'
+}
+
 # J1939 contention for bucketd's address 0xB0 (docs/bus.md, "J1939"): at
 # about 1 s another ECU claims 0x80; at about 2 s an ECU with a lower NAME
 # (0x0000010000000001, higher priority) claims 0xB0, and at about 3 s a
@@ -120,7 +138,7 @@ trace swing "normal cycles with the optional swing sensor: BucketTip3D is sent t
 trace mh-j1939 "normal cycles from Temposonics MH J1939 sensors (dbc/sensors/temposonics-mh-j1939.dbc, mapped by mh-j1939.ini's [inputs]): an ErrorCode != 0 on the boom for 0.3 s (sensor fault), short frames from the stick, a bucket dropout" "" "" \
 	--scenario normal --duration 10 --seed 7 --sensor-fault boom:3:0.3:3 --bad-dlc stick:5:0.2:4 \
 	--dropout bucket:7:0.1
-trace e-canopen "normal cycles from Temposonics E-Series CANopen sensors (11-bit TPDO1, DLC 6, dbc/sensors/temposonics-e-canopen.dbc, mapped by e-canopen.ini's [inputs]), with short frames from the bucket and a stroke out of range on the stick" "" "" \
+trace e-canopen "normal cycles from Temposonics E-Series CANopen sensors (11-bit TPDO1, DLC 6, dbc/sensors/temposonics-e-canopen.dbc, mapped by e-canopen.ini's [inputs]), with short frames from the bucket and a stroke out of range on the stick; heartbeats, the bucket reboots at 4.5 s, the stick's heartbeat is lost from 7 s to 8.5 s (NMT Starts at the first tick, after the boot-up and after the loss)" canopen_nmt "" \
 	--scenario normal --duration 10 --seed 8 --bad-dlc bucket:4:0.2:4 --out-of-range stick:6:0.3:0.05
 trace backhoe-normal "normal dig cycles on the reference backhoe (backhoe-normal.ini links etc/reference-backhoe.ini): the stick crowds in with the bucket curling under, the bucket angle passes pi at every curl" "" "" \
 	--scenario normal --duration 12 --seed 12
