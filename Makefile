@@ -3,6 +3,7 @@
 # make            build build/bucketd, the tools and libbucketd.a
 # make test       install what is missing, build, run every suite (CI)
 # make demo       the reference machine over virtual CAN, summary + plot
+#                 (FRONT=backhoe: the reference backhoe)
 # make bench      benchmarks (figures, never pass/fail)
 # make figures    docs/figures/ from the generator and the real binary
 # make fuzz       every libFuzzer target for FUZZ_SECONDS (default 60) each
@@ -210,8 +211,9 @@ codec:
 	tools/gen-codec.sh
 
 # ---------------------------------------------------------------- jobs
+# make demo FRONT=backhoe: the same on etc/reference-backhoe.ini.
 demo: cmds $(BUILD)/tools/canpace
-	tools/demo.sh
+	FRONT=$(or $(FRONT),face_shovel) tools/demo.sh
 
 bench: cmds benches
 	tools/bench.sh $(BUILD)

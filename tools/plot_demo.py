@@ -14,6 +14,9 @@ not folded into it.
   plot_demo.py TRACE.log [--out DIR]        live, on vcan0
   plot_demo.py TRACE.log --replay [--out DIR]  through build/bucketd --replay
                                                (no bus; for a quick look)
+  --config INI  the machine bucketd runs (default etc/reference-machine.ini;
+                the trace must come from the same one: tools/demo.sh with
+                FRONT=backhoe uses etc/reference-backhoe.ini for both)
 
 The live run imports tests/live/livebus.py: put tests/live on PYTHONPATH
 (tools/demo.sh does).
@@ -98,10 +101,11 @@ def status_line(rel, f, truth, t0):
 	return "  ".join(parts)
 
 
-def run_live(path, truth, meta, stale_s):
+def run_live(path, truth, meta, stale_s, config):
 	import can  # noqa: F401
 	import livebus
-	run = livebus.LiveRun(path).start()
+	# bucketd runs as nobody: from a staged copy of the configuration
+	run = livebus.LiveRun(path, ["-c", livebus.stage_config(config)]).start()
 	# the reference of outputs_at_sample_time() is the trace's own truth
 	# model (its pins and truth), as in the live suite
 	run.meta, run.truth = meta, truth
@@ -137,11 +141,11 @@ def run_live(path, truth, meta, stale_s):
 		"exit_code": run.exit_code, "stop_seconds": run.stop_seconds}
 
 
-def run_replay(path, outdir):
+def run_replay(path, outdir, config):
 	bucketd = os.path.join(REPO, "build", "bucketd")
 	outlog = os.path.join(outdir, "demo-replay-out.log")
 	with open(outlog, "w") as f:
-		subprocess.run([bucketd, "--replay", path, "-c", os.path.join(REPO, "etc", "reference-machine.ini")],
+		subprocess.run([bucketd, "--replay", path, "-c", config],
 			       stdout=f, check=True)
 	o = compare.Outputs.from_log(outlog)
 	n_in = sum(1 for _ in open(path))
@@ -285,12 +289,15 @@ def main():
 	ap.add_argument("trace")
 	ap.add_argument("--out", default=os.path.join(REPO, "demo-out"))
 	ap.add_argument("--replay", action="store_true", help="through bucketd --replay instead of the bus")
+	ap.add_argument("--config", default=os.path.join(REPO, "etc", "reference-machine.ini"),
+			help="the machine configuration bucketd runs (default etc/reference-machine.ini)")
 	a = ap.parse_args()
 	os.makedirs(a.out, exist_ok=True)
 	truth = trace.read_truth(trace.sidecar(a.trace, ".truth.csv"))
 	meta = json.load(open(trace.sidecar(a.trace, ".meta.json")))
-	r = subprocess.run([os.path.join(REPO, "build", "bucketd"), "--check-config", "-c",
-			    os.path.join(REPO, "etc", "reference-machine.ini")], capture_output=True, text=True)
+	config = os.path.abspath(a.config)
+	r = subprocess.run([os.path.join(REPO, "build", "bucketd"), "--check-config", "-c", config],
+			   capture_output=True, text=True)
 	import re
 	m = re.search(r"sigma_threshold ([\d.]+)", r.stdout)
 	sigma_t = float(m.group(1)) if m else float("nan")
@@ -298,12 +305,12 @@ def main():
 	stale_s = float(m.group(1)) if m else float("nan")
 	t = time.monotonic()
 	if a.replay:
-		o, e, age, extra = run_replay(a.trace, a.out)
+		o, e, age, extra = run_replay(a.trace, a.out, config)
 		mode = "bucketd --replay"
 	else:
 		print(f"demo: playing {os.path.basename(a.trace)} ({meta['duration']:.0f} s, {meta['description']}) "
 		      "onto vcan0 in real time; bucketd runs as nobody", flush=True)
-		o, e, age, extra = run_live(a.trace, truth, meta, stale_s)
+		o, e, age, extra = run_live(a.trace, truth, meta, stale_s, config)
 		mode = "live on vcan0"
 	s = compare.summary(o, truth)
 	s.update(error_summary(e, age, stale_s))
