@@ -30,7 +30,7 @@ REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 
 from bucketsim import candump, compare, j1939, trace
 from bucketsim.foreign import InputMap
-from bucketsim.geometry import Geometry, Machine, load_machine
+from bucketsim.geometry import Machine, geometry_of, load_machine
 
 IFACE = os.environ.get("BUCKETD_LIVE_IFACE", "vcan0")
 # The binary as built; BUCKETD is the staged copy that every run starts.
@@ -489,6 +489,11 @@ class LiveRun:
 		"""The -c argument this run's bucketd was started with."""
 		return self.args if "-c" in self.args else ["-c", CONFIG]
 
+	def config_path(self):
+		"""The configuration file this run's bucketd read."""
+		args = self.config_args()
+		return args[args.index("-c") + 1]
+
 	def replay_outputs(self, rate_hz=200.0):
 		"""bucketd --replay of the recorded inputs, with this run's
 		configuration: tick index -> [(identifier, data)] of the frames
@@ -653,11 +658,11 @@ class LiveRun:
 		with the truth at the tick time instead would charge bucketd for
 		the age of its inputs. Returns arrays ref_x, ref_y and
 		ref_{boom,stick,bucket}_angle (NaN before a cylinder's first
-		sample)."""
-		m = load_machine(CONFIG)
+		sample). The machine is this run's configuration (its front)."""
+		m = load_machine(self.config_path())
 		pins = self.meta.get("pins_truth", {p: list(v) for p, v in m.pins.items()})
-		g = Geometry(Machine(m.name + "+truth", pins, m.retracted, m.stroke, m.rate_hz,
-				     m.boom_foot_height, m.boom_foot_ahead_of_swing))
+		g = geometry_of(Machine(m.name + "+truth", pins, m.retracted, m.stroke, m.rate_hz,
+					m.boom_foot_height, m.boom_foot_ahead_of_swing, front=m.front))
 		tr = self.truth
 		cyl = ("boom", "stick", "bucket")
 		L = np.stack([np.interp(np.nan_to_num(when[c], nan=tr["time"][0]), tr["time"], tr[f"{c}_stroke"])

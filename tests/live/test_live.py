@@ -39,6 +39,13 @@ from bucketsim.geometry import Geometry, load_machine
 # are that plus 30 % (a live run in the emulated guest under load
 # measured 3.2 mm RMS and 47.6 mm max through the toggle, inside both).
 NORMAL_RMS, NORMAL_MAX = 0.005, 0.015
+# Backhoe normal cycles (etc/reference-backhoe.ini): this suite's trace
+# (seed 113) and ten other seeds of it (9601-9610), replayed with 2 ms of
+# emulated delivery jitter (tests/py/test_sim_live.py's emulation) and
+# judged as here, reach 1.82 mm RMS and 8.8 mm max, angle errors 0.54 /
+# 1.21 / 1.63 mrad at worst; the limits are that plus 30 %.
+BACKHOE_RMS, BACKHOE_MAX = 0.0024, 0.0115
+BACKHOE_ANGLE_MAX = {"boom_angle": 0.0007, "stick_angle": 0.0016, "bucket_angle": 0.0021}  # rad
 TOGGLE_RMS, TOGGLE_MAX = 0.0044, 0.065
 PIN_MARGIN_RMS, PIN_MARGIN_MAX = NORMAL_RMS, NORMAL_MAX
 ANGLE_MAX = {"boom_angle": 0.002, "stick_angle": 0.002, "bucket_angle": 0.005}  # rad
@@ -221,23 +228,39 @@ def run_mh_j1939():
 	return live("mh-j1939")
 
 
+@pytest.fixture(scope="module")
+def run_backhoe_normal():
+	return live("backhoe-normal")
+
+
 # ------------------------------------------------------------------ accuracy
 @pytest.mark.realtime
 def test_normal_accuracy(run_normal):
-	run = run_normal
+	judge_normal(run_normal, NORMAL_RMS, NORMAL_MAX, ANGLE_MAX, "normal cycles")
+
+
+@pytest.mark.realtime
+def test_backhoe_normal_accuracy(run_backhoe_normal):
+	"""The reference backhoe's normal cycles, judged as the shovel's."""
+	judge_normal(run_backhoe_normal, BACKHOE_RMS, BACKHOE_MAX, BACKHOE_ANGLE_MAX, "backhoe normal cycles")
+
+
+def judge_normal(run, rms_lim, max_lim, angle_max, what):
+	"""Normal cycles: every fresh tick Valid, not Distorted, not
+	Singular, the tip and angles within the limits, one BucketTip a tick."""
 	assert run.exit_code == 0, run.stderr()
 	e = tip_errors(run)
 	tip = run.o.table("BucketTip")
 	ok = judged(run, tip)
 	assert np.all(tip["Valid"][ok] == 1), "invalid tip frames on a healthy bus"
 	assert np.all(tip["Distorted"][ok] == 0)
-	assert_accuracy(e, NORMAL_RMS, NORMAL_MAX, "normal cycles")
+	assert_accuracy(e, rms_lim, max_lim, what)
 	a = sample_angle_errors(run)
 	ra = rel(run, a["t"])
 	keep = livebus.judged(ra, a["age"], cfg()["stale"], a["replayed"])
-	print("angle errors max " + ", ".join(f"{k} {a[k][keep].max() * 1000:.2f} mrad" for k in ANGLE_MAX),
+	print(f"angle errors max, {what}: " + ", ".join(f"{k} {a[k][keep].max() * 1000:.2f} mrad" for k in angle_max),
 	      file=sys.__stderr__, flush=True)
-	for k, lim in ANGLE_MAX.items():
+	for k, lim in angle_max.items():
 		assert a[k][keep].max() <= lim, f"{k} error {a[k][keep].max():.4f} rad"
 	st = run.o.table("TrackerStatus")
 	assert np.all(st["Singular"][judged(run, st)] == 0)

@@ -44,14 +44,20 @@ TRACES = {
 	# the sensors' own J1939 frames (Temposonics MH), mapped by [inputs]
 	"mh-j1939": ["--scenario", "normal", "--duration", "24", "--seed", "109",
 		     "--sensor-fault", "boom:12:0.3:3"],
+	# normal cycles of the reference backhoe (test_live.py)
+	"backhoe-normal": ["--scenario", "normal", "--duration", "30", "--seed", "113"],
 }
 
-# A trace recorded on another sensor set: its configuration (the
-# regression trace's, tests/traces/NAME.ini, whose [inputs] DBC path is
-# relative to it), for tracegen --config/--inputs and for bucketd -c.
+# A trace of another machine or recorded on another sensor set: its
+# configuration (for the sensor set the regression trace's,
+# tests/traces/NAME.ini, whose [inputs] DBC path is relative to it), for
+# tracegen --config and for bucketd -c; INPUTS, those whose sensor frames
+# tracegen encodes through that file's [inputs] (--inputs).
 CONFIGS = {
 	"mh-j1939": os.path.join(REPO, "tests", "traces", "mh-j1939.ini"),
+	"backhoe-normal": os.path.join(REPO, "etc", "reference-backhoe.ini"),
 }
+INPUTS = {"mh-j1939"}
 
 
 def path(name):
@@ -61,7 +67,7 @@ def path(name):
 def ensure(name):
 	"""The trace `name`, generated if missing or made from other arguments."""
 	args = TRACES[name]
-	if name in CONFIGS:
+	if name in INPUTS:
 		args = ["--inputs", CONFIGS[name], *args]
 	out = path(name)
 	recipe = out + ".args"

@@ -54,7 +54,8 @@ def _emulate(name, tmp, seed=0, late_s=0.002, corrupt=None, out_late_s=0.0):
 				   np.array([m.arbitration_id for m in ins]),
 				   np.array([m.is_extended_id for m in ins]),
 				   np.array([m.dlc for m in ins]), data))
-	r = subprocess.run([livebus.BUCKETD, "--replay", inlog, "-c", livebus.CONFIG],
+	config = traces.CONFIGS.get(name, livebus.CONFIG)
+	r = subprocess.run([livebus.BUCKETD, "--replay", inlog, "-c", config],
 			   capture_output=True, text=True, check=True)
 	outs, arrive = [], 0.0
 	db = compare.load_dbc()
@@ -72,7 +73,7 @@ def _emulate(name, tmp, seed=0, late_s=0.002, corrupt=None, out_late_s=0.0):
 		if corrupt and ((ident >> 8) & 0x1FFFF) == ((tip.frame_id >> 8) & 0x1FFFF):
 			payload = corrupt(tip, payload)
 		outs.append(can.Message(timestamp=arrive, arbitration_id=ident, is_extended_id=True, data=payload))
-	run = livebus.LiveRun(path)
+	run = livebus.LiveRun(path, ["-c", config] if name in traces.CONFIGS else [])
 	run.rec = _Rec(sorted(ins + outs, key=lambda m: m.timestamp))
 	run.trace_msgs = msgs
 	run.exit_code, run.uid, run.send_errors, run.stop_seconds = 0, 65534, 0, 0.1
@@ -134,6 +135,21 @@ def test_normal_verdicts(normal, tmp):
 	T.test_live_equals_replay(normal)
 
 
+def _tip_off(msg, payload):
+	"""A BucketTip frame 4 cm forward of what bucketd sent."""
+	sig = msg.decode(payload, decode_choices=False)
+	sig["TipX"] += 0.04
+	return msg.encode(sig)
+
+
+def test_backhoe_verdicts(tmp):
+	"""The backhoe's live test judges its run on the backhoe's geometry:
+	it passes emulated, and fails on a tip 4 cm off."""
+	T.test_backhoe_normal_accuracy(_emulate("backhoe-normal", tmp))
+	with pytest.raises(AssertionError, match="differ from the replay"):
+		T.test_backhoe_normal_accuracy(_emulate("backhoe-normal", tmp, corrupt=_tip_off))
+
+
 def test_fault_verdicts(tmp):
 	T.test_toggle_accuracy(_emulate("toggle", tmp))
 	T.test_pin_error_accuracy(_emulate("pin-error", tmp))
@@ -143,12 +159,8 @@ def test_fault_verdicts(tmp):
 
 def test_wrong_outputs_fail(tmp):
 	"""The verdicts can fail: a tip 4 cm off, or a lost frame, is caught."""
-	def shift(msg, payload):
-		sig = msg.decode(payload, decode_choices=False)
-		sig["TipX"] += 0.04
-		return msg.encode(sig)
 	with pytest.raises(AssertionError, match="differ from the replay"):
-		T.test_normal_accuracy(_emulate("normal", tmp, corrupt=shift))
+		T.test_normal_accuracy(_emulate("normal", tmp, corrupt=_tip_off))
 
 	def drop_valid(msg, payload):
 		sig = msg.decode(payload, decode_choices=False)
