@@ -75,6 +75,7 @@ build()
 		# Our own targets are held to the project's warning flags.
 		"$CLANG" "${CFLAGS[@]}" -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes \
 			-Wmissing-prototypes -Itests/fuzz -fsanitize=fuzzer \
+			-DFUZZ_BACKHOE_INI="\"$PWD/etc/reference-backhoe.ini\"" \
 			-o "$OUT/fuzz_$t" "tests/fuzz/fuzz_$t.c" $(ls tests/fuzz/support_*.c 2>/dev/null) \
 			"$OUT/libbucketd-fuzz.a" "${LIBS[@]}"
 	done

@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "bucketd/config.h"
 #include "bucketd/engine.h"
 #include "bucketd/frames.h"
 #include "bucketd/tracker.h"
@@ -35,6 +36,30 @@ static inline void fuzz_check_estimate(const struct bkd_estimate *e, const char 
 	for (size_t i = 0; i < sizeof(v) / sizeof(v[0]); i++)
 		FUZZ_CHECK(isfinite(v[i]), "%s: estimate %s = %g (flags 0x%x)", where, name[i],
 			   v[i], (unsigned)e->flags);
+}
+
+/*
+ * The reference machine of the front the input picks: the face shovel is
+ * config_defaults() (etc/reference-machine.ini's values), the backhoe
+ * etc/reference-backhoe.ini, read once (tools/fuzz.sh gives its path as
+ * FUZZ_BACKHOE_INI).
+ */
+static inline void fuzz_reference_config(bool backhoe, struct bkd_config *cfg)
+{
+	static struct bkd_config bh;
+	static bool loaded;
+	char err[BKD_ERR_MAX];
+
+	if (!backhoe) {
+		config_defaults(cfg);
+		return;
+	}
+	if (!loaded) {
+		if (config_load(FUZZ_BACKHOE_INI, &bh, err, sizeof(err)) != 0)
+			FUZZ_FAIL("the reference backhoe: %s", err);
+		loaded = true;
+	}
+	*cfg = bh;
 }
 
 /* One of the J1939 service frames the engine sends besides bucketd's

@@ -4,7 +4,8 @@
  * arbitrary times through engine_on_frame(), with every tick run between
  * them through engine_on_tick(), as replay mode drives it.
  *
- * Input: records of
+ * Input: byte 0 picks the machine (bit 0: the reference backhoe, else the
+ * reference face shovel); then records of
  *   op     bits 0-1: 0 a frame on one of the engine's own input IDs
  *                    (from engine_filters(), so no DBC knowledge here),
  *                    1 a frame with any identifier, 2 an error frame,
@@ -115,7 +116,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	uint64_t t = T0_US, k;
 	long ticks = 0;
 
-	config_defaults(&cfg);
+	if (size < 1)
+		return 0;
+	fuzz_reference_config(data[0] & 1, &cfg);
 	cfg.calibrated = true; /* the reference machine: Valid=1 outputs are exercised */
 	if (engine_init(&engine, &cfg, err, sizeof(err)) != 0)
 		FUZZ_FAIL("engine_init on the reference machine: %s", err);
@@ -125,7 +128,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	check_counters(engine_counters(&engine), &seen);
 	k = engine_tick_index_at_or_after(&engine, t);
 
-	for (size_t at = 0; at + 3 <= size && ticks < MAX_TICKS;) {
+	for (size_t at = 1; at + 3 <= size && ticks < MAX_TICKS;) {
 		const uint8_t op = data[at];
 		const int16_t dt = (int16_t)(data[at + 1] | data[at + 2] << 8);
 		const int kind = op & 3;

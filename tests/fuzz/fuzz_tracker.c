@@ -2,8 +2,9 @@
 /*
  * fuzz_tracker.c - tracker_step() fed arbitrary cylinder lengths.
  *
- * Input: byte 0 picks the tracker settings (algorithm, output mode, Newton
- * iterations); then 7-byte records, one per tick: an op byte with two bits
+ * Input: byte 0 picks the machine (bit 4: the reference backhoe, else the
+ * reference face shovel) and the tracker settings (algorithm, output mode,
+ * Newton iterations); then 7-byte records, one per tick: an op byte with two bits
  * per cylinder and three little-endian int16 values. The op bits say how
  * the value moves that cylinder:
  *   0  a step from the previous length, value * 20 um (up to +-0.65 m/tick)
@@ -77,13 +78,20 @@ static void check_closure(const struct bkd_config *cfg, const double len[BKD_CYL
 static double reach(const struct bkd_config *cfg)
 {
 	/* No tip of an assembled front can be farther from pin a than the
-	 * sum of the distances a-i, i-k and k-t. */
+	 * sum of its joints' distances along the chain to the tip: a-i, i-k,
+	 * k-t on the face shovel (i on the boom, k the stick-bucket joint),
+	 * a-f, f-i, i-t on the backhoe (f the boom-stick joint, i the
+	 * stick-bucket joint). */
+	static const enum bkd_pin chain[][4] = {
+		[BKD_FRONT_FACE_SHOVEL] = { BKD_PIN_A, BKD_PIN_I, BKD_PIN_K, BKD_PIN_T },
+		[BKD_FRONT_BACKHOE] = { BKD_PIN_A, BKD_PIN_F, BKD_PIN_I, BKD_PIN_T },
+	};
+	const enum bkd_pin *c = chain[cfg->front];
 	const double (*p)[2] = cfg->pin;
 	double r = 0;
 
-	r += hypot(p[BKD_PIN_I][0] - p[BKD_PIN_A][0], p[BKD_PIN_I][1] - p[BKD_PIN_A][1]);
-	r += hypot(p[BKD_PIN_K][0] - p[BKD_PIN_I][0], p[BKD_PIN_K][1] - p[BKD_PIN_I][1]);
-	r += hypot(p[BKD_PIN_T][0] - p[BKD_PIN_K][0], p[BKD_PIN_T][1] - p[BKD_PIN_K][1]);
+	for (int n = 1; n < 4; n++)
+		r += hypot(p[c[n]][0] - p[c[n - 1]][0], p[c[n]][1] - p[c[n - 1]][1]);
 	return r;
 }
 
@@ -121,7 +129,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
 	if (size < 1)
 		return 0;
-	config_defaults(&cfg);
+	fuzz_reference_config(data[0] & 16, &cfg);
 	cfg.algorithm = (data[0] & 1) ? BKD_ALG_NEWTON : BKD_ALG_ROBUST;
 	cfg.output = (data[0] & 2) ? BKD_OUTPUT_DEFORMED : BKD_OUTPUT_UNDISTORTED;
 	cfg.newton_iterations = 1 + ((data[0] >> 2) & 3);

@@ -12,8 +12,12 @@ import os
 import struct
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-RETRACTED = (5.850, 3.600, 3.200)   # etc/reference-machine.ini
-STROKE = (2.500, 2.900, 2.600)
+STROKE = (2.500, 2.900, 2.600)          # etc/reference-machine.ini
+BACKHOE_STROKE = (2.400, 2.000, 1.750)  # etc/reference-backhoe.ini
+# The targets' machine bits (fuzz_tracker.c: byte 0 bit 4; fuzz_engine.c:
+# a first byte, bit 0): the reference backhoe instead of the face shovel.
+TRACKER_BACKHOE = 16
+ENGINE_BACKHOE = 1
 
 
 def write(target, name, data):
@@ -30,7 +34,9 @@ def clamp16(v):
 def tracker_seeds():
     # A smooth sweep: first an absolute record (op 0b010101 = all 1) to
     # mid-stroke, then small steps of up to 2 mm a tick (value * 20 um).
-    for settings, name in ((0, "robust-undistorted"), (1, "newton"), (2, "robust-deformed")):
+    for settings, name in ((0, "robust-undistorted"), (1, "newton"), (2, "robust-deformed"),
+                           (TRACKER_BACKHOE, "backhoe-robust-undistorted"),
+                           (TRACKER_BACKHOE | 1, "backhoe-newton")):
         rec = [bytes([settings])]
         rec.append(struct.pack("<Bhhh", 0x15, 0, 0, 0))
         for i in range(400):
@@ -38,13 +44,15 @@ def tracker_seeds():
             rec.append(struct.pack("<Bhhh", 0x00, *v))
         write("tracker", name, b"".join(rec))
     # Walk the bucket to both ends of its stroke, hold, specials, back.
-    rec = [b"\x00", struct.pack("<Bhhh", 0x15, 0, 0, 0)]
-    rec += [struct.pack("<Bhhh", 0x00, 0, 0, 200)] * 175
-    rec += [struct.pack("<Bhhh", 0x3f, 0, 0, 0)] * 5
-    rec += [struct.pack("<Bhhh", 0x20, 0, 0, s) for s in range(16)]
-    rec += [struct.pack("<Bhhh", 0x15, 0, 0, 0)] * 3
-    rec += [struct.pack("<Bhhh", 0x00, 0, 0, -200)] * 350
-    write("tracker", "bucket-ends-and-specials", b"".join(rec))
+    # (on the backhoe the bucket passes the four-bar's dead point)
+    for settings, name in ((0, "bucket-ends-and-specials"), (TRACKER_BACKHOE, "backhoe-bucket-ends")):
+        rec = [bytes([settings]), struct.pack("<Bhhh", 0x15, 0, 0, 0)]
+        rec += [struct.pack("<Bhhh", 0x00, 0, 0, 200)] * 175
+        rec += [struct.pack("<Bhhh", 0x3f, 0, 0, 0)] * 5
+        rec += [struct.pack("<Bhhh", 0x20, 0, 0, s) for s in range(16)]
+        rec += [struct.pack("<Bhhh", 0x15, 0, 0, 0)] * 3
+        rec += [struct.pack("<Bhhh", 0x00, 0, 0, -200)] * 350
+        write("tracker", name, b"".join(rec))
 
 
 def engine_frame(kind_sel, dt_100us, data, length=8, flags=0):
@@ -60,20 +68,25 @@ def cyl(stroke_m, status=0):
 
 
 def engine_seeds():
+    for machine, stroke, prefix in ((0, STROKE, ""), (ENGINE_BACKHOE, BACKHOE_STROKE, "backhoe-")):
+        engine_machine_seeds(bytes([machine]), stroke, prefix)
+
+
+def engine_machine_seeds(machine, STROKE, prefix):
     # Three sensors at 200 Hz, mid-stroke, moving slowly: the engine
     # tracks and emits valid outputs. Filter order: boom, stick, bucket, swing.
-    rec = []
+    rec = [machine]
     for i in range(300):
         for c in range(3):
             s = STROKE[c] * (0.5 + 0.2 * math.sin(i / 60.0 + c))
             rec.append(engine_frame((0, c), 50 if c == 0 else 0, cyl(s)))
         if i % 4 == 0:
             rec.append(engine_frame((0, 3), 0, struct.pack("<iB3x", int(0.3e6), 0)))
-    write("engine", "three-sensors", b"".join(rec))
+    write("engine", prefix + "three-sensors", b"".join(rec))
 
     # Faults mixed in: wrong DLC, out of range, a jump, sensor status,
     # foreign ids, error frames, a dropout of 0.5 s, then recovery.
-    rec = []
+    rec = [machine]
     for i in range(200):
         for c in range(3):
             s = STROKE[c] * 0.5
@@ -92,7 +105,7 @@ def engine_seeds():
         if i % 10 == 0:
             rec.append(engine_frame((1, i), 0, bytes(8)))
             rec.append(engine_frame((2, 0), 0, bytes([0, 4, 0, 0, 0, 0, 0, 0])))
-    write("engine", "faults", b"".join(rec))
+    write("engine", prefix + "faults", b"".join(rec))
 
 
 def frames_seeds():
