@@ -47,6 +47,10 @@ def replay(config):
     return out, r.stderr
 
 
+# BucketTip.TipSigma's largest raw value (255 x 0.5 mm): "unknown"
+TIP_SIGMA_UNKNOWN = 255 * 0.0005
+
+
 def test_uncalibrated_replay_never_valid(tmp_path):
     cal, cal_err = replay(CONFIG)
     unc, unc_err = replay(uncalibrated_config(tmp_path))
@@ -59,7 +63,11 @@ def test_uncalibrated_replay_never_valid(tmp_path):
             assert s["Valid"] == 0, (name, s)
         if name in ("BucketAngles", "BucketRates", "BucketTip"):
             assert all(v == 0 for k, v in s.items() if k not in ("Valid", "Stale", "Counter",
-                                                                  "Distorted", "Saturated")), s
+                                                                  "Distorted", "Saturated",
+                                                                  "TipSigma")), s
+        if name == "BucketTip":
+            # an invalid tip's uncertainty is unknown: TipSigma's top value
+            assert s["TipSigma"] == TIP_SIGMA_UNKNOWN, s
     counters = [s for n, s in unc if n == "TrackerCounters"]
     assert counters and all(s["Uncalibrated"] == 1 for s in counters)
     assert all(s["Uncalibrated"] == 0 for n, s in cal if n == "TrackerCounters")

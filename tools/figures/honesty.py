@@ -105,7 +105,7 @@ def _bound(cfg, tr):
 	from bucketsim import geometry
 
 	from . import toggle_bound
-	g = geometry.Geometry(geometry.load_machine(cfg))
+	g = geometry.geometry_of(geometry.load_machine(cfg))
 	with open(tr[:-4] + ".meta.json", encoding="utf-8") as f:
 		noise = json.load(f)["family"]["noise"]
 	return toggle_bound.member_bound(g, metrics.read_truth(tr[:-4] + ".truth.csv"), noise, 1.0)[0]
