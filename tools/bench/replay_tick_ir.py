@@ -81,10 +81,17 @@ def merged_trace(trace, kind, path):
 
 
 def main_ir(bucketd, config, trace, tmp, quiet="-qqq"):
+    """main()'s inclusive instructions of bucketd --replay TRACE. An empty
+    log (the start-up measure) is refused with exit status 1, by design
+    (bucketd(8): a replay that reads no line exits non-zero); any other
+    status is an error."""
     out = os.path.join(tmp, "callgrind.out")
-    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
-                    bucketd, "-c", config, "--replay", trace] + ([quiet] if quiet else []),
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+    r = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                        bucketd, "-c", config, "--replay", trace] + ([quiet] if quiet else []),
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    empty = os.path.getsize(trace) == 0
+    if r.returncode not in ((0, 1) if empty else (0,)):
+        raise subprocess.CalledProcessError(r.returncode, r.args)
     return inclusive(out).get("main", 0)
 
 
