@@ -270,6 +270,33 @@ static bool explains(const struct bkd_tracker *t, const struct bkd_pose *p,
 }
 
 /*
+ * J's LU and dC/ddv at the tracker's state: those the step kept for the
+ * next step's start, or, after a wrap or a re-seed (whose kept
+ * trigonometry is of the state before), fresh ones into lu and gdv. -1
+ * when J is singular.
+ */
+static int state_lu(const struct bkd_tracker *t, struct bkd_lu *lu, double gdv[BKD_NC * BKD_NDV],
+		    const struct bkd_lu **f, const double **g)
+{
+	double j[N * N];
+	struct bkd_trig tr;
+
+	if (t->start_valid) {
+		*f = &t->lu;
+		*g = t->start_gdv;
+		return t->start_lu ? 0 : -1;
+	}
+	linkage_trig(&t->ref, t->th, &tr);
+	linkage_jacobian_trig(&tr, j);
+	linkage_dc_ddv_trig(&tr, gdv);
+	if (lu_factor(lu, j))
+		return -1;
+	*f = lu;
+	*g = gdv;
+	return 0;
+}
+
+/*
  * d tip / d length at the exact pose of the reference (the true
  * geometry): -Jq S J^-1 dC/ddv (Jq: tipsigma_jacobian(), S: the output
  * angles' rows), its two rows by transposed solves with the LU the step
@@ -277,26 +304,13 @@ static bool explains(const struct bkd_tracker *t, const struct bkd_pose *p,
  */
 static int length_map(struct bkd_tracker *t, const double q[3], double m[2][3])
 {
-	const struct bkd_lu *f = &t->lu;
-	const double *g = t->start_gdv;
-	double j[N * N], gdv[BKD_NC * BKD_NDV], jq[2][3];
+	const struct bkd_lu *f;
+	const double *g;
+	double gdv[BKD_NC * BKD_NDV], jq[2][3];
 	struct bkd_lu lu;
 
-	if (!t->start_valid) {
-		struct bkd_trig tr;
-
-		/* the step's trigonometry is of the state before the wrap or
-		 * the re-seed: this state's own */
-		linkage_trig(&t->ref, t->th, &tr);
-		linkage_jacobian_trig(&tr, j);
-		linkage_dc_ddv_trig(&tr, gdv);
-		if (lu_factor(&lu, j))
-			return -1;
-		f = &lu;
-		g = gdv;
-	} else if (!t->start_lu) {
+	if (state_lu(t, &lu, gdv, &f, &g))
 		return -1;
-	}
 	tipsigma_jacobian(t->seg_len, q, jq);
 	for (int r = 0; r < 2; r++) {
 		double y[N];
@@ -425,28 +439,14 @@ void tracker_step(struct bkd_tracker *t, const double length[BKD_CYL_COUNT], str
 
 int tracker_rates(const struct bkd_tracker *t, const double dlen[BKD_NDV], double rate[3])
 {
-	double j[N * N], gdv[BKD_NC * BKD_NDV], x[BKD_NC];
-	const double *g = gdv;
-	const struct bkd_lu *f = &t->lu;
+	double gdv[BKD_NC * BKD_NDV], x[BKD_NC];
+	const double *g;
+	const struct bkd_lu *f;
 	struct bkd_lu lu;
-	struct bkd_trig tr;
 
 	rate[0] = rate[1] = rate[2] = 0.0;
-	if (!t->seeded)
+	if (!t->seeded || state_lu(t, &lu, gdv, &f, &g))
 		return -1;
-	if (t->start_valid) {
-		/* the next step's start: J, dC/ddv and its LU already */
-		if (!t->start_lu)
-			return -1;
-		g = t->start_gdv;
-	} else {
-		linkage_trig(&t->ref, t->th, &tr);
-		linkage_jacobian_trig(&tr, j);
-		linkage_dc_ddv_trig(&tr, gdv);
-		if (lu_factor(&lu, j))
-			return -1;
-		f = &lu;
-	}
 	for (int i = 0; i < BKD_NC; i++) {
 		x[i] = 0.0;
 		for (int k = 0; k < BKD_NDV; k++)
