@@ -155,13 +155,20 @@ def test_a_signal_added_to_the_dbc_is_a_column(db, tmp_path):
     exe = tmp_path / "decode"
     # The Makefile's own link line of the program (make -n), with the
     # edited text's object ahead of the library's.
-    link = subprocess.run(["make", "-s", "--no-print-directory", "-n", "-W", "build/obj/cmd/bucketd-decode.o",
-                           "build/bucketd-decode"], cwd=ROOT, capture_output=True, text=True,
-                          check=True).stdout.strip().splitlines()[-1].split()
-    assert "build/bucketd-decode" in link and "build/libbucketd.a" in link
+    # Run under `make test`, the environment carries the outer make's
+    # MAKEFLAGS (its -j and jobserver): the dry run must not inherit them.
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
+    dry = subprocess.run(["make", "-s", "--no-print-directory", "-n", "-W", "build/obj/cmd/bucketd-decode.o",
+                          "build/bucketd-decode"], cwd=ROOT, capture_output=True, text=True, env=env)
+    assert dry.returncode == 0, f"make -n: exit {dry.returncode}\n{dry.stdout}{dry.stderr}"
+    lines = [ln for ln in dry.stdout.splitlines() if "-o build/bucketd-decode " in ln]
+    assert len(lines) == 1, f"no single link line of build/bucketd-decode in make -n:\n{dry.stdout}"
+    link = lines[0].split()
+    assert "build/libbucketd.a" in link
     link[link.index("build/bucketd-decode")] = str(exe)
     link.insert(link.index("build/libbucketd.a"), str(src))
-    subprocess.run(link, check=True, cwd=ROOT)
+    built = subprocess.run(link, cwd=ROOT, capture_output=True, text=True)
+    assert built.returncode == 0, f"{' '.join(link)}: exit {built.returncode}\n{built.stderr}"
     db2 = cantools.database.load_file(str(dbc2))
     msg = db2.get_message_by_name("BucketAngles")
     data = msg.encode({"BoomAngle": 1.5, "StickAngle": -2.25, "BucketAngle": 0.5, "Valid": 1,
