@@ -314,6 +314,38 @@ def is_output(db_outputs, m):
 		and (m.arbitration_id & 0xFF) == 0xB0
 
 
+def decode_rows(outputs, msgs):
+	"""(message, data, {signal: value}) of each output frame (msgs:
+	can.Message of outputs.by_pgn's messages), the values those of
+	cantools' decode(decode_choices=False, scaling=True), or None for a
+	frame of the wrong length. The DBC's output signals are little-endian
+	integers, extracted here from all frames of a message at once."""
+	msg_of = [outputs.by_pgn[(m.arbitration_id >> 8) & 0x1FFFF] for m in msgs]
+	datas = [bytes(m.data) for m in msgs]
+	rows = [None] * len(msgs)
+	for msg in set(msg_of):
+		sel = [i for i, mm in enumerate(msg_of) if mm is msg and len(datas[i]) == msg.length]
+		if not sel:
+			continue
+		if any(sg.byte_order != "little_endian" or sg.is_float for sg in msg.signals) or msg.length > 8:
+			for i in sel:
+				rows[i] = msg.decode(datas[i], decode_choices=False, scaling=True)
+			continue
+		raw = np.array([int.from_bytes(datas[i], "little") for i in sel], np.uint64)
+		cols = {}
+		for sg in msg.signals:
+			v = ((raw >> np.uint64(sg.start)) & np.uint64((1 << sg.length) - 1)).astype(np.int64)
+			if sg.is_signed:
+				v = np.where(v >= (1 << (sg.length - 1)), v - (1 << sg.length), v)
+			# cantools keeps the raw integer when scale and offset change nothing
+			cols[sg.name] = v.tolist() if sg.scale == 1 and sg.offset == 0 else \
+				(v * float(sg.scale) + float(sg.offset)).tolist()
+		names = list(cols)
+		for n, i in enumerate(sel):
+			rows[i] = {name: cols[name][n] for name in names}
+	return [(msg, data, row) for msg, data, row in zip(msg_of, datas, rows)]
+
+
 MATCH_LOOKAHEAD = 5000  # trace frames searched for the next delivered input
 
 
@@ -338,6 +370,23 @@ def is_own_j1939(m):
 	Claim from the null address): neither an input nor a counted output."""
 	return j1939.is_service(m.arbitration_id, m.is_extended_id) and \
 		j1939.sa(m.arbitration_id) in (0xB0, j1939.ADDR_NULL)
+
+
+_TRUTH = {}
+
+
+def truth_geometry(config, pins_truth):
+	"""(machine of the configuration, geometry of the truth machine: its
+	pins pins_truth, or the configuration's own), made once per pair:
+	a geometry caches its joint ranges, the costly part of a solve."""
+	with open(config) as f:
+		key = (f.read(), repr(pins_truth))  # by content: staged files are rewritten
+	if key not in _TRUTH:
+		m = load_machine(config)
+		pins = pins_truth if pins_truth is not None else {p: list(v) for p, v in m.pins.items()}
+		_TRUTH[key] = (m, geometry_of(Machine(m.name + "+truth", pins, m.retracted, m.stroke, m.rate_hz,
+						     m.boom_foot_height, m.boom_foot_ahead_of_swing, front=m.front)))
+	return _TRUTH[key]
 
 
 class LiveRun:
@@ -464,25 +513,42 @@ class LiveRun:
 		return self
 
 	# ----------------------------------------------------------- results
-	def split(self):
-		"""(inputs, outputs) as recorded, each a list of can.Message."""
+	def _classes(self):
+		"""(inputs, outputs, own J1939 service frames) as recorded, each a
+		list of can.Message, in one pass over the recording; the class of
+		a frame depends on its identifier only, so it is worked out once
+		per identifier. Kept until the recording grows."""
+		msgs = self.rec.msgs
+		cached = getattr(self, "_classes_of", None)
+		if cached is not None and cached[0] == len(msgs):
+			return cached[1]
 		outs = compare.Outputs(dbc())
-		ins, out = [], []
-		for m in self.rec.msgs:
-			if is_own_j1939(m):
-				continue
-			(out if is_output(outs, m) else ins).append(m)
-		return ins, out
+		kind = {}
+		sets = ([], [], [])
+		for m in msgs:
+			key = (m.arbitration_id, m.is_extended_id)
+			c = kind.get(key)
+			if c is None:
+				c = kind[key] = 2 if is_own_j1939(m) else 1 if is_output(outs, m) else 0
+			sets[c].append(m)
+		self._classes_of = (len(msgs), sets)
+		return sets
+
+	def split(self):
+		"""(inputs, outputs) as recorded, each a list of can.Message (a
+		copy: callers may extend it)."""
+		ins, out, _ = self._classes()
+		return list(ins), list(out)
 
 	def own_j1939(self):
 		"""bucketd's J1939 service frames as recorded (can.Message)."""
-		return [m for m in self.rec.msgs if is_own_j1939(m)]
+		return list(self._classes()[2])
 
 	def write_inputs(self, path):
 		"""The recorded inputs as a candump -l log (kernel timestamps), for
 		bucketd --replay."""
 		ins, _ = self.split()
-		trace.write_frames(path, trace.frames_of(ins), "log", IFACE)
+		candump.write(path, ((m.timestamp, m.arbitration_id, bytes(m.data), m.is_extended_id) for m in ins), IFACE)
 		return path
 
 	def config_args(self):
@@ -558,14 +624,10 @@ class LiveRun:
 		outs_db = compare.Outputs(dbc())
 		opos = np.array([p for p, m in enumerate(self.rec.msgs) if is_output(outs_db, m)], np.int64)
 		o = compare.Outputs(dbc())
-		# Decode each output once (cantools is slow in the emulated guest);
-		# the rows go into o as Outputs.add() would put them.
-		rows = []
-		for m in out:
-			msg = o.by_pgn[(m.arbitration_id >> 8) & 0x1FFFF]
-			data = bytes(m.data)
-			rows.append((msg, data, msg.decode(data, decode_choices=False, scaling=True)
-				     if len(data) == msg.length else None))
+		# Decode each output once, a message's frames at a time (cantools
+		# frame by frame is slow in the emulated guest); the rows go into o
+		# as Outputs.add() would put them.
+		rows = decode_rows(o, out)
 		ctr = np.array([int(r["Counter"]) if r is not None else -1 for _, _, r in rows], np.int64)
 		arr = np.array([m.timestamp for m in out])
 		k = ticks_from_counters(arr, ctr, rate_hz, frames=[(m.arbitration_id, bytes(m.data)) for m in out],
@@ -659,10 +721,7 @@ class LiveRun:
 		the age of its inputs. Returns arrays ref_x, ref_y and
 		ref_{boom,stick,bucket}_angle (NaN before a cylinder's first
 		sample). The machine is this run's configuration (its front)."""
-		m = load_machine(self.config_path())
-		pins = self.meta.get("pins_truth", {p: list(v) for p, v in m.pins.items()})
-		g = geometry_of(Machine(m.name + "+truth", pins, m.retracted, m.stroke, m.rate_hz,
-					m.boom_foot_height, m.boom_foot_ahead_of_swing, front=m.front))
+		m, g = truth_geometry(self.config_path(), self.meta.get("pins_truth"))
 		tr = self.truth
 		cyl = ("boom", "stick", "bucket")
 		L = np.stack([np.interp(np.nan_to_num(when[c], nan=tr["time"][0]), tr["time"], tr[f"{c}_stroke"])
