@@ -224,6 +224,42 @@ static double gap_s(uint64_t t, uint64_t from)
 /* The fewest samples a stroke rate is fitted through. */
 #define RATE_MIN_SAMPLES 3
 
+/* A stroke-rate fit's samples, newest first: time (s, before the newest)
+ * and stroke relative to the newest, and the age (us) of the oldest. */
+struct rate_fit {
+	double x[BKD_TRACKER_HIST], y[BKD_TRACKER_HIST];
+	uint64_t oldest_age;
+	int n;
+};
+
+/*
+ * Take the ring's slots from, from - 1, ... (count of them, contiguous)
+ * while within span of t0 (v0 the newest stroke); false once one is not.
+ * An age within span is far below 2^63, so its signed conversion gives
+ * the double the unsigned one would.
+ */
+static bool take_run(const struct bkd_stroke_hist *h, int from, int count, uint64_t t0,
+		     double v0, uint64_t span, struct rate_fit *f)
+{
+	const uint64_t *t = &h->t_us[from];
+	const double *v = &h->v[from];
+	double *x = &f->x[f->n], *y = &f->y[f->n];
+	int i;
+
+	for (i = 0; i < count; i++) {
+		const uint64_t age = t0 - t[-i];
+
+		if (age > span)
+			break;
+		x[i] = -(double)(int64_t)age * 1e-6;
+		y[i] = v[-i] - v0;
+	}
+	if (i > 0)
+		f->oldest_age = t0 - t[1 - i];
+	f->n += i;
+	return i == count;
+}
+
 /*
  * Cylinder c's stroke rate (m/s): the slope of the least-squares straight
  * line through its samples of the last smoothing_window before the newest
@@ -237,36 +273,36 @@ static int stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t
 	const struct bkd_stroke_hist *h = &e->hist[c];
 	const int newest = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
 	const uint64_t t0 = h->t_us[newest];
-	uint64_t span = e->rate_window_us, oldest = t0;
-	double x[BKD_TRACKER_HIST], y[BKD_TRACKER_HIST];
+	uint64_t span = e->rate_window_us;
+	struct rate_fit f;
 	double mx = 0.0, my = 0.0, sxx = 0.0, sxy = 0.0;
-	int n = 0;
 
 	if (RATE_MIN_SAMPLES * e->cyl[c].period_us > span)
 		span = RATE_MIN_SAMPLES * e->cyl[c].period_us;
-	/* newest first: time (s, before t0) and stroke relative to the newest */
-	for (int slot = newest; n < h->n && t0 - h->t_us[slot] <= span; n++) {
-		oldest = h->t_us[slot];
-		x[n] = -(double)(t0 - oldest) * 1e-6;
-		y[n] = h->v[slot] - h->v[newest];
-		slot = slot ? slot - 1 : BKD_TRACKER_HIST - 1;
-	}
+	f.oldest_age = 0;
+	f.n = 0;
+	/* the ring newest first: the slots down to 0, then from the top */
+	if (take_run(h, newest, newest + 1 < h->n ? newest + 1 : h->n, t0, h->v[newest], span,
+		     &f) &&
+	    h->n > newest + 1)
+		take_run(h, BKD_TRACKER_HIST - 1, h->n - newest - 1, t0, h->v[newest], span, &f);
 	/* the fit must cover its span (to within the sensor's overdue
 	 * allowance): a line through the first few samples after a start or
 	 * a dropout is mostly noise */
-	if (n < RATE_MIN_SAMPLES || t0 - oldest + BKD_OVERDUE_PERIODS * e->cyl[c].period_us < span)
+	if (f.n < RATE_MIN_SAMPLES ||
+	    f.oldest_age + BKD_OVERDUE_PERIODS * e->cyl[c].period_us < span)
 		return -1;
-	for (int i = 0; i < n; i++) {
-		mx += x[i];
-		my += y[i];
+	for (int i = 0; i < f.n; i++) {
+		mx += f.x[i];
+		my += f.y[i];
 	}
-	mx /= n;
-	my /= n;
-	for (int i = 0; i < n; i++) {
-		double dx = x[i] - mx;
+	mx /= f.n;
+	my /= f.n;
+	for (int i = 0; i < f.n; i++) {
+		double dx = f.x[i] - mx;
 
 		sxx += dx * dx;
-		sxy += dx * (y[i] - my);
+		sxy += dx * (f.y[i] - my);
 	}
 	if (!(sxx > 0.0))
 		return -1;
