@@ -658,6 +658,7 @@ static void keep_note(struct bkd_engine *e, const struct j1939_ac_note *n, uint6
 	s->shown = true;
 	s->shown_us = t_us;
 	s->due = true;
+	e->notes_due = true;
 }
 
 /* The held notes whose window is over at t (all: every one) are due,
@@ -679,6 +680,7 @@ static void flush_notes(struct bkd_engine *e, uint64_t t, bool all)
 			s->held = 0;
 			s->shown_us = s->last.t_us;
 			s->due = true;
+			e->notes_due = true;
 		}
 		held |= s->held != 0;
 	}
@@ -699,14 +701,18 @@ bool engine_take_j1939_note(struct bkd_engine *e, struct bkd_j1939_note *out)
 {
 	struct bkd_note_slot *first = NULL;
 
+	if (!e->notes_due)
+		return false;
 	for (unsigned i = 0; i < J1939_AC_EV_COUNT; i++) {
 		struct bkd_note_slot *s = &e->notes[i];
 
 		if (s->due && (!first || s->out.t_us < first->out.t_us))
 			first = s;
 	}
-	if (!first)
+	if (!first) {
+		e->notes_due = false;
 		return false;
+	}
 	*out = first->out;
 	first->due = false;
 	return true;

@@ -112,6 +112,7 @@ struct bkd_engine {
 	struct j1939_diag diag;
 	struct bkd_note_slot notes[J1939_AC_EV_COUNT]; /* per event (engine_take_j1939_note()) */
 	bool notes_held;             /* a slot holds events not yet shown */
+	bool notes_due;              /* a slot may hold a note due to be taken */
 	bool ticked;                 /* a tick has run since init or the last
 				      * clock step: first_tick_us is valid */
 	uint64_t first_tick_us;
