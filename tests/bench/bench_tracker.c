@@ -26,7 +26,8 @@
  * The same cases, untimed, for `valgrind --tool=callgrind`: each step is
  * made through a wrapper named after its case (ir_alg1, ir_alg23 on the
  * dig cycle; ir_alg23_singular and ir_alg23_other, ir_undistorted and
- * ir_undistorted_other on the toggle approach; ir_reseed), so the wrapper's
+ * ir_undistorted_other on the toggle approach; ir_reseed; the same cases
+ * on the reference backhoe, ir_backhoe_*), so the wrapper's
  * inclusive instruction count over the step count printed here is the
  * instructions per step. Instruction counts repeat exactly on a shared
  * machine where times do not. The tracker is deterministic, so a first
@@ -190,6 +191,11 @@ IR_WRAPPER(ir_undistorted_other)
 IR_WRAPPER(ir_reseed)
 IR_WRAPPER(ir_backhoe_alg1)
 IR_WRAPPER(ir_backhoe_alg23)
+IR_WRAPPER(ir_backhoe_alg23_singular)
+IR_WRAPPER(ir_backhoe_alg23_other)
+IR_WRAPPER(ir_backhoe_undistorted)
+IR_WRAPPER(ir_backhoe_undistorted_other)
+IR_WRAPPER(ir_backhoe_reseed)
 
 typedef void (*ir_fn)(struct bkd_tracker *, const double[3], struct bkd_estimate *);
 
@@ -235,23 +241,101 @@ static void ir_case(const char *name, const struct bkd_config *cfg, const struct
 		}
 	}
 	if (sing)
-		printf("%-18s %8zu steps (singular wrapper), %zu (other wrapper)\n", name,
+		printf("%-28s %8zu steps (singular wrapper), %zu (other wrapper)\n", name,
 		       n_sing, want - n_sing);
 	else
-		printf("%-18s %8zu steps\n", name, want);
+		printf("%-28s %8zu steps\n", name, want);
 	free(flagged);
 }
 
-/* The backhoe's dig cycle (etc/reference-backhoe.ini, the same stroke
- * fractions as the shovel's) through Algorithm 1 and Algorithms 2+3. */
+/*
+ * The toggle approach of test_tracker.c from pose q: 3 s to within 5e-4
+ * rad of the bucket toggle tg (on side, the side of tg where the pose
+ * assembles), held 0.5 s, 3 s back, 1.5 s still; 200 Hz samples, seed 2.
+ */
+static int toggle_samples(const struct bkd_linkage *m, const double q[3], double tg, int side,
+			  struct samples *st)
+{
+	struct trace_key tog[5];
+
+	tog[0].t = 0.0;
+	memcpy(tog[0].q, q, sizeof(tog[0].q));
+	tog[1] = tog[0];
+	tog[1].t = 3.0;
+	tog[1].q[2] = linkage_wrap(tg + side * 5e-4);
+	tog[2] = tog[1];
+	tog[2].t = 3.5;
+	tog[3] = tog[0];
+	tog[3].t = 6.5;
+	tog[4] = tog[0];
+	tog[4].t = 8.0;
+	return gen(m, tog, 5, 8.0, 2, st);
+}
+
+/* Does the bucket angle b assemble at boom and stick, its cylinder within
+ * its stroke? (1 yes, 0 no pose, -1 a pose out of stroke) */
+static int bucket_pose(const struct bkd_linkage *m, double boom, double stick, double b)
+{
+	double dv[3];
+
+	if (assembly_inverse(m, boom, stick, b, dv, NULL))
+		return 0;
+	return dv[2] >= m->dv_min[2] && dv[2] <= m->dv_max[2] ? 1 : -1;
+}
+
+/*
+ * A bucket toggle of any front, from the geometry: from pose q the bucket
+ * angle walks away (each way, in 0.5 degree steps, less than half a turn)
+ * while the pose assembles within the strokes; where it stops being a
+ * pose at all (the dead point, not a stroke end), bisection to 1e-12 rad
+ * finds the edge. tg: the edge, side: the side of it where the pose
+ * assembles. -1 when neither way reaches one.
+ */
+static int toggle_by_walk(const struct bkd_linkage *m, const double q[3], double *tg, int *side)
+{
+	const double step = 0.5 * 3.14159265358979323846 / 180.0;
+
+	for (int dir = 1; dir >= -1; dir -= 2) {
+		double in = q[2], out;
+		int k, got = 1;
+
+		for (k = 1; k < 360 && got == 1; k++) {
+			out = linkage_wrap(q[2] + dir * k * step);
+			got = bucket_pose(m, q[0], q[1], out);
+			if (got == 1)
+				in = out;
+		}
+		if (got != 0)
+			continue;
+		while (fabs(linkage_wrap(out - in)) > 1e-12) {
+			double mid = linkage_wrap(in + 0.5 * linkage_wrap(out - in));
+
+			if (bucket_pose(m, q[0], q[1], mid) == 1)
+				in = mid;
+			else
+				out = mid;
+		}
+		*tg = in;
+		*side = -dir;
+		return 0;
+	}
+	return -1;
+}
+
+/* The backhoe (etc/reference-backhoe.ini) on the shovel's cases: the dig
+ * cycle of the same stroke fractions, and the toggle approach from the
+ * same strokes to its bucket's dead point (toggle_by_walk()). */
 static int backhoe_ir(size_t want)
 {
 	struct bkd_config cfg;
 	struct bkd_linkage m;
 	struct trace_key dig[16];
-	struct samples sd;
+	struct samples sd, st;
+	const double f[3] = { 0.5, 0.25, 0.5 };
+	double q[3], tg;
 	char err[BKD_ERR_MAX];
 	size_t nd;
+	int side;
 
 	if (config_load("etc/reference-backhoe.ini", &cfg, err, sizeof(err)) ||
 	    machine_from_config(&cfg, &m, err, sizeof(err))) {
@@ -260,7 +344,8 @@ static int backhoe_ir(size_t want)
 	}
 	cfg.rate_hz = RATE_HZ;
 	nd = trace_dig_cycle(&m, dig, 16);
-	if (nd < 2 || gen(&m, dig, nd, dig[nd - 1].t, 1, &sd)) {
+	if (nd < 2 || trace_pose_at_strokes(&m, f, q) || toggle_by_walk(&m, q, &tg, &side) ||
+	    gen(&m, dig, nd, dig[nd - 1].t, 1, &sd) || toggle_samples(&m, q, tg, side, &st)) {
 		fprintf(stderr, "bench_tracker: backhoe trace generation failed\n");
 		return 1;
 	}
@@ -269,7 +354,15 @@ static int backhoe_ir(size_t want)
 	ir_case("ir_backhoe_alg1", &cfg, &sd, want, 0, ir_backhoe_alg1, NULL);
 	cfg.algorithm = BKD_ALG_ROBUST;
 	ir_case("ir_backhoe_alg23", &cfg, &sd, want, 0, ir_backhoe_alg23, NULL);
+	ir_case("ir_backhoe_alg23_singular", &cfg, &st, want, 0, ir_backhoe_alg23_other,
+		ir_backhoe_alg23_singular);
+	cfg.output = BKD_OUTPUT_UNDISTORTED;
+	ir_case("ir_backhoe_undistorted", &cfg, &st, want, 0, ir_backhoe_undistorted_other,
+		ir_backhoe_undistorted);
+	cfg.output = BKD_OUTPUT_DEFORMED;
+	ir_case("ir_backhoe_reseed", &cfg, &sd, want, 1, ir_backhoe_reseed, NULL);
 	free(sd.dv);
+	free(st.dv);
 	return 0;
 }
 
@@ -279,7 +372,7 @@ int main(int argc, char **argv)
 	size_t want = argc > 1 + ir ? (size_t)strtoul(argv[1 + ir], NULL, 10) : ir ? 4000 : 200000;
 	struct bkd_config cfg;
 	struct bkd_linkage m;
-	struct trace_key dig[16], tog[5];
+	struct trace_key dig[16];
 	struct samples sd, st;
 	size_t nd;
 	double q[3], tg, dv[3];
@@ -303,18 +396,7 @@ int main(int argc, char **argv)
 	for (int s = -1; s <= 1 && !side; s += 2)
 		if (assembly_inverse(&m, q[0], q[1], tg + s * 1e-4, dv, NULL) == 0)
 			side = s;
-	tog[0].t = 0.0;
-	memcpy(tog[0].q, q, sizeof(q));
-	tog[1] = tog[0];
-	tog[1].t = 3.0;
-	tog[1].q[2] = linkage_wrap(tg + side * 5e-4);
-	tog[2] = tog[1];
-	tog[2].t = 3.5;
-	tog[3] = tog[0];
-	tog[3].t = 6.5;
-	tog[4] = tog[0];
-	tog[4].t = 8.0;
-	if (gen(&m, dig, nd, dig[nd - 1].t, 1, &sd) || gen(&m, tog, 5, 8.0, 2, &st)) {
+	if (gen(&m, dig, nd, dig[nd - 1].t, 1, &sd) || toggle_samples(&m, q, tg, side, &st)) {
 		fprintf(stderr, "bench_tracker: trace generation failed\n");
 		return 1;
 	}

@@ -3,21 +3,24 @@
 
     python -m bench.replay_tick_ir BUCKETD CONFIG BUDGETS [--check]
 
-The "tick" row of BUDGETS (tests/bench/budgets.txt: "tick TRACE budget
-goal") names the trace. bucketd --replay TRACE and bucketd --replay of an
-empty file run under callgrind; the difference of their main() inclusive
-counts (start-up cancels), divided by the ticks the replay ran (--stats of
-a run outside valgrind), is the whole tick: parsing its input lines, the
-scheduler, the engine with the tracker, formatting and writing its
-outputs. Instruction counts repeat exactly on a shared machine. With
---check the exit status is 1 when the figure exceeds the budget by more
-than tracker_ir.TOLERANCE.
+Each "tick" row of BUDGETS (tests/bench/budgets.txt: "tick TRACE budget
+goal") names a trace, replayed with its configuration: NAME.ini beside
+TRACE when there is one (a regression trace's own machine, as
+tests/traces/trace-args.sh chooses), else CONFIG. bucketd --replay TRACE
+and bucketd --replay of an empty file run under callgrind with that
+configuration; the difference of their main() inclusive counts (start-up
+cancels), divided by the ticks the replay ran (--stats of a run outside
+valgrind), is the whole tick: parsing its input lines, the scheduler, the
+engine with the tracker, formatting and writing its outputs. Instruction
+counts repeat exactly on a shared machine. With --check the exit status
+is 1 when a figure exceeds its budget by more than tracker_ir.TOLERANCE.
 
 Each "frame" row ("frame KIND TRACE budget goal") is the cost of one
 frame a J1939 peer sends: TRACE with 5,000 frames of KIND merged in at
 1 kHz from its second 2 (flood_frames()), replayed at the default log
 level so that every note it causes is formatted and written, less TRACE
-alone, over the 5,000 frames. KIND: "defend", a lower-priority NAME
+alone (each with TRACE's configuration, as a tick row's), over the 5,000
+frames. KIND: "defend", a lower-priority NAME
 claiming bucketd's address (each claim defended); "storm", 400 NAMEs
 claiming addresses 0-127 in turn (each claim noted as taken).
 """
@@ -31,13 +34,22 @@ from .callgrind_shares import inclusive
 from .tracker_ir import TOLERANCE
 
 
-def read_tick_row(budgets):
+def read_tick_rows(budgets):
+    rows = []
     with open(budgets, encoding="utf-8") as f:
         for line in f:
             words = line.split("#", 1)[0].split()
             if words and words[0] == "tick":
-                return words[1], int(words[2]), None if words[3] == "-" else int(words[3])
-    raise SystemExit(f"replay_tick_ir: {budgets} has no tick row")
+                rows.append((words[1], int(words[2]), None if words[3] == "-" else int(words[3])))
+    if not rows:
+        raise SystemExit(f"replay_tick_ir: {budgets} has no tick row")
+    return rows
+
+
+def trace_config(trace, config):
+    """The configuration TRACE replays with: NAME.ini beside it, else config."""
+    beside = os.path.splitext(trace)[0] + ".ini"
+    return beside if os.path.exists(beside) else config
 
 
 def read_frame_rows(budgets):
@@ -101,8 +113,9 @@ def frame_rows(bucketd, config, budgets, tmp):
     for kind, trace, budget, goal in read_frame_rows(budgets):
         flood = os.path.join(tmp, f"{kind}.log")
         merged_trace(trace, kind, flood)
-        per = (main_ir(bucketd, config, flood, tmp, None) -
-               main_ir(bucketd, config, trace, tmp, None)) / FLOOD_FRAMES
+        cfg = trace_config(trace, config)
+        per = (main_ir(bucketd, cfg, flood, tmp, None) -
+               main_ir(bucketd, cfg, trace, tmp, None)) / FLOOD_FRAMES
         limit = budget * (1 + TOLERANCE)
         verdict = "ok" if per <= limit else "FAIL: over budget"
         if goal is not None and per > goal:
@@ -122,6 +135,25 @@ def ticks(bucketd, config, trace):
     return int(m.group(1)) if m else 0
 
 
+def tick_row(bucketd, config, trace, budget, goal, tmp):
+    """(ok, report line) of one tick row; ok None when it measured nothing."""
+    config = trace_config(trace, config)
+    empty = os.path.join(tmp, "empty.log")
+    open(empty, "w").close()
+    whole, start = main_ir(bucketd, config, trace, tmp), main_ir(bucketd, config, empty, tmp)
+    n = ticks(bucketd, config, trace)
+    if not whole or not start or not n:
+        return None, f"replay_tick_ir: {trace}: no main() in a profile, or no ticks"
+    per = (whole - start) / n
+    limit = budget * (1 + TOLERANCE)
+    verdict = "ok" if per <= limit else "FAIL: over budget"
+    if goal is not None and per > goal:
+        verdict += " (goal not met)"
+    return per <= limit, (f"  whole replay tick ({trace}, {n} ticks): {per:,.0f} instructions/tick "
+                          f"(start-up {start:,} excluded); budget {budget:,}, limit {limit:,.0f}, "
+                          f"goal {'-' if goal is None else f'{goal:,}'}: {verdict}")
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     check = "--check" in argv
@@ -130,27 +162,19 @@ def main(argv=None):
         print(__doc__, file=sys.stderr)
         return 2
     bucketd, config, budgets = argv
-    trace, budget, goal = read_tick_row(budgets)
+    ok = True
     with tempfile.TemporaryDirectory() as tmp:
-        empty = os.path.join(tmp, "empty.log")
-        open(empty, "w").close()
-        whole, start = main_ir(bucketd, config, trace, tmp), main_ir(bucketd, config, empty, tmp)
+        for trace, budget, goal in read_tick_rows(budgets):
+            row_ok, line = tick_row(bucketd, config, trace, budget, goal, tmp)
+            if row_ok is None:
+                print(line, file=sys.stderr)
+                return 1
+            ok &= row_ok
+            print(line)
         frames_ok, frame_report = frame_rows(bucketd, config, budgets, tmp)
-    n = ticks(bucketd, config, trace)
-    if not whole or not start or not n:
-        print("replay_tick_ir: no main() in a profile, or no ticks", file=sys.stderr)
-        return 1
-    per = (whole - start) / n
-    limit = budget * (1 + TOLERANCE)
-    verdict = "ok" if per <= limit else "FAIL: over budget"
-    if goal is not None and per > goal:
-        verdict += " (goal not met)"
-    print(f"  whole replay tick ({trace}, {n} ticks): {per:,.0f} instructions/tick "
-          f"(start-up {start:,} excluded); budget {budget:,}, limit {limit:,.0f}, "
-          f"goal {'-' if goal is None else f'{goal:,}'}: {verdict}")
     for line in frame_report:
         print(line)
-    return 1 if check and (per > limit or not frames_ok) else 0
+    return 1 if check and not (ok and frames_ok) else 0
 
 
 if __name__ == "__main__":

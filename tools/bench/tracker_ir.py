@@ -63,11 +63,11 @@ def check(budgets, profile):
     rows, _ = read_budgets(budgets)
     got = per_step(profile)
     bad = 0
-    print(f"  {'path':<22} {'measured':>9} {'budget':>9} {'limit':>9} {'goal':>9}")
+    print(f"  {'path':<28} {'measured':>9} {'budget':>9} {'limit':>9} {'goal':>9}")
     for name, budget, goal in rows:
         limit = budget * (1 + TOLERANCE)
         if name not in got:
-            print(f"  {name:<22} no steps in the profile: FAIL")
+            print(f"  {name:<28} no steps in the profile: FAIL")
             bad += 1
             continue
         ir, calls = got[name]
@@ -76,7 +76,7 @@ def check(budgets, profile):
         goal_txt = "-" if goal is None else f"{goal:,}"
         if goal is not None and per > goal:
             verdict += " (goal not met)"
-        print(f"  {name:<22} {per:>9,.0f} {budget:>9,} {limit:>9,.0f} {goal_txt:>9}  {verdict}")
+        print(f"  {name:<28} {per:>9,.0f} {budget:>9,} {limit:>9,.0f} {goal_txt:>9}  {verdict}")
         bad += per > limit
     print(f"bench-check: {len(rows) - bad} of {len(rows)} paths within budget + {TOLERANCE:.0%}")
     return 1 if bad else 0
@@ -95,13 +95,15 @@ def main(argv=None):
         return 1
     for name in ("ir_alg1", "ir_alg23", "ir_alg23_other", "ir_alg23_singular",
                  "ir_undistorted_other", "ir_undistorted", "ir_reseed",
-                 "ir_backhoe_alg1", "ir_backhoe_alg23"):
+                 "ir_backhoe_alg1", "ir_backhoe_alg23", "ir_backhoe_alg23_other",
+                 "ir_backhoe_alg23_singular", "ir_backhoe_undistorted_other",
+                 "ir_backhoe_undistorted", "ir_backhoe_reseed"):
         if name in got:
             ir, calls = got[name]
-            print(f"  {name:<22} {calls:>6} steps  {ir / calls:>9,.0f} instructions/step")
+            print(f"  {name:<28} {calls:>6} steps  {ir / calls:>9,.0f} instructions/step")
         else:
             # the toggle trace turns singular after about 2 s (400 steps)
-            print(f"  {name:<22} no steps (more steps per case reach it: BENCH_IR_STEPS)")
+            print(f"  {name:<28} no steps (more steps per case reach it: BENCH_IR_STEPS)")
     return 0
 
 
