@@ -455,15 +455,23 @@ static size_t put_hex(char *p, uint32_t v, int digits)
 	return (size_t)digits;
 }
 
+/* An extended identifier's 8 hex digits, a byte's pair at a time. */
+static size_t put_hex8(char *p, uint32_t v)
+{
+	for (int i = 6; i >= 0; i -= 2, v >>= 8)
+		memcpy(p + i, hex_pairs + 2 * (v & 0xFF), 2);
+	return 8;
+}
+
 size_t candump_put_frame(const struct bkd_frame *f, char *p)
 {
 	size_t n;
 	unsigned dlc = f->len > 8 ? 8 : f->len;
 
 	if (f->error)
-		n = put_hex(p, BKD_CANDUMP_ERR_FLAG | (f->id & EFF_MASK), 8);
+		n = put_hex8(p, BKD_CANDUMP_ERR_FLAG | (f->id & EFF_MASK));
 	else if (f->extended)
-		n = put_hex(p, f->id & EFF_MASK, 8);
+		n = put_hex8(p, f->id & EFF_MASK);
 	else
 		n = put_hex(p, f->id & SFF_MASK, 3);
 	p[n++] = '#';
