@@ -332,19 +332,45 @@ static void output_vec(const struct bkd_front *f, const struct bkd_params *p,
 	}
 }
 
-void linkage_pose(const struct bkd_linkage *m, const struct bkd_params *p,
-		  const double th[BKD_NTH], struct bkd_pose *out)
+/* The pose of (p, th); with tr (the trigonometry of that state), an
+ * output along a vector takes its cosine and sine from tr, the same bits
+ * cos() and sin() of its angle give. */
+static void pose_of(const struct bkd_linkage *m, const struct bkd_params *p,
+		    const double th[BKD_NTH], const struct bkd_trig *tr, struct bkd_pose *out)
 {
-	double d[3], a[3];
+	double d[3], a[3], c[3], s[3];
 
-	for (int o = 0; o < 3; o++)
+	for (int o = 0; o < 3; o++) {
+		const int k = m->front.out[o].vec;
+
 		output_vec(&m->front, p, th, o, &d[o], &a[o]);
+		if (tr && k >= 0) {
+			c[o] = tr->c[k];
+			s[o] = tr->s[k];
+		} else {
+			c[o] = cos(a[o]);
+			s[o] = sin(a[o]);
+		}
+	}
 	out->boom_angle = linkage_wrap(a[0]);
 	out->stick_angle = linkage_wrap(a[1]);
 	out->bucket_angle = linkage_wrap(a[2]);
 	/* the tip: a + the three outputs, a at the origin */
-	out->tip_x = d[0] * cos(a[0]) + d[1] * cos(a[1]) + d[2] * cos(a[2]);
-	out->tip_y = d[0] * sin(a[0]) + d[1] * sin(a[1]) + d[2] * sin(a[2]);
+	out->tip_x = d[0] * c[0] + d[1] * c[1] + d[2] * c[2];
+	out->tip_y = d[0] * s[0] + d[1] * s[1] + d[2] * s[2];
+}
+
+void linkage_pose(const struct bkd_linkage *m, const struct bkd_params *p,
+		  const double th[BKD_NTH], struct bkd_pose *out)
+{
+	pose_of(m, p, th, NULL, out);
+}
+
+void linkage_pose_trig(const struct bkd_linkage *m, const struct bkd_params *p,
+		       const double th[BKD_NTH], const struct bkd_trig *tr,
+		       struct bkd_pose *out)
+{
+	pose_of(m, p, th, tr, out);
 }
 
 double linkage_output_len(const struct bkd_linkage *m, int o)

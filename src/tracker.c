@@ -370,7 +370,12 @@ static bool output_pose(struct bkd_tracker *t, const double length[BKD_NDV],
 {
 	struct bkd_pose und;
 
-	linkage_pose(&t->model, &t->ref, t->th, pose);
+	/* the kept trigonometry is of this state unless a wrap or a re-seed
+	 * moved it (wrap_state()) */
+	if (t->start_valid)
+		linkage_pose_trig(&t->model, &t->ref, t->th, &t->trig, pose);
+	else
+		linkage_pose(&t->model, &t->ref, t->th, pose);
 	out->tip_sigma = INFINITY;
 	if (out->deformation > 0.0) {
 		if (t->output != BKD_OUTPUT_UNDISTORTED) {

@@ -384,6 +384,11 @@ struct bkd_trig {
 };
 
 void linkage_trig(const struct bkd_params *p, const double th[BKD_NTH], struct bkd_trig *tr);
+/* linkage_pose() of the state (p, th) whose trigonometry tr is, to the
+ * bit: the outputs along a vector take its cosine and sine from tr. */
+void linkage_pose_trig(const struct bkd_linkage *m, const struct bkd_params *p,
+		       const double th[BKD_NTH], const struct bkd_trig *tr,
+		       struct bkd_pose *out);
 void linkage_constraints_trig(const struct bkd_trig *tr, double c[BKD_NC]);
 double linkage_residual_trig(const struct bkd_trig *tr);
 void linkage_jacobian_trig(const struct bkd_trig *tr, double j[BKD_NC * BKD_NTH]);

@@ -407,6 +407,39 @@ static void test_vectors(void **state)
 		assert_close(c[r], 0.0, 1e-10);
 }
 
+/* linkage_pose_trig() from a state's trigonometry is linkage_pose() of
+ * that state to the bit: at the random poses, and at states off them with
+ * a deformed reference (as Algorithm 3 leaves it). */
+static void test_pose_trig(void **state)
+{
+	struct trace_rng r;
+
+	(void)state;
+	trace_rng_seed(&r, 11);
+	for (int n = 0; n < NPOSES; n++) {
+		for (int off = 0; off < 2; off++) {
+			struct bkd_params p = fx.p[n];
+			struct bkd_pose a, b;
+			struct bkd_trig tr;
+			double th[BKD_NTH];
+
+			memcpy(th, fx.th[n], sizeof(th));
+			if (off) {
+				for (int i = 0; i < BKD_NTH; i++)
+					th[i] += 0.2 * (trace_rng_uniform(&r) - 0.5);
+				for (int i = 0; i < BKD_NDC; i++)
+					p.dc[i] *= 1.0 + 1e-3 * (trace_rng_uniform(&r) - 0.5);
+				for (int i = 0; i < BKD_NPHI; i++)
+					p.phi[i] += 1e-3 * (trace_rng_uniform(&r) - 0.5);
+			}
+			linkage_pose(&fx.m, &p, th, &a);
+			linkage_trig(&p, th, &tr);
+			linkage_pose_trig(&fx.m, &p, th, &tr, &b);
+			assert_memory_equal(&a, &b, sizeof(a));
+		}
+	}
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -414,6 +447,7 @@ int main(void)
 		cmocka_unit_test(test_closure_from_pins),
 		cmocka_unit_test(test_bad_pins_refused),
 		cmocka_unit_test(test_vectors),
+		cmocka_unit_test(test_pose_trig),
 		cmocka_unit_test(test_constraint_jacobians),
 		cmocka_unit_test(test_dsigma_partial),
 		cmocka_unit_test(test_dsigma_total),
