@@ -248,6 +248,37 @@ static void ir_case(const char *name, const struct bkd_config *cfg, const struct
 	free(flagged);
 }
 
+/* One machine's wrappers, one per case. */
+struct ir_set {
+	const char *prefix; /* "ir_" or "ir_backhoe_" */
+	ir_fn alg1, alg23, alg23_other, alg23_singular, und_other, und, reseed;
+};
+
+/* Every case of one machine: Algorithm 1 and Algorithms 2+3 on the dig
+ * cycle sd, Algorithms 2+3 and the undistorted stage on the toggle
+ * approach st, the re-seed on sd. */
+static void ir_cases(const struct ir_set *w, struct bkd_config cfg, const struct samples *sd,
+		     const struct samples *st, size_t want)
+{
+	char name[64];
+
+	cfg.algorithm = BKD_ALG_NEWTON;
+	cfg.output = BKD_OUTPUT_DEFORMED;
+	snprintf(name, sizeof(name), "%salg1", w->prefix);
+	ir_case(name, &cfg, sd, want, 0, w->alg1, NULL);
+	cfg.algorithm = BKD_ALG_ROBUST;
+	snprintf(name, sizeof(name), "%salg23", w->prefix);
+	ir_case(name, &cfg, sd, want, 0, w->alg23, NULL);
+	snprintf(name, sizeof(name), "%salg23_singular", w->prefix);
+	ir_case(name, &cfg, st, want, 0, w->alg23_other, w->alg23_singular);
+	cfg.output = BKD_OUTPUT_UNDISTORTED;
+	snprintf(name, sizeof(name), "%sundistorted", w->prefix);
+	ir_case(name, &cfg, st, want, 0, w->und_other, w->und);
+	cfg.output = BKD_OUTPUT_DEFORMED;
+	snprintf(name, sizeof(name), "%sreseed", w->prefix);
+	ir_case(name, &cfg, sd, want, 1, w->reseed, NULL);
+}
+
 /*
  * The toggle approach of test_tracker.c from pose q: 3 s to within 5e-4
  * rad of the bucket toggle tg (on side, the side of tg where the pose
@@ -349,18 +380,11 @@ static int backhoe_ir(size_t want)
 		fprintf(stderr, "bench_tracker: backhoe trace generation failed\n");
 		return 1;
 	}
-	cfg.algorithm = BKD_ALG_NEWTON;
-	cfg.output = BKD_OUTPUT_DEFORMED;
-	ir_case("ir_backhoe_alg1", &cfg, &sd, want, 0, ir_backhoe_alg1, NULL);
-	cfg.algorithm = BKD_ALG_ROBUST;
-	ir_case("ir_backhoe_alg23", &cfg, &sd, want, 0, ir_backhoe_alg23, NULL);
-	ir_case("ir_backhoe_alg23_singular", &cfg, &st, want, 0, ir_backhoe_alg23_other,
-		ir_backhoe_alg23_singular);
-	cfg.output = BKD_OUTPUT_UNDISTORTED;
-	ir_case("ir_backhoe_undistorted", &cfg, &st, want, 0, ir_backhoe_undistorted_other,
-		ir_backhoe_undistorted);
-	cfg.output = BKD_OUTPUT_DEFORMED;
-	ir_case("ir_backhoe_reseed", &cfg, &sd, want, 1, ir_backhoe_reseed, NULL);
+	ir_cases(&(const struct ir_set){ "ir_backhoe_", ir_backhoe_alg1, ir_backhoe_alg23,
+					 ir_backhoe_alg23_other, ir_backhoe_alg23_singular,
+					 ir_backhoe_undistorted_other, ir_backhoe_undistorted,
+					 ir_backhoe_reseed },
+		 cfg, &sd, &st, want);
 	free(sd.dv);
 	free(st.dv);
 	return 0;
@@ -402,18 +426,10 @@ int main(int argc, char **argv)
 	}
 	if (ir) {
 		printf("tracker step under callgrind: inclusive Ir of each ir_* wrapper / steps\n");
-		cfg.algorithm = BKD_ALG_NEWTON;
-		cfg.output = BKD_OUTPUT_DEFORMED;
-		ir_case("ir_alg1", &cfg, &sd, want, 0, ir_alg1, NULL);
-		cfg.algorithm = BKD_ALG_ROBUST;
-		ir_case("ir_alg23", &cfg, &sd, want, 0, ir_alg23, NULL);
-		ir_case("ir_alg23_singular", &cfg, &st, want, 0, ir_alg23_other,
-			ir_alg23_singular);
-		cfg.output = BKD_OUTPUT_UNDISTORTED;
-		ir_case("ir_undistorted", &cfg, &st, want, 0, ir_undistorted_other,
-			ir_undistorted);
-		cfg.output = BKD_OUTPUT_DEFORMED;
-		ir_case("ir_reseed", &cfg, &sd, want, 1, ir_reseed, NULL);
+		ir_cases(&(const struct ir_set){ "ir_", ir_alg1, ir_alg23, ir_alg23_other,
+						 ir_alg23_singular, ir_undistorted_other,
+						 ir_undistorted, ir_reseed },
+			 cfg, &sd, &st, want);
 		free(sd.dv);
 		free(st.dv);
 		return backhoe_ir(want);
