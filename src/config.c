@@ -41,6 +41,8 @@
  * (dbc/bucketd.dbc: 255 x 0.5 mm) */
 #define TIP_SIGMA_LIMIT_MAX 0.1275
 #define MOTION_NOISE_MAX 1e6
+/* [machine] pin_tolerance, m: 10 cm is no drawing of a machine */
+#define PIN_TOLERANCE_MAX 0.1
 /* A max_speed above this (m/s of stroke) would disable the speed rule. */
 #define MAX_SPEED_MAX 10.0
 /* The largest end_stop_tolerance: a centimetre past an end stop is a
@@ -105,6 +107,7 @@ enum kind {
 	K_SCALE,  /* double, any value but 0 */
 	K_NAME64, /* uint64_t J1939 NAME, hex ("0x" optional) */
 	K_ARANGE, /* struct bkd_addr_range: "LO-HI" (each as K_ADDR) or "none" */
+	K_COV,    /* struct bkd_geom_cov: BKD_GEOM_NCOV numbers, a covariance's upper triangle */
 };
 
 /* Range of a number: lo <= v (or lo < v when lo_open), v <= hi. */
@@ -159,6 +162,9 @@ static const struct key keys[] = {
 	{ SEC_MACHINE, "boom_foot_height", K_REAL, OFF(boom_foot_height), true, COORD, "m", NULL },
 	{ SEC_MACHINE, "boom_foot_ahead_of_swing", K_REAL, OFF(boom_foot_ahead_of_swing), true,
 	  COORD, "m", NULL },
+	{ SEC_MACHINE, "pin_tolerance", K_REAL, OFF(pin_tolerance), false,
+	  { 0.0, PIN_TOLERANCE_MAX, false }, "m", NULL },
+	{ SEC_MACHINE, "geometry_cov", K_COV, OFF(geometry_cov), false, ANY, NULL, NULL },
 
 	BKD_PIN_LIST(PIN_ROW_)
 
@@ -344,6 +350,27 @@ static int check_name(const struct key *k, const struct bkd_config *cfg, const c
 	return 0;
 }
 
+/* A covariance's upper triangle: finite, variances >= 0, every
+ * correlation within [-1, 1] (to rounding: the file's digits). */
+static int check_cov(const struct key *k, const struct bkd_geom_cov *c, const char *at,
+		     char *err, size_t errlen)
+{
+	double d[BKD_GEOM_N];
+
+	for (int i = 0, n = 0; i < BKD_GEOM_N; n += BKD_GEOM_N - i, i++)
+		d[i] = c->v[n];
+	for (int i = 0, n = 0; c->set && i < BKD_GEOM_N; i++) {
+		for (int j = i; j < BKD_GEOM_N; j++, n++) {
+			if (!isfinite(c->v[n]) || d[i] < 0.0 ||
+			    fabs(c->v[n]) > (1.0 + 1e-4) * sqrt(d[i] * d[j]))
+				return bkd_fail(err, errlen, "%s[%s] %s: not a covariance (value %d: "
+						"%g)", at, section_name[k->sec], k->name, n + 1,
+						c->v[n]);
+		}
+	}
+	return 0;
+}
+
 /* Range-check key k as it is in cfg; at prefixes the message. */
 static int check_key(const struct key *k, const struct bkd_config *cfg, const char *at,
 		     char *err, size_t errlen)
@@ -372,6 +399,8 @@ static int check_key(const struct key *k, const struct bkd_config *cfg, const ch
 					section_name[k->sec], k->name, BKD_INPUT_OK_MAX);
 		return 0;
 	}
+	if (k->kind == K_COV)
+		return check_cov(k, (const void *)((const char *)cfg + k->off), at, err, errlen);
 	if (k->kind == K_ENUM) {
 		int v = *(const int *)(const void *)((const char *)cfg + k->off);
 		size_t n;
@@ -548,6 +577,35 @@ static const char *set_list(const char *v, struct bkd_real_list *out)
 	return NULL;
 }
 
+/* geometry_cov: exactly BKD_GEOM_NCOV numbers (a covariance's check is
+ * check_cov()'s). */
+static const char *set_cov(const char *v, struct bkd_geom_cov *out)
+{
+	static const char *const why = "expected 21 numbers separated by commas";
+	char buf[LINE_MAX_LEN];
+	char *p = buf, *comma;
+	struct bkd_geom_cov c = { .set = true };
+	int n = 0;
+
+	_Static_assert(BKD_GEOM_NCOV == 21, "the message counts the numbers");
+	snprintf(buf, sizeof(buf), "%s", v);
+	for (;;) {
+		comma = strchr(p, ',');
+		if (comma)
+			*comma = '\0';
+		if (n == BKD_GEOM_NCOV || parse_real(trim(p), &c.v[n]))
+			return why;
+		n++;
+		if (!comma)
+			break;
+		p = comma + 1;
+	}
+	if (n != BKD_GEOM_NCOV)
+		return why;
+	*out = c;
+	return NULL;
+}
+
 static const char *set_bool(const char *v, bool *out)
 {
 	static const char *const yes[] = { "yes", "true", "1" };
@@ -602,6 +660,8 @@ static const char *set_key(const struct key *k, const char *v, struct bkd_config
 		return NULL;
 	case K_LIST:
 		return set_list(v, (struct bkd_real_list *)(void *)base);
+	case K_COV:
+		return set_cov(v, (struct bkd_geom_cov *)(void *)base);
 	case K_PIN:
 		return set_pin(v, (double *)(void *)base);
 	case K_INT:

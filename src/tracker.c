@@ -17,6 +17,7 @@
 
 #include "bucketd/assembly.h"
 #include "bucketd/errmsg.h"
+#include "bucketd/geomcov.h"
 #include "bucketd/machine.h"
 #include "bucketd/tipsigma.h"
 #include "tracker_impl.h"
@@ -78,6 +79,19 @@ static void output_map(struct bkd_tracker *t)
 		t->seg_len[o] = linkage_output_len(&t->model, o);
 }
 
+/* The geometry's own uncertainty: the file's geometry_cov, else its
+ * pin_tolerance's (none at 0: the geometry taken as exact). */
+static int geometry_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
+			 size_t errlen)
+{
+	t->geom = cfg->geometry_cov.set || cfg->pin_tolerance > 0.0;
+	if (cfg->geometry_cov.set)
+		memcpy(t->geom_cov, cfg->geometry_cov.v, sizeof(t->geom_cov));
+	else if (t->geom)
+		return geomcov_of_tolerance(cfg, cfg->pin_tolerance, t->geom_cov, err, errlen);
+	return 0;
+}
+
 int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err, size_t errlen)
 {
 	int window;
@@ -99,6 +113,8 @@ int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
 	t->need_sigma = true;
 	t->length_noise = cfg->length_noise;
 	output_map(t);
+	if (geometry_init(t, cfg, err, errlen))
+		return -1;
 
 	if (smallest_sv_init(&t->sv, err, errlen))
 		return -1;
@@ -353,11 +369,15 @@ static double tip_sigma_of(struct bkd_tracker *t, int kind, const struct bkd_pos
 			tipsigma_jacobian(t->seg_len, q, t->tip_m);
 		else if (length_map(t, q, t->tip_m))
 			return INFINITY;
+		if (t->geom)
+			tipsigma_geometry(t->seg_len, q, t->geom_cov, t->geom_c2);
 		t->tip_map = kind;
 	} else if (kind == TIP_MAP_LENGTHS) {
 		return t->tip_sigma;
 	}
 	tipsigma_cov_diag(t->tip_m, var, c2);
+	for (int i = 0; t->geom && i < 3; i++)
+		c2[i] += t->geom_c2[i];
 	t->tip_sigma = tipsigma_major(c2);
 	return t->tip_sigma;
 }

@@ -165,6 +165,17 @@ struct bkd_inputs {
 	double heartbeat_timeout_s; /* a CANopen node's heartbeat missing longer: a fault */
 };
 
+/* [machine] geometry_cov: the covariance of the tip's geometry in the
+ * six terms it is the sum of (tipsigma.h): the three output angles'
+ * offsets at given cylinder lengths (rad) and the three segments' lengths
+ * (m), in that order; its upper triangle row by row. */
+#define BKD_GEOM_N 6
+#define BKD_GEOM_NCOV (BKD_GEOM_N * (BKD_GEOM_N + 1) / 2)
+struct bkd_geom_cov {
+	double v[BKD_GEOM_NCOV];
+	bool set;                /* the key was given */
+};
+
 struct bkd_config {
 	/* [machine] */
 	char name[BKD_NAME_MAX];
@@ -172,6 +183,9 @@ struct bkd_config {
 	enum bkd_front_id front;         /* key "front": face_shovel | backhoe */
 	double boom_foot_height;         /* m, pin a above ground */
 	double boom_foot_ahead_of_swing; /* m, pin a ahead of the swing axis */
+	double pin_tolerance;            /* m, 1-sigma of each pin coordinate and retracted
+					  * length, without geometry_cov (default 0: exact) */
+	struct bkd_geom_cov geometry_cov; /* key "geometry_cov" (bucketd-calibrate) */
 
 	/* [pins]: x, y in the machine frame at one valid pose, metres; only
 	 * the front's pins (config_pin_used()), the others 0 */

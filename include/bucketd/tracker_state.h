@@ -51,6 +51,12 @@ struct bkd_tracker {
 	int tip_map;
 	double tip_m[2][3];
 	double tip_sigma;          /* m, the last sigma through it */
+	/* the geometry's own uncertainty ([machine] geometry_cov, or from
+	 * pin_tolerance: geomcov.h), if any, and its tip covariance (xx, xy,
+	 * yy) at the pose of the map, added to the inputs' */
+	bool geom;
+	double geom_cov[BKD_GEOM_NCOV];
+	double geom_c2[3];
 
 	/* the reference: parameters (deformed while singular) and angles */
 	bool seeded;               /* false: next step assembles exactly */

@@ -26,6 +26,7 @@
 #include "bucketd/candump.h"
 #include "bucketd/config.h"
 #include "bucketd/frames.h"
+#include "bucketd/geomcov.h"
 #include "bucketd/inputs.h"
 
 #define PROG "bucketd-calibrate"
@@ -57,6 +58,8 @@ struct window {
 static struct window win[BKD_CAL_MAX_POSES];
 static struct bkd_cal_problem pb;
 static struct bkd_cal_result res;
+/* the fit's covariance in TipSigma's terms ([machine] geometry_cov) */
+static double geom[BKD_GEOM_NCOV];
 
 static void usage(FILE *to)
 {
@@ -381,6 +384,19 @@ static int judge_windows(const struct opts *o)
 
 /* ---------------------------------------------------------------- report */
 
+/* The box of strokes the poses span. */
+static void pose_box(double lo[BKD_CYL_COUNT], double hi[BKD_CYL_COUNT])
+{
+	for (int c = 0; c < BKD_CYL_COUNT; c++) {
+		lo[c] = HUGE_VAL;
+		hi[c] = -HUGE_VAL;
+		for (int i = 0; i < pb.npose; i++) {
+			lo[c] = fmin(lo[c], pb.stroke[i][c]);
+			hi[c] = fmax(hi[c], pb.stroke[i][c]);
+		}
+	}
+}
+
 static void report(const struct opts *o)
 {
 	double lo[BKD_CYL_COUNT], hi[BKD_CYL_COUNT], prms, pmax;
@@ -418,14 +434,7 @@ static void report(const struct opts *o)
 		    res.sd[j] > BKD_CAL_UNDETERMINED * res.prior_sd[j])
 			printf(" %s", calib_par_name(j, name, sizeof(name)));
 	printf("%s\n", nund ? "" : " none");
-	for (int c = 0; c < BKD_CYL_COUNT; c++) {
-		lo[c] = HUGE_VAL;
-		hi[c] = -HUGE_VAL;
-		for (int i = 0; i < pb.npose; i++) {
-			lo[c] = fmin(lo[c], pb.stroke[i][c]);
-			hi[c] = fmax(hi[c], pb.stroke[i][c]);
-		}
-	}
+	pose_box(lo, hi);
 	if (calib_predict(&res, lo, hi, PREDICT_GRID, &prms, &pmax, &used) == 0)
 		printf("\npredicted tip accuracy over the poses' range (strokes boom %.3f..%.3f, "
 		       "stick %.3f..%.3f, bucket %.3f..%.3f m; %d of %d grid points assemble): "
@@ -477,6 +486,9 @@ static void stamp(FILE *f, const struct opts *o)
 		pb.npose, o->log, o->survey, 1e3 * res.rms, o->note ? "; " : "",
 		o->note ? o->note : "");
 	fputs("calibrated = yes\n", f);
+	fputs("geometry_cov = ", f);
+	for (int i = 0; i < BKD_GEOM_NCOV; i++)
+		fprintf(f, "%.4e%s", geom[i], i + 1 < BKD_GEOM_NCOV ? ", " : "\n");
 }
 
 static bool is_key(const char *key, size_t kl, const char *want)
@@ -552,6 +564,8 @@ static int write_config(const struct opts *o, const char *text)
 			s++;
 		if (strncmp(s, STAMP, strlen(STAMP)) == 0)
 			continue;
+		if (machine && is_key(key, kl, "geometry_cov"))
+			continue; /* an earlier calibration's: the stamp writes this one's */
 		if (machine && is_key(key, kl, "calibrated")) {
 			if (!stamped)
 				stamp(f, o);
@@ -664,6 +678,7 @@ static int parse_args(int argc, char **argv, struct opts *o)
 static int calibrate(const struct opts *o, const char *text)
 {
 	char err[BKD_ERR_MAX];
+	double lo[BKD_CYL_COUNT], hi[BKD_CYL_COUNT];
 	int worst;
 
 	/* config_load(), not config_parse(): it reads [inputs]' DBC too. */
@@ -688,6 +703,9 @@ static int calibrate(const struct opts *o, const char *text)
 			    res.std_resid[worst], win[pb.point[worst].pose].name, o->blunder);
 	if (config_validate(&res.fitted, err, sizeof(err)) != 0)
 		return fail("the fitted configuration is not valid: %s", err);
+	pose_box(lo, hi);
+	if (geomcov_of(&res.fitted, res.cov, lo, hi, PREDICT_GRID, geom) < 0)
+		return fail("the fit's covariance: no pose of the poses' box assembles");
 	if (write_config(o, text))
 		return 1;
 	printf("wrote %s\n", o->out);

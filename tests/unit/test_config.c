@@ -583,6 +583,46 @@ static void test_calibrated(void **state)
 	assert_non_null(strstr(err, "(it belongs in [machine])"));
 }
 
+/* [machine] geometry_cov: exactly 21 numbers of a covariance; and
+ * pin_tolerance, its stand-in. */
+static void test_geometry_cov(void **state)
+{
+	static char text[TEXT_MAX];
+	static const char *const bad[][2] = {
+		{ "geometry_cov = 1, 2, 3", "[machine] geometry_cov: expected 21 numbers" },
+		{ "geometry_cov = 1e-6, 0, 0, 0, 0, 0, 1e-6, 0, 0, 0, 0, 1e-6, 0, 0, 0, 1e-6, 0, 0, "
+		  "1e-6, 0, 1e-6, 0", "[machine] geometry_cov: expected 21 numbers" },
+		{ "geometry_cov = -1e-6, 0, 0, 0, 0, 0, 1e-6, 0, 0, 0, 0, 1e-6, 0, 0, 0, 1e-6, 0, 0, "
+		  "1e-6, 0, 1e-6", "[machine] geometry_cov: not a covariance (value 1" },
+		{ "geometry_cov = 1e-6, 2e-6, 0, 0, 0, 0, 1e-6, 0, 0, 0, 0, 1e-6, 0, 0, 0, 1e-6, 0, 0, "
+		  "1e-6, 0, 1e-6", "[machine] geometry_cov: not a covariance (value 2" },
+		{ "geometry_cov = 1e-6, 0, 0, 0, 0, 0, 1e-6, 0, 0, 0, 0, 1e-6, 0, 0, 0, 1e-6, 0, 0, "
+		  "1e-6, 0, x", "[machine] geometry_cov: expected 21 numbers" },
+		{ "pin_tolerance = -0.001", "[machine] pin_tolerance: out of range" },
+		{ "pin_tolerance = 5", "[machine] pin_tolerance: out of range" },
+	};
+	struct bkd_config cfg;
+	char err[BKD_ERR_MAX];
+
+	(void)state;
+	/* The reference states neither: exact. */
+	assert_int_equal(config_parse(ref_text, &cfg, err, sizeof(err)), 0);
+	assert_false(cfg.geometry_cov.set);
+	assert_true(cfg.pin_tolerance == 0.0);
+	insert_after(text, sizeof(text), "calibrated = yes",
+		     "geometry_cov = 1e-6, 2e-7, 0, 0, 0, 0, 4e-6, 0, 0, 0, 0, 1e-6, 0, 0, 0, "
+		     "1e-6, 0, 0, 1e-6, 0, 9e-6\npin_tolerance = 0.005");
+	assert_int_equal(config_parse(text, &cfg, err, sizeof(err)), 0);
+	assert_true(cfg.geometry_cov.set);
+	assert_true(cfg.geometry_cov.v[1] == 2e-7 && cfg.geometry_cov.v[6] == 4e-6 &&
+		    cfg.geometry_cov.v[20] == 9e-6);
+	assert_true(cfg.pin_tolerance == 0.005);
+	for (size_t i = 0; i < sizeof(bad) / sizeof(bad[0]); i++) {
+		insert_after(text, sizeof(text), "calibrated = yes", bad[i][0]);
+		expect_refusal(text, (const char *const[]){ bad[i][1], NULL });
+	}
+}
+
 /* Layout freedom the format promises: CRLF, blank lines, odd spacing. */
 static void test_layout(void **state)
 {
@@ -627,6 +667,7 @@ int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_reference_parses_to_defaults),
+		cmocka_unit_test(test_geometry_cov),
 		cmocka_unit_test(test_load_reference_and_bad_path),
 		cmocka_unit_test(test_load_prefixes_path),
 		cmocka_unit_test(test_missing_keys),

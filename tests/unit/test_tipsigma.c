@@ -17,7 +17,9 @@
 #include <cmocka.h>
 
 #include "bucketd/assembly.h"
+#include "bucketd/calibrate.h"
 #include "bucketd/config.h"
+#include "bucketd/geomcov.h"
 #include "bucketd/machine.h"
 #include "bucketd/tipsigma.h"
 #include "bucketd/tracker.h"
@@ -166,12 +168,93 @@ static void test_exact_pose_sigma(void **state)
 	assert_true(fabs(tipsigma_major(c2) - e.tip_sigma) < 0.05 * e.tip_sigma);
 }
 
+/*
+ * The geometry's term at one pose (a grid of one point, where the six
+ * terms' covariance is that pose's own) against the tip's covariance
+ * straight from the parameters: J C J^T, J the tip's derivative in the
+ * 27 parameters by central differences of calib_pins_at(). Then the
+ * tracker adds it: TipSigma with a pin_tolerance is the inputs' and the
+ * geometry's in quadrature, and larger than the inputs' alone.
+ */
+static void test_geometry_term(void **state)
+{
+	static struct bkd_tracker t;
+	static double cov[BKD_CAL_NPAR * BKD_CAL_NPAR];
+	struct bkd_config cfg, c;
+	struct bkd_estimate e;
+	char err[BKD_ERR_MAX];
+	const double stroke[3] = { 1.1, 1.6, 1.2 }, tol = 0.002, h = 1e-5;
+	double g[BKD_GEOM_NCOV], par[BKD_CAL_NPAR], jt[2][BKD_CAL_NPAR], c2[3], want[3] = { 0 };
+	double len[3], q[3], sigma0, dv[3];
+	struct bkd_linkage m;
+	struct bkd_pose pose;
+
+	(void)state;
+	config_defaults(&cfg);
+	for (int j = 0; j < BKD_CAL_NPAR; j++)
+		cov[j + BKD_CAL_NPAR * j] = calib_par_used(&cfg, j) ? tol * tol : 0.0;
+	assert_int_equal(geomcov_of(&cfg, cov, stroke, stroke, 1, g), 1);
+	calib_get(&cfg, par);
+	for (int j = 0; j < BKD_CAL_NPAR; j++) {
+		double pins[2][BKD_PIN_COUNT][2];
+
+		for (int side = 0; side < 2; side++) {
+			c = cfg;
+			par[j] += side ? -h : h;
+			calib_put(&c, par);
+			par[j] -= side ? -h : h;
+			assert_int_equal(calib_pins_at(&c, stroke, pins[side], err, sizeof(err)), 0);
+		}
+		for (int x = 0; x < 2; x++)
+			jt[x][j] = (pins[0][BKD_PIN_T][x] - pins[1][BKD_PIN_T][x]) / (2 * h);
+	}
+	for (int j = 0; j < BKD_CAL_NPAR; j++) {
+		want[0] += jt[0][j] * jt[0][j] * cov[j + BKD_CAL_NPAR * j];
+		want[1] += jt[0][j] * jt[1][j] * cov[j + BKD_CAL_NPAR * j];
+		want[2] += jt[1][j] * jt[1][j] * cov[j + BKD_CAL_NPAR * j];
+	}
+	assert_int_equal(machine_from_config(&cfg, &m, err, sizeof(err)), 0);
+	for (int o = 0; o < 3; o++)
+		len[o] = linkage_output_len(&m, o);
+	{
+		struct bkd_params p = m.nominal;
+		double th[BKD_NTH];
+
+		for (int k = 0; k < 3; k++)
+			dv[k] = p.dv[k] = cfg.retracted[k] + stroke[k];
+		assert_int_equal(assembly_solve(&m, p.dv, th), 0);
+		linkage_pose(&m, &p, th, &pose);
+	}
+	q[0] = pose.boom_angle;
+	q[1] = pose.stick_angle;
+	q[2] = pose.bucket_angle;
+	tipsigma_geometry(len, q, g, c2);
+	print_message("geometry: major %.2f mm, direct %.2f mm\n", 1e3 * tipsigma_major(c2),
+		      1e3 * tipsigma_major(want));
+	for (int k = 0; k < 3; k++)
+		assert_true(fabs(c2[k] - want[k]) < 1e-4 * (want[0] + want[2]));
+
+	assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), 0);
+	tracker_step(&t, dv, &e);
+	tracker_step(&t, dv, &e);
+	sigma0 = e.tip_sigma;
+	cfg.pin_tolerance = tol;
+	assert_int_equal(tracker_init(&t, &cfg, err, sizeof(err)), 0);
+	tracker_step(&t, dv, &e);
+	tracker_step(&t, dv, &e);
+	assert_true(e.flags & BKD_EST_VALID);
+	print_message("TipSigma %.2f mm, with pin_tolerance %.0f mm: %.2f mm\n", 1e3 * sigma0,
+		      1e3 * tol, 1e3 * e.tip_sigma);
+	assert_true(e.tip_sigma >= tipsigma_major(t.geom_c2) && e.tip_sigma > 3.0 * sigma0);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_jacobian_is_the_tip_derivative),
 		cmocka_unit_test(test_major),
 		cmocka_unit_test(test_exact_pose_sigma),
+		cmocka_unit_test(test_geometry_term),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
