@@ -296,7 +296,7 @@ UNIT_AS_IS   := $(and $(filter /usr/bin,$(BINDIR)),$(filter /etc/bucketd,$(CONFD
 
 # The installed configuration: the reference machine with its one
 # calibration fact turned off, so that a gateway never sends Valid=1 from
-# pins nobody measured on it.
+# pins nobody measured on it, and the drawings' tolerance stated.
 $(CONF): etc/reference-machine.ini
 	@mkdir -p $(@D)
 	@grep -qx 'calibrated = yes' $< || { \
@@ -306,8 +306,10 @@ $(CONF): etc/reference-machine.ini
 	  '; It is etc/reference-machine.ini of the bucketd sources with' \
 	  '; "calibrated = no": bucketd runs on it but sends every output with' \
 	  '; Valid=0 until a calibrated configuration of this machine replaces this' \
-	  '; file (bucketd.conf(5), [machine] calibrated).' ';'; \
-	  sed 's/^calibrated = yes$$/calibrated = no/' $<; } >$@.tmp
+	  '; file (bucketd.conf(5), [machine] calibrated). Its pins are the' \
+	  '; drawings'"'"', within about 5 mm (pin_tolerance), which TipSigma carries' \
+	  '; until bucketd-calibrate'"'"'s geometry_cov replaces it.' ';'; \
+	  sed 's/^calibrated = yes$$/calibrated = no\npin_tolerance = 0.005/' $<; } >$@.tmp
 	mv $@.tmp $@
 
 install: $(INSTALL_BINS) $(CONF)
