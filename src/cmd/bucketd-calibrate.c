@@ -673,6 +673,22 @@ static int parse_args(int argc, char **argv, struct opts *o)
 	return 0;
 }
 
+/*
+ * geom from the fit's covariance over the box lo..hi, scaled by the
+ * variance factor where it is above 1: a survey worse than --survey-sd
+ * stated (and not so bad that a blunder was refused) widens what the file
+ * says, never narrows it. -1 if no pose of the box assembles.
+ */
+static int fit_geometry(const double lo[BKD_CYL_COUNT], const double hi[BKD_CYL_COUNT])
+{
+	static double cov[BKD_CAL_NPAR * BKD_CAL_NPAR];
+	double k = fmax(1.0, res.variance_factor);
+
+	for (int i = 0; i < BKD_CAL_NPAR * BKD_CAL_NPAR; i++)
+		cov[i] = k * res.cov[i];
+	return geomcov_of(&res.fitted, cov, lo, hi, PREDICT_GRID, geom) < 0 ? -1 : 0;
+}
+
 /* Fit the survey of o on the configuration whose text is text, refuse a
  * blunder or an invalid result, write the calibrated file; the exit status. */
 static int calibrate(const struct opts *o, const char *text)
@@ -704,7 +720,7 @@ static int calibrate(const struct opts *o, const char *text)
 	if (config_validate(&res.fitted, err, sizeof(err)) != 0)
 		return fail("the fitted configuration is not valid: %s", err);
 	pose_box(lo, hi);
-	if (geomcov_of(&res.fitted, res.cov, lo, hi, PREDICT_GRID, geom) < 0)
+	if (fit_geometry(lo, hi))
 		return fail("the fit's covariance: no pose of the poses' box assembles");
 	if (write_config(o, text))
 		return 1;

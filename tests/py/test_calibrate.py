@@ -155,7 +155,10 @@ def test_output_differs_only_in_fitted_values(tmp_path):
     assert "calibrated = yes" in added
     key = re.compile(r"\s*([a-z_]+)\s*=")
     fitted = set("bcdefghijklt") | {"boom_retracted", "stick_retracted", "bucket_retracted"}
-    rest = [l for l in after if l.strip() != "calibrated = yes" and not l.startswith("; calibrated by")]
+    cov = [l for l in added if l.startswith("geometry_cov = ")]
+    assert len(cov) == 1 and after.index(cov[0]) == after.index("calibrated = yes") + 1
+    rest = [l for l in after if l.strip() != "calibrated = yes" and not l.startswith("; calibrated by")
+            and l not in cov]
     assert len(rest) == len(before)
     for a, b in zip(before, rest):
         m = key.match(a)
@@ -168,11 +171,12 @@ def test_output_differs_only_in_fitted_values(tmp_path):
     r2 = calibrate(log, survey, tmp_path / "o2.cal.ini", "--note", "surveyed 2026-12-17", config=nominal)
     assert r2.returncode == 0 and r2.stdout.replace("o2.cal", "o.cal") == r.stdout
     assert (tmp_path / "o2.cal.ini").read_bytes() == (tmp_path / "o.cal.ini").read_bytes()
-    # calibrating a calibrated file replaces its two lines, never adds more
+    # calibrating a calibrated file replaces its lines, never adds more
     r3 = calibrate(log, survey, tmp_path / "o3.cal.ini", config=tmp_path / "o.cal.ini")
     assert r3.returncode == 0, r3.stderr
     t3 = (tmp_path / "o3.cal.ini").read_text()
     assert t3.count("calibrated = yes") == 1 and t3.count("; calibrated by") == 1
+    assert t3.count("geometry_cov =") == 1
     assert t3.split("\n").index("calibrated = yes") == after.index("calibrated = yes")
 
 
