@@ -64,6 +64,12 @@ static void print_summary(FILE *f, const struct bkd_config *c, const char *sourc
 	fprintf(f, "machine:       %s (%s)\n", c->name,
 		c->calibrated ? "calibrated" : "NOT calibrated: every output Valid=0");
 	fprintf(f, "front:         %s\n", front_names_table(&(size_t){ 0 })[c->front]);
+	if (c->geometry_cov.set)
+		fprintf(f, "geometry:      a calibration's covariance (geometry_cov) in TipSigma\n");
+	else if (c->pin_tolerance > 0.0)
+		fprintf(f, "geometry:      pin_tolerance %g mm in TipSigma\n", 1e3 * c->pin_tolerance);
+	else
+		fprintf(f, "geometry:      taken as exact (neither geometry_cov nor pin_tolerance)\n");
 	for (i = 0; i < BKD_CYL_COUNT; i++)
 		fprintf(f, "%-6s cyl.:   %.3f m retracted, %.3f m stroke\n",
 			bkd_cyl_to_string((enum bkd_cyl)i),
