@@ -78,11 +78,12 @@ def sample_times(log):
     return [np.array(t[i]) for i in ids]
 
 
-def tip_error(log, truth_csv, ini, tmp):
-    """Tip error of each valid BucketTip frame against the truth at its
+def tip_table(log, truth_csv, ini, tmp):
+    """Each valid BucketTip frame's tip error against the truth at its
     sample time: the median of the three sensors' newest frame times at
     its tick, as docs/evaluation.md measures (the tick time would add up
-    to a sensor period of travel to every error)."""
+    to a sensor period of travel to every error). The errors, the
+    BucketTip table and which of its rows they are."""
     out = Path(tmp) / (Path(ini).stem + ".out.log")
     with open(out, "w") as f:
         subprocess.run([str(BUCKETD), "--replay", str(log), "-c", str(ini), "-q"], check=True, stdout=f)
@@ -97,7 +98,12 @@ def tip_error(log, truth_csv, ini, tmp):
     e = np.hypot(tip["TipX"][sel] - np.interp(ref[sel], truth["time"], truth["tip_x"]),
                  tip["TipY"][sel] - np.interp(ref[sel], truth["time"], truth["tip_y"]))
     assert len(e) > 1000
-    return e
+    return e, tip, sel
+
+
+def tip_error(log, truth_csv, ini, tmp):
+    """Tip error of each valid BucketTip frame (tip_table())."""
+    return tip_table(log, truth_csv, ini, tmp)[0]
 
 
 def dig_cycle(truth_ini, seed, tmp, clean=False):

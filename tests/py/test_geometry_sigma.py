@@ -12,12 +12,11 @@ geometry_cov, pin_tolerance: bucketd.conf(5)).
 """
 import re
 import subprocess
-from pathlib import Path
 
 import numpy as np
 
 import test_calibrate as tc
-from bucketsim import compare, trace
+from bucketsim import trace
 
 PIN_ERROR_SEED = 211
 CAL_SEED = 1402
@@ -26,21 +25,7 @@ HONEST = 0.02
 
 def tips(log, truth_csv, ini, tmp):
     """Tip error and TipSigma of every valid BucketTip, and its Distorted."""
-    out = Path(tmp) / (Path(ini).stem + "." + Path(log).stem + ".out.log")
-    with open(out, "w") as f:
-        subprocess.run([str(tc.BUCKETD), "--replay", str(log), "-c", str(ini), "-q"], check=True,
-                       stdout=f, stderr=subprocess.DEVNULL)
-    tip = compare.Outputs.from_log(str(out)).table("BucketTip")
-    truth = trace.read_truth(str(truth_csv))
-    cols = []
-    for st in tc.sample_times(log):
-        i = np.searchsorted(st, tip["t"] + 1e-7, side="right") - 1
-        cols.append(np.where(i >= 0, st[np.clip(i, 0, None)], np.nan))
-    ref = np.median(np.vstack(cols), axis=0)
-    sel = (tip["Valid"] == 1) & (ref >= truth["time"][0]) & (ref <= truth["time"][-1])
-    e = np.hypot(tip["TipX"][sel] - np.interp(ref[sel], truth["time"], truth["tip_x"]),
-                 tip["TipY"][sel] - np.interp(ref[sel], truth["time"], truth["tip_y"]))
-    assert len(e) > 1000
+    e, tip, sel = tc.tip_table(log, truth_csv, ini, tmp)
     return e, tip["TipSigma"][sel], tip["Distorted"][sel]
 
 
