@@ -78,11 +78,12 @@ def sample_times(log):
     return [np.array(t[i]) for i in ids]
 
 
-def tip_error(log, truth_csv, ini, tmp):
-    """Tip error of each valid BucketTip frame against the truth at its
+def tip_table(log, truth_csv, ini, tmp):
+    """Each valid BucketTip frame's tip error against the truth at its
     sample time: the median of the three sensors' newest frame times at
     its tick, as docs/evaluation.md measures (the tick time would add up
-    to a sensor period of travel to every error)."""
+    to a sensor period of travel to every error). The errors, the
+    BucketTip table and which of its rows they are."""
     out = Path(tmp) / (Path(ini).stem + ".out.log")
     with open(out, "w") as f:
         subprocess.run([str(BUCKETD), "--replay", str(log), "-c", str(ini), "-q"], check=True, stdout=f)
@@ -97,7 +98,12 @@ def tip_error(log, truth_csv, ini, tmp):
     e = np.hypot(tip["TipX"][sel] - np.interp(ref[sel], truth["time"], truth["tip_x"]),
                  tip["TipY"][sel] - np.interp(ref[sel], truth["time"], truth["tip_y"]))
     assert len(e) > 1000
-    return e
+    return e, tip, sel
+
+
+def tip_error(log, truth_csv, ini, tmp):
+    """Tip error of each valid BucketTip frame (tip_table())."""
+    return tip_table(log, truth_csv, ini, tmp)[0]
 
 
 def dig_cycle(truth_ini, seed, tmp, clean=False):
@@ -155,7 +161,10 @@ def test_output_differs_only_in_fitted_values(tmp_path):
     assert "calibrated = yes" in added
     key = re.compile(r"\s*([a-z_]+)\s*=")
     fitted = set("bcdefghijklt") | {"boom_retracted", "stick_retracted", "bucket_retracted"}
-    rest = [l for l in after if l.strip() != "calibrated = yes" and not l.startswith("; calibrated by")]
+    cov = [l for l in added if l.startswith("geometry_cov = ")]
+    assert len(cov) == 1 and after.index(cov[0]) == after.index("calibrated = yes") + 1
+    rest = [l for l in after if l.strip() != "calibrated = yes" and not l.startswith("; calibrated by")
+            and l not in cov]
     assert len(rest) == len(before)
     for a, b in zip(before, rest):
         m = key.match(a)
@@ -168,11 +177,12 @@ def test_output_differs_only_in_fitted_values(tmp_path):
     r2 = calibrate(log, survey, tmp_path / "o2.cal.ini", "--note", "surveyed 2026-12-17", config=nominal)
     assert r2.returncode == 0 and r2.stdout.replace("o2.cal", "o.cal") == r.stdout
     assert (tmp_path / "o2.cal.ini").read_bytes() == (tmp_path / "o.cal.ini").read_bytes()
-    # calibrating a calibrated file replaces its two lines, never adds more
+    # calibrating a calibrated file replaces its lines, never adds more
     r3 = calibrate(log, survey, tmp_path / "o3.cal.ini", config=tmp_path / "o.cal.ini")
     assert r3.returncode == 0, r3.stderr
     t3 = (tmp_path / "o3.cal.ini").read_text()
     assert t3.count("calibrated = yes") == 1 and t3.count("; calibrated by") == 1
+    assert t3.count("geometry_cov =") == 1
     assert t3.split("\n").index("calibrated = yes") == after.index("calibrated = yes")
 
 
