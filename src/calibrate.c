@@ -5,6 +5,16 @@
  * of the daemon's own model (machine_from_config() and assembly_solve()
  * for every parameter set tried).
  *
+ * The model is defined only where every surveyed pose assembles. A step
+ * whose geometry leaves that domain is rejected and shortened (the line
+ * search); a difference step across its edge is taken one-sided, on the
+ * side that assembles. Where a pose does not assemble on the nominal
+ * geometry itself (its strokes near a dead point or a stroke end that the
+ * nominal file places a few millimetres differently from the machine),
+ * the fit starts on the poses that do, and takes the others in as soon
+ * as the geometry fitted to those assembles them; the final fit has every
+ * pose.
+ *
  * Pure: fixed-size arrays on the caller's or this module's stack, LAPACKE
  * _work calls with fixed workspaces (no allocation), no I/O, no globals.
  */
@@ -186,42 +196,59 @@ int calib_check(const struct bkd_cal_problem *pb, char *err, size_t errlen)
 	return 0;
 }
 
+/* What the fit works on: the problem, the prior (centre and standard
+ * deviations), the number of rows, and the poses taken in (NULL: all;
+ * a pose left out gives rows of 0). */
+struct fit {
+	const struct bkd_cal_problem *pb;
+	const double *nom, *tol;
+	int rows;
+	const bool *active;
+};
+
 /*
  * The weighted residuals at par: 2 per point ((model - survey) / sd),
  * then one per parameter ((par - nominal) / tol). raw (may be NULL) gets
- * model - survey in metres. Returns 0, or -1 naming the failure.
+ * model - survey in metres. Returns 0, or -1 naming the failure (*bad,
+ * if not NULL, the pose that does not assemble, else -1).
  */
-static int residuals(const struct bkd_cal_problem *pb, const double par[BKD_CAL_NPAR],
-		     const double nom[BKD_CAL_NPAR], const double tol[BKD_CAL_NPAR],
-		     double *r, double (*raw)[2], char *err, size_t errlen)
+static int residuals(const struct fit *fs, const double par[BKD_CAL_NPAR], double *r,
+		     double (*raw)[2], int *bad, char *err, size_t errlen)
 {
+	const struct bkd_cal_problem *pb = fs->pb;
 	struct bkd_config cfg = pb->nominal;
 	struct bkd_linkage m;
 	char why[BKD_ERR_MAX];
 	int pose = -1;
-	double pins[BKD_PIN_COUNT][2];
+	double pins[BKD_PIN_COUNT][2], d[2];
 
+	if (bad)
+		*bad = -1;
 	calib_put(&cfg, par);
 	if (build_model(&cfg, &m, why, sizeof(why)) != 0)
 		return bkd_fail(err, errlen, "a geometry tried does not build: %s", why);
 	for (int i = 0; i < pb->npoint; i++) {
 		const struct bkd_cal_point *q = &pb->point[i];
+		bool in = !fs->active || fs->active[q->pose];
 
-		if (q->pose != pose) {
+		if (in && q->pose != pose) {
 			pose = q->pose;
-			if (pins_on(&cfg, &m, pb->stroke[pose], pins) != 0)
+			if (pins_on(&cfg, &m, pb->stroke[pose], pins) != 0) {
+				if (bad)
+					*bad = pose;
 				return bkd_fail(err, errlen, "pose %d does not assemble on a "
 						"geometry tried", pose);
+			}
 		}
-		r[2 * i] = (pins[q->pin][0] - q->x) / pb->survey_sd;
-		r[2 * i + 1] = (pins[q->pin][1] - q->y) / pb->survey_sd;
-		if (raw) {
-			raw[i][0] = pins[q->pin][0] - q->x;
-			raw[i][1] = pins[q->pin][1] - q->y;
+		for (int k = 0; k < 2; k++) {
+			d[k] = in ? pins[q->pin][k] - (k ? q->y : q->x) : 0.0;
+			r[2 * i + k] = d[k] / pb->survey_sd;
+			if (raw)
+				raw[i][k] = d[k];
 		}
 	}
 	for (int j = 0; j < BKD_CAL_NPAR; j++)
-		r[2 * pb->npoint + j] = (par[j] - nom[j]) / tol[j];
+		r[2 * pb->npoint + j] = (par[j] - fs->nom[j]) / fs->tol[j];
 	return 0;
 }
 
@@ -234,37 +261,54 @@ static double sumsq(const double *r, int n)
 	return s;
 }
 
-/* The weighted Jacobian (rows x NPAR, column-major) by central differences. */
-static int jacobian(const struct bkd_cal_problem *pb, const double par[BKD_CAL_NPAR],
-		    const double nom[BKD_CAL_NPAR], const double tol[BKD_CAL_NPAR],
-		    int rows, double *a, char *err, size_t errlen)
+/*
+ * The weighted Jacobian (rows x NPAR, column-major) at par, whose
+ * residuals are r, by central differences; one-sided where one side of a
+ * parameter leaves the assembly domain (par is inside it: its residuals
+ * are defined).
+ */
+static int jacobian(const struct fit *fs, const double par[BKD_CAL_NPAR], const double *r,
+		    double *a, char *err, size_t errlen)
 {
 	double p[BKD_CAL_NPAR], rp[MAX_ROWS], rm[MAX_ROWS];
+	int rows = fs->rows;
 
 	memcpy(p, par, sizeof(p));
 	for (int j = 0; j < BKD_CAL_NPAR; j++) {
+		const double *hi = rp, *lo = rm;
+		double h = 2.0 * FD_STEP;
+
 		p[j] = par[j] + FD_STEP;
-		if (residuals(pb, p, nom, tol, rp, NULL, err, errlen) != 0)
-			return -1;
+		if (residuals(fs, p, rp, NULL, NULL, NULL, 0) != 0) {
+			hi = r;
+			h = FD_STEP;
+		}
 		p[j] = par[j] - FD_STEP;
-		if (residuals(pb, p, nom, tol, rm, NULL, err, errlen) != 0)
-			return -1;
+		if (residuals(fs, p, rm, NULL, NULL, NULL, 0) != 0) {
+			lo = r;
+			h = hi == r ? 0.0 : FD_STEP;
+		}
 		p[j] = par[j];
+		if (h == 0.0)
+			return bkd_fail(err, errlen, "%s moved by %.0e m either way leaves the "
+					"geometries on which every pose assembles",
+					calib_par_name(j, (char[32]){ 0 }, 32), FD_STEP);
 		for (int i = 0; i < rows; i++)
-			a[i + rows * j] = (rp[i] - rm[i]) / (2.0 * FD_STEP);
+			a[i + rows * j] = (hi[i] - lo[i]) / h;
 	}
 	return 0;
 }
 
-/* Gauss-Newton from par, each step halved until the cost goes down; par
- * and r (the residuals, rows of them) are updated in place. The number of
- * iterations, or -1 with err. a is the caller's Jacobian buffer. */
-static int gauss_newton(const struct bkd_cal_problem *pb, const double *nominal,
-			const double *tol, int rows, double *par, double *r, double *a,
+/* Gauss-Newton from par, each step halved until the cost goes down (a
+ * trial geometry on which a pose does not assemble counts as no descent);
+ * par and r (the residuals, rows of them) are updated in place. The
+ * number of iterations, or -1 with err. a is the caller's Jacobian buffer. */
+static int gauss_newton(const struct fit *fs, double *par, double *r, double *a,
 			char *err, size_t errlen)
 {
 	static const int n = BKD_CAL_NPAR;
 	double rt[MAX_ROWS], b[MAX_ROWS], work[LWORK], trial[BKD_CAL_NPAR];
+	int rows = fs->rows;
 	double cost = sumsq(r, rows);
 	lapack_int info;
 	int it;
@@ -273,7 +317,7 @@ static int gauss_newton(const struct bkd_cal_problem *pb, const double *nominal,
 		double step = 0.0, t = 1.0, c2 = HUGE_VAL;
 		int h;
 
-		if (jacobian(pb, par, nominal, tol, rows, a, err, errlen) != 0)
+		if (jacobian(fs, par, r, a, err, errlen) != 0)
 			return -1;
 		for (int i = 0; i < rows; i++)
 			b[i] = -r[i];
@@ -286,7 +330,7 @@ static int gauss_newton(const struct bkd_cal_problem *pb, const double *nominal,
 		for (h = 0; h < LINE_SEARCH_HALVINGS; h++, t *= 0.5) {
 			for (int j = 0; j < n; j++)
 				trial[j] = par[j] + t * b[j];
-			if (residuals(pb, trial, nominal, tol, rt, NULL, NULL, 0) == 0 &&
+			if (residuals(fs, trial, rt, NULL, NULL, NULL, 0) == 0 &&
 			    (c2 = sumsq(rt, rows)) <= cost)
 				break;
 		}
@@ -303,15 +347,15 @@ static int gauss_newton(const struct bkd_cal_problem *pb, const double *nominal,
 
 /* The covariance (A^T A)^-1 = V S^-2 V^T of the fit at par into res, and
  * U (rows x n) for the hat matrix U U^T. */
-static int covariance(const struct bkd_cal_problem *pb, const double *tol, int rows,
-		      const double *par, double *a, double *u, struct bkd_cal_result *res,
-		      char *err, size_t errlen)
+static int covariance(const struct fit *fs, const double *par, const double *r, double *a,
+		      double *u, struct bkd_cal_result *res, char *err, size_t errlen)
 {
 	static const int n = BKD_CAL_NPAR;
 	double s[BKD_CAL_NPAR], vt[BKD_CAL_NPAR * BKD_CAL_NPAR], work[LWORK];
+	int rows = fs->rows;
 	lapack_int info;
 
-	if (jacobian(pb, par, res->nominal, tol, rows, a, err, errlen) != 0)
+	if (jacobian(fs, par, r, a, err, errlen) != 0)
 		return -1;
 	info = LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, 'S', 'S', rows, n, a, rows, s, u, rows,
 				   vt, n, work, LWORK);
@@ -358,29 +402,91 @@ static void point_stats(const struct bkd_cal_problem *pb, const double *r, const
 	res->variance_factor = pb->npoint ? sumsq(r, rows) / (2.0 * pb->npoint) : 0.0;
 }
 
+/* Which poses assemble on the geometry par (into in); how many. */
+static int assembling(const struct bkd_cal_problem *pb, const double par[BKD_CAL_NPAR],
+		      bool in[BKD_CAL_MAX_POSES])
+{
+	struct bkd_config cfg = pb->nominal;
+	struct bkd_linkage m;
+	double pins[BKD_PIN_COUNT][2];
+	int n = 0;
+
+	calib_put(&cfg, par);
+	if (build_model(&cfg, &m, NULL, 0) != 0)
+		return 0;
+	for (int i = 0; i < pb->npose; i++)
+		n += in[i] = pins_on(&cfg, &m, pb->stroke[i], pins) == 0;
+	return n;
+}
+
+/*
+ * The fit from the nominal parameters in par: when a pose does not
+ * assemble on them, first on the poses that do, taking the others in as
+ * the fitted geometry assembles them; then on all. par and r (all
+ * poses' residuals) updated; the iterations, or -1 with err and
+ * res->bad_pose (a pose that no geometry of the fit assembles).
+ */
+static int fit_all_poses(struct fit *fs, double *par, double *r, double *a,
+			 struct bkd_cal_result *res, char *err, size_t errlen)
+{
+	const struct bkd_cal_problem *pb = fs->pb;
+	bool in[BKD_CAL_MAX_POSES];
+	int n = assembling(pb, par, in), total = 0, it;
+
+	while (n < pb->npose) {
+		int more = 0, bad = 0;
+
+		fs->active = in;
+		if (n > 0) {
+			if (residuals(fs, par, r, NULL, NULL, err, errlen) != 0)
+				return -1;
+			it = gauss_newton(fs, par, r, a, err, errlen);
+			if (it < 0)
+				return -1;
+			total += it;
+			more = assembling(pb, par, in);
+		}
+		if (more <= n) {
+			while (in[bad])
+				bad++;
+			res->bad_pose = bad;
+			return bkd_fail(err, errlen, "does not assemble on the nominal geometry "
+					"nor on the one fitted to the other poses: strokes boom "
+					"%.3f, stick %.3f, bucket %.3f m lie beyond the linkage's "
+					"reach (check the pose's window and the sensor zeros)",
+					pb->stroke[bad][0], pb->stroke[bad][1], pb->stroke[bad][2]);
+		}
+		n = more;
+	}
+	fs->active = NULL;
+	if (residuals(fs, par, r, NULL, &res->bad_pose, err, errlen) != 0)
+		return -1;
+	it = gauss_newton(fs, par, r, a, err, errlen);
+	return it < 0 ? -1 : total + it;
+}
+
 int calib_fit(const struct bkd_cal_problem *pb, struct bkd_cal_result *res,
 	      char *err, size_t errlen)
 {
 	static const int n = BKD_CAL_NPAR;
 	double a[MAX_ROWS * BKD_CAL_NPAR], u[MAX_ROWS * BKD_CAL_NPAR];
 	double r[MAX_ROWS], tol[BKD_CAL_NPAR], par[BKD_CAL_NPAR];
-	int rows = 2 * pb->npoint + n;
+	struct fit fs = { pb, res->nominal, tol, 2 * pb->npoint + n, NULL };
 
+	memset(res, 0, sizeof(*res));
+	res->bad_pose = -1;
 	if (calib_check(pb, err, errlen) != 0)
 		return -1;
-	memset(res, 0, sizeof(*res));
 	calib_get(&pb->nominal, res->nominal);
 	for (int j = 0; j < n; j++)
 		tol[j] = res->prior_sd[j] = j < BKD_CAL_NPIN_PAR ? pb->pin_tol : pb->zero_tol;
 	memcpy(par, res->nominal, sizeof(par));
-	if (residuals(pb, par, res->nominal, tol, r, NULL, err, errlen) != 0)
+	res->iterations = fit_all_poses(&fs, par, r, a, res, err, errlen);
+	if (res->iterations < 0 || covariance(&fs, par, r, a, u, res, err, errlen) != 0)
 		return -1;
-	res->iterations = gauss_newton(pb, res->nominal, tol, rows, par, r, a, err, errlen);
-	if (res->iterations < 0 || covariance(pb, tol, rows, par, a, u, res, err, errlen) != 0)
+	if (residuals(&fs, par, r, res->resid, NULL, err, errlen) != 0)
 		return -1;
-	if (residuals(pb, par, res->nominal, tol, r, res->resid, err, errlen) != 0)
-		return -1;
-	point_stats(pb, r, u, rows, res);
+	point_stats(pb, r, u, fs.rows, res);
 	memcpy(res->par, par, sizeof(par));
 	res->fitted = pb->nominal;
 	calib_put(&res->fitted, par);

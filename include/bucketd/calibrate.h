@@ -66,6 +66,7 @@ struct bkd_cal_result {
 	double variance_factor;         /* weighted cost / redundancy; ~1 when survey_sd is right */
 	int worst;                      /* point with the largest std_resid */
 	int iterations;
+	int bad_pose;                   /* after a failed fit, the pose it refused, else -1 */
 };
 
 /* The pins' letters in enum bkd_pin order, as [pins] names them. */
@@ -108,10 +109,12 @@ int calib_check(const struct bkd_cal_problem *pb, char *err, size_t errlen);
 
 /*
  * Fit (calib_check() first). Returns 0 with res filled, or -1 with a
- * reason (a check failed, a pose does not assemble on the geometry being
- * tried, the least squares failed). Blunders are not refused here: the
- * caller judges res->std_resid. Its work arrays (the Jacobian, U of its
- * SVD, LAPACK's workspace) take about 0.5 MiB of stack.
+ * reason (a check failed, the least squares failed, or a pose assembles
+ * neither on the nominal geometry nor on the one fitted to the other
+ * poses: then res->bad_pose names it, and err says why without naming
+ * it). Blunders are not refused here: the caller judges res->std_resid.
+ * Its work arrays (the Jacobian, U of its SVD, LAPACK's workspace) take
+ * about 0.5 MiB of stack.
  */
 int calib_fit(const struct bkd_cal_problem *pb, struct bkd_cal_result *res,
 	      char *err, size_t errlen);

@@ -677,7 +677,8 @@ static int calibrate(const struct opts *o, const char *text)
 	if (read_survey(o) || read_log(o) || judge_windows(o))
 		return 1;
 	if (calib_fit(&pb, &res, err, sizeof(err)) != 0)
-		return fail("%s", err);
+		return res.bad_pose >= 0 ? fail("pose %s: %s", win[res.bad_pose].name, err)
+					 : fail("%s", err);
 	report(o);
 	worst = res.worst;
 	if (pb.npoint && res.std_resid[worst] > o->blunder)

@@ -39,16 +39,24 @@ static void perturb(struct bkd_config *cfg, double err, uint64_t seed)
 				     (0.5 + 0.5 * trace_rng_uniform(&r));
 }
 
-/* Random strokes within 5..95 % of each stroke at which truth assembles. */
-static void draw_strokes(const struct bkd_config *truth, struct trace_rng *r,
-			 double s[BKD_CYL_COUNT])
+/* Random strokes within lo..lo + span of each stroke at which truth
+ * assembles. */
+static void draw_box(const struct bkd_config *truth, struct trace_rng *r, double lo,
+		     double span, double s[BKD_CYL_COUNT])
 {
 	double pins[BKD_PIN_COUNT][2];
 
 	do {
 		for (int c = 0; c < BKD_CYL_COUNT; c++)
-			s[c] = truth->stroke[c] * (0.05 + 0.9 * trace_rng_uniform(r));
+			s[c] = truth->stroke[c] * (lo + span * trace_rng_uniform(r));
 	} while (calib_pins_at(truth, s, pins, NULL, 0) != 0);
+}
+
+/* Random strokes within 5..95 % of each stroke at which truth assembles. */
+static void draw_strokes(const struct bkd_config *truth, struct trace_rng *r,
+			 double s[BKD_CYL_COUNT])
+{
+	draw_box(truth, r, 0.05, 0.9, s);
 }
 
 /* A survey of truth: npose random poses, the points in `which` at each,
@@ -83,22 +91,35 @@ static void survey(const struct bkd_config *nominal, const struct bkd_config *tr
 	pb.npose = npose;
 }
 
-/* Largest distance between pin p of a and of b over 200 fresh poses. */
-static double worst_pin(const struct bkd_config *a, const struct bkd_config *b,
-			enum bkd_pin p, uint64_t seed)
+/* Largest distance between each pin of a and of b over 200 fresh poses
+ * (one pass for every pin: each pose builds both models once). */
+static void worst_pins(const struct bkd_config *a, const struct bkd_config *b,
+		       uint64_t seed, double worst[BKD_PIN_COUNT])
 {
 	struct trace_rng r;
-	double worst = 0.0, s[BKD_CYL_COUNT], pa[BKD_PIN_COUNT][2], pbn[BKD_PIN_COUNT][2];
+	double s[BKD_CYL_COUNT], pa[BKD_PIN_COUNT][2], pbn[BKD_PIN_COUNT][2];
 
 	trace_rng_seed(&r, seed);
+	for (int p = 0; p < BKD_PIN_COUNT; p++)
+		worst[p] = 0.0;
 	for (int n = 0; n < 200; n++) {
 		draw_strokes(b, &r, s);
 		if (calib_pins_at(a, s, pa, NULL, 0) != 0)
 			continue;
 		assert_int_equal(calib_pins_at(b, s, pbn, NULL, 0), 0);
-		worst = fmax(worst, hypot(pa[p][0] - pbn[p][0], pa[p][1] - pbn[p][1]));
+		for (int p = 0; p < BKD_PIN_COUNT; p++)
+			worst[p] = fmax(worst[p], hypot(pa[p][0] - pbn[p][0], pa[p][1] - pbn[p][1]));
 	}
-	return worst;
+}
+
+/* Largest distance between pin p of a and of b over 200 fresh poses. */
+static double worst_pin(const struct bkd_config *a, const struct bkd_config *b,
+			enum bkd_pin p, uint64_t seed)
+{
+	double worst[BKD_PIN_COUNT];
+
+	worst_pins(a, b, seed, worst);
+	return worst[p];
 }
 
 static void test_pins_at_pin_pose(void **state)
@@ -131,6 +152,7 @@ static void test_exact_recovery_all_pins(void **state)
 {
 	struct bkd_config nominal, truth;
 	char err[BKD_ERR_MAX];
+	double worst[BKD_PIN_COUNT];
 
 	(void)state;
 	config_defaults(&nominal);
@@ -140,8 +162,9 @@ static void test_exact_recovery_all_pins(void **state)
 	pb.survey_sd = 1e-6;
 	assert_int_equal(calib_fit(&pb, &res, err, sizeof(err)), 0);
 	assert_true(res.rms < 1e-8);
+	worst_pins(&res.fitted, &truth, 3, worst);
 	for (int p = BKD_PIN_B; p < BKD_PIN_COUNT; p++)
-		assert_true(worst_pin(&res.fitted, &truth, (enum bkd_pin)p, 3) < 1e-6);
+		assert_true(worst[p] < 1e-6);
 	for (int c = 0; c < BKD_CYL_COUNT; c++) {
 		assert_close(res.fitted.retracted[c], truth.retracted[c], 1e-7);
 		assert_true(fabs(truth.retracted[c] - nominal.retracted[c]) > 2e-3);
@@ -221,6 +244,7 @@ static void test_backhoe_recovery(void **state)
 {
 	struct bkd_config nominal, truth;
 	char err[BKD_ERR_MAX];
+	double worst[BKD_PIN_COUNT];
 
 	(void)state;
 	assert_int_equal(config_load("etc/reference-backhoe.ini", &nominal, err, sizeof(err)), 0);
@@ -231,9 +255,10 @@ static void test_backhoe_recovery(void **state)
 	assert_int_equal(calib_fit(&pb, &res, err, sizeof(err)), 0);
 	print_message("backhoe: rms %.2e m after %d iterations\n", res.rms, res.iterations);
 	assert_true(res.rms < 1e-8);
+	worst_pins(&res.fitted, &truth, 13, worst);
 	for (int p = BKD_PIN_B; p < BKD_PIN_COUNT; p++)
 		if (config_pin_used(&nominal, (enum bkd_pin)p))
-			assert_true(worst_pin(&res.fitted, &truth, (enum bkd_pin)p, 13) < 1e-6);
+			assert_true(worst[p] < 1e-6);
 	for (int c = 0; c < BKD_CYL_COUNT; c++)
 		assert_close(res.fitted.retracted[c], truth.retracted[c], 1e-7);
 	assert_false(calib_par_used(&nominal, calib_pin_par(BKD_PIN_L, 0)));
@@ -241,6 +266,93 @@ static void test_backhoe_recovery(void **state)
 	pb.point[0].pin = BKD_PIN_L;
 	assert_int_equal(calib_check(&pb, err, sizeof(err)), -1);
 	assert_non_null(strstr(err, "not a pin of this front"));
+}
+
+/*
+ * A survey the surveyor spreads over the whole stroke box (every stroke
+ * end) of a backhoe 5 mm off, the tip with 2 mm noise, 20 poses: at the
+ * box's corners the linkage's reach (a dead point of the bucket's
+ * four-bar, a triangle at its stretch) is where the machine puts it, and
+ * a few millimetres of pin error move it, so some surveys have a pose
+ * that assembles on the machine but not on its nominal file. The first
+ * two such surveys of a seeded family must calibrate (the fit starts on
+ * the poses that assemble and takes that one in), to the tip accuracy
+ * of those whose poses all assemble; a pose no geometry near the
+ * nominal one assembles is refused, and named.
+ */
+static void box_survey(const struct bkd_config *nominal, const struct bkd_config *truth,
+		       uint64_t seed)
+{
+	struct trace_rng r;
+	double pins[BKD_PIN_COUNT][2];
+
+	memset(&pb, 0, sizeof(pb));
+	pb.nominal = *nominal;
+	pb.survey_sd = 0.002;
+	pb.pin_tol = pb.zero_tol = 0.005;
+	pb.min_poses = 10;
+	pb.min_spread = 0.4;
+	trace_rng_seed(&r, seed);
+	for (int i = 0; i < 20; i++) {
+		struct bkd_cal_point *q = &pb.point[pb.npoint++];
+
+		draw_box(truth, &r, 0.0, 1.0, pb.stroke[i]);
+		assert_int_equal(calib_pins_at(truth, pb.stroke[i], pins, NULL, 0), 0);
+		q->pose = i;
+		q->pin = BKD_PIN_T;
+		q->x = pins[BKD_PIN_T][0] + pb.survey_sd * trace_rng_gauss(&r);
+		q->y = pins[BKD_PIN_T][1] + pb.survey_sd * trace_rng_gauss(&r);
+	}
+	pb.npose = 20;
+}
+
+/* The poses of pb that do not assemble on cfg. */
+static int off_domain(const struct bkd_config *cfg, int *which)
+{
+	double pins[BKD_PIN_COUNT][2];
+	int n = 0;
+
+	for (int i = 0; i < pb.npose; i++)
+		if (calib_pins_at(cfg, pb.stroke[i], pins, NULL, 0) != 0) {
+			*which = i;
+			n++;
+		}
+	return n;
+}
+
+static void test_backhoe_pose_off_the_nominal_domain(void **state)
+{
+	struct bkd_config nominal, truth;
+	char err[BKD_ERR_MAX];
+	double worst[BKD_PIN_COUNT];
+	int found = 0, seed, which = -1;
+
+	(void)state;
+	assert_int_equal(config_load("etc/reference-backhoe.ini", &nominal, err, sizeof(err)), 0);
+	for (seed = 1; seed <= 200 && found < 2; seed++) {
+		truth = nominal;
+		perturb(&truth, 0.005, 2400 + (uint64_t)seed);
+		box_survey(&nominal, &truth, 2600 + (uint64_t)seed);
+		if (off_domain(&nominal, &which) == 0)
+			continue;
+		found++;
+		if (calib_fit(&pb, &res, err, sizeof(err)) != 0)
+			fail_msg("seed %d: pose %d off the nominal domain: %s", seed, which, err);
+		assert_int_equal(off_domain(&res.fitted, &which), 0);
+		worst_pins(&res.fitted, &truth, 2800 + (uint64_t)seed, worst);
+		print_message("seed %d: rms %.2f mm, variance factor %.2f, %d iterations; tip "
+			      "off by %.2f mm at most in 5..95 %% of the strokes\n", seed,
+			      1e3 * res.rms, res.variance_factor, res.iterations,
+			      1e3 * worst[BKD_PIN_T]);
+		assert_true(res.variance_factor < 1.5);
+		assert_true(worst[BKD_PIN_T] < 0.005);
+	}
+	assert_int_equal(found, 2);
+	/* beyond any reach: twice the bucket's stroke */
+	pb.stroke[5][BKD_CYL_BUCKET] = 2.0 * nominal.stroke[BKD_CYL_BUCKET];
+	assert_int_equal(calib_fit(&pb, &res, err, sizeof(err)), -1);
+	assert_int_equal(res.bad_pose, 5);
+	assert_non_null(strstr(err, "does not assemble on the nominal geometry nor"));
 }
 
 static void test_check_refuses(void **state)
@@ -332,6 +444,7 @@ int main(void)
 		cmocka_unit_test(test_prior_keeps_the_unseen),
 		cmocka_unit_test(test_check_refuses),
 		cmocka_unit_test(test_backhoe_recovery),
+		cmocka_unit_test(test_backhoe_pose_off_the_nominal_domain),
 		cmocka_unit_test(test_standardised_residual_by_leverage),
 		cmocka_unit_test(test_names),
 	};
