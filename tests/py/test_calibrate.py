@@ -8,8 +8,9 @@ that the survey never saw is generated on the true machine
 with the calibrated and with the nominal configuration; the tip outputs
 are compared with the generator's truth at their tick times.
 
-Run as a script it prints the table of docs/calibration.md:
+Run as a script it prints the tables of docs/calibration.md:
     .venv/bin/python tests/py/test_calibrate.py --table
+    .venv/bin/python tests/py/test_calibrate.py --table-backhoe
 """
 import json
 import os
@@ -28,6 +29,7 @@ CALIBRATE = BUILD / "bucketd-calibrate"
 SURVEYGEN = ROOT / "tools" / "surveygen"
 TRACEGEN = ROOT / "tools" / "tracegen"
 CONFIG = ROOT / "etc" / "reference-machine.ini"
+BACKHOE = ROOT / "etc" / "reference-backhoe.ini"
 from bucketsim import compare, scenarios, trace
 from bucketsim.geometry import load_machine
 from bucketsim.sensors import SensorModel
@@ -38,11 +40,13 @@ GOAL_RMS = 0.003
 GOAL_MAX = 0.008
 UNCALIBRATED_MIN = 0.015   # the same machines uncalibrated are far worse
 GOAL_SEEDS = (1401, 1402, 1403, 1404)
+# Issue 24's goal for the backhoe front, on machines of its own seeds.
+BACKHOE_SEEDS = (2401, 2402, 2403)
 DIG_DURATION = 40.0
 
 
-def surveygen(out, seed, poses=20, *extra):
-    subprocess.run([str(SURVEYGEN), "--config", str(CONFIG), "--poses", str(poses),
+def surveygen(out, seed, poses=20, *extra, config=CONFIG):
+    subprocess.run([str(SURVEYGEN), "--config", str(config), "--poses", str(poses),
                     "--seed", str(seed), "-o", str(out), *extra],
                    check=True, stdout=subprocess.DEVNULL)
     return Path(str(out) + ".log"), Path(str(out) + ".survey.csv"), Path(str(out) + ".truth.ini")
@@ -117,17 +121,17 @@ def dig_cycle(truth_ini, seed, tmp, clean=False):
     return log, trace.sidecar(str(log), ".truth.csv")
 
 
-def case(tmp, seed, poses=20, clean=True):
+def case(tmp, seed, poses=20, clean=True, config=CONFIG):
     """Tip errors of a dig cycle on one random machine with the
     calibrated, the nominal and the true configuration, and the report."""
     tmp = Path(tmp)
-    log, survey, truth = surveygen(tmp / f"s{seed}-{poses}", seed, poses)
+    log, survey, truth = surveygen(tmp / f"s{seed}-{poses}", seed, poses, config=config)
     cal = tmp / f"s{seed}-{poses}.cal.ini"
-    r = calibrate(log, survey, cal)
+    r = calibrate(log, survey, cal, config=config)
     assert r.returncode == 0, r.stderr
     dlog, dtruth = dig_cycle(truth, seed, tmp, clean)
     return (tip_error(dlog, dtruth, replayable(cal, tmp), tmp),
-            tip_error(dlog, dtruth, CONFIG, tmp), r.stdout, tip_error(dlog, dtruth, truth, tmp))
+            tip_error(dlog, dtruth, config, tmp), r.stdout, tip_error(dlog, dtruth, truth, tmp))
 
 
 def rms(e):
@@ -138,6 +142,16 @@ def rms(e):
 @pytest.mark.parametrize("seed", GOAL_SEEDS)
 def test_goal_20_poses(tmp_path, seed):
     cal, nom, _, _ = case(tmp_path, seed)
+    assert rms(nom) > UNCALIBRATED_MIN, f"uncalibrated only {rms(nom) * 1e3:.1f} mm"
+    assert rms(cal) < GOAL_RMS, f"calibrated RMS {rms(cal) * 1e3:.2f} mm"
+    assert cal.max() < GOAL_MAX, f"calibrated max {cal.max() * 1e3:.2f} mm"
+
+
+@pytest.mark.parametrize("seed", BACKHOE_SEEDS)
+def test_backhoe_goal_20_poses(tmp_path, seed):
+    """Issue 24: a backhoe 5 mm off its nominal file, 20 poses, the tip
+    surveyed to 2 mm; a dig cycle the survey never saw."""
+    cal, nom, _, _ = case(tmp_path, seed, config=BACKHOE)
     assert rms(nom) > UNCALIBRATED_MIN, f"uncalibrated only {rms(nom) * 1e3:.1f} mm"
     assert rms(cal) < GOAL_RMS, f"calibrated RMS {rms(cal) * 1e3:.2f} mm"
     assert cal.max() < GOAL_MAX, f"calibrated max {cal.max() * 1e3:.2f} mm"
@@ -187,6 +201,54 @@ def test_report_names_parameters(tmp_path):
     assert "not determined by this survey" in out
     assert re.search(r"predicted tip accuracy over the poses' range .* sd \d+\.\d+ mm RMS", out)
     assert len(re.findall(r"^\s+p\d\d\s+t\s", out, re.M)) == 12
+
+
+@pytest.fixture(scope="module")
+def backhoe_session(tmp_path_factory):
+    d = tmp_path_factory.mktemp("backhoe")
+    log, survey, _ = surveygen(d / "bh", 2421, 12, config=BACKHOE)
+    return d, log, survey
+
+
+def test_backhoe_report_names_its_own_parameters(backhoe_session, tmp_path):
+    """The backhoe's report: its pins and zeros, never its unused pin l;
+    what a tip-only survey cannot determine among them, each of those
+    with a posterior sd near the prior's."""
+    d, log, survey = backhoe_session
+    r = calibrate(log, survey, tmp_path / "bh.cal.ini", config=BACKHOE)
+    assert r.returncode == 0, r.stderr
+    out = r.stdout
+    for name in ("b.x", "k.y", "t.x", "boom_retracted", "bucket_retracted"):
+        assert re.search(rf"^\s+{re.escape(name)}\s.*sd\s+\d", out, re.M), name
+    assert not re.search(r"^\s+l\.[xy]\s", out, re.M), "pin l is no backhoe pin"
+    und = re.search(r"^not determined by this survey.*:(.*)$", out, re.M).group(1).split()
+    assert und and "none" not in und and not any(u.startswith("l.") for u in und), und
+    for u in und:
+        sd, prior = map(float, re.search(rf"^\s+{re.escape(u)}\s.*sd\s+([\d.]+) /\s+([\d.]+) mm",
+                                         out, re.M).groups())
+        assert sd > 0.9 * prior, (u, sd, prior)
+    # the pins a tip-only survey does see are determined
+    assert "k.y" not in und and "boom_retracted" not in und, und
+    replayable(tmp_path / "bh.cal.ini", tmp_path)
+
+
+def test_backhoe_refusals(backhoe_session, tmp_path):
+    d, log, survey = backhoe_session
+    h, rs = rows(survey)
+    refused(calibrate(log, write_rows(tmp_path / "few.csv", h, rs[:5]), tmp_path / "x.ini",
+                      config=BACKHOE), "too few poses: 5")
+    same = [[f"q{i}", rs[0][1], rs[0][2]] + rs[0][3:] for i in range(10)]
+    refused(calibrate(log, write_rows(tmp_path / "bunched.csv", h, same), tmp_path / "x.ini",
+                      config=BACKHOE), "poses bunched in one place")
+    bad = [list(x) for x in rs]
+    bad[6][5] = f"{float(bad[6][5]) - 0.03:.6f}"   # 30 mm off in y
+    refused(calibrate(log, write_rows(tmp_path / "blunder.csv", h, bad), tmp_path / "x.ini",
+                      config=BACKHOE), "pose p07", "blunder")
+    bad = [list(x) for x in rs]
+    bad[2][3] = "l"
+    refused(calibrate(log, write_rows(tmp_path / "l.csv", h, bad), tmp_path / "x.ini",
+                      config=BACKHOE), "pin l is not a pin of this front")
+    assert not (tmp_path / "x.ini").exists()
 
 
 # ------------------------------------------------------------------ the generator
@@ -485,7 +547,7 @@ def test_help_lists_every_option_of_the_man_page():
 
 
 # ------------------------------------------------------------------ table
-def table(seeds=(1501, 1502, 1503, 1504, 1505), poses=(10, 20, 30), clean=True):
+def table(seeds=(1501, 1502, 1503, 1504, 1505), poses=(10, 20, 30), clean=True, config=CONFIG):
     import tempfile
     print(f"{'clean' if clean else 'standard'} dig cycles, {DIG_DURATION:g} s each")
     print("| poses | machine | calibrated RMS | calibrated max | uncalibrated RMS | "
@@ -495,7 +557,7 @@ def table(seeds=(1501, 1502, 1503, 1504, 1505), poses=(10, 20, 30), clean=True):
         res = []
         with tempfile.TemporaryDirectory() as tmp:
             for s in seeds:
-                c, u, _, f = case(tmp, s, n, clean)
+                c, u, _, f = case(tmp, s, n, clean, config)
                 res.append((s, c, u, f))
                 print(f"| {n} | seed {s} | {rms(c) * 1e3:.2f} mm | {c.max() * 1e3:.2f} mm | "
                       f"{rms(u) * 1e3:.1f} mm | {u.max() * 1e3:.1f} mm | "
@@ -510,3 +572,5 @@ if __name__ == "__main__":
     if "--table" in sys.argv:
         table()
         table(poses=(20,), clean=False)
+    if "--table-backhoe" in sys.argv:
+        table(seeds=tuple(range(2401, 2409)), poses=(20,), config=BACKHOE)
