@@ -197,24 +197,24 @@ static void test_exact_recovery_tip(void **state)
  * motion) gives exactly the nominal machine's survey: the fit must stay at
  * the nominal values, and the directions it cannot see keep the prior's
  * standard deviation, so they scale with the tolerance; a parameter the
- * survey does fix (the bucket's zero) does not.
+ * survey does fix (fixed, if not -1: the shovel's bucket zero) does not.
  */
-static void test_prior_keeps_the_unseen(void **state)
+static void prior_keeps_the_unseen(const struct bkd_config *front,
+				   const double s[BKD_CYL_COUNT], int fixed)
 {
-	struct bkd_config nominal, moved;
-	double s[BKD_CYL_COUNT] = { 0.6, 1.9, 0.9 }, pins[BKD_PIN_COUNT][2];
+	struct bkd_config nominal = *front, moved;
+	double pins[BKD_PIN_COUNT][2];
 	double sd5[BKD_CAL_NPAR], moved_by = 0.0;
 	char err[BKD_ERR_MAX];
 	int und = 0;
 
-	(void)state;
-	config_defaults(&nominal);
 	moved = nominal;
 	assert_int_equal(calib_pins_at(&nominal, s, pins, NULL, 0), 0);
 	memcpy(moved.pin, pins, sizeof(pins));
 	for (int p = 0; p < BKD_PIN_COUNT; p++)
-		moved_by = fmax(moved_by, hypot(pins[p][0] - nominal.pin[p][0],
-						pins[p][1] - nominal.pin[p][1]));
+		if (config_pin_used(&nominal, (enum bkd_pin)p))
+			moved_by = fmax(moved_by, hypot(pins[p][0] - nominal.pin[p][0],
+							pins[p][1] - nominal.pin[p][1]));
 	assert_true(moved_by > 0.1);
 	survey(&nominal, &moved, 20, "t", 7);
 	assert_int_equal(calib_fit(&pb, &res, err, sizeof(err)), 0);
@@ -222,8 +222,10 @@ static void test_prior_keeps_the_unseen(void **state)
 		assert_close(res.par[j], res.nominal[j], 1e-6);
 		assert_true(res.sd[j] <= res.prior_sd[j] * (1.0 + 1e-9));
 		sd5[j] = res.sd[j];
-		und += res.sd[j] > BKD_CAL_UNDETERMINED * res.prior_sd[j];
+		und += calib_par_used(&nominal, j) &&
+		       res.sd[j] > BKD_CAL_UNDETERMINED * res.prior_sd[j];
 	}
+	print_message("%d parameters not determined\n", und);
 	assert_true(und >= 1);
 	pb.pin_tol = pb.zero_tol = 0.05;
 	assert_int_equal(calib_fit(&pb, &res, err, sizeof(err)), 0);
@@ -232,8 +234,33 @@ static void test_prior_keeps_the_unseen(void **state)
 		if (sd5[j] > BKD_CAL_UNDETERMINED * 0.005)
 			assert_true(res.sd[j] > 5.0 * sd5[j]);
 	}
-	assert_true(res.sd[calib_zero_par(BKD_CYL_BUCKET)] <
-		    2.0 * sd5[calib_zero_par(BKD_CYL_BUCKET)]);
+	if (fixed >= 0)
+		assert_true(res.sd[fixed] < 2.0 * sd5[fixed]);
+}
+
+static void test_prior_keeps_the_unseen(void **state)
+{
+	struct bkd_config nominal;
+	const double s[BKD_CYL_COUNT] = { 0.6, 1.9, 0.9 };
+
+	(void)state;
+	config_defaults(&nominal);
+	prior_keeps_the_unseen(&nominal, s, calib_zero_par(BKD_CYL_BUCKET));
+}
+
+/* The same for the backhoe: what it reports as not determined is what
+ * its survey cannot see. Its tip alone fixes no parameter by itself:
+ * with the prior loosened tenfold every sd grows (b.y least, 2.8 to
+ * 8.7 mm), so none is held to its value. */
+static void test_backhoe_prior_keeps_the_unseen(void **state)
+{
+	struct bkd_config nominal;
+	const double s[BKD_CYL_COUNT] = { 1.5, 0.5, 1.2 };
+	char err[BKD_ERR_MAX];
+
+	(void)state;
+	assert_int_equal(config_load("etc/reference-backhoe.ini", &nominal, err, sizeof(err)), 0);
+	prior_keeps_the_unseen(&nominal, s, -1);
 }
 
 /* The backhoe (etc/reference-backhoe.ini): every pin it uses surveyed at
@@ -445,6 +472,7 @@ int main(void)
 		cmocka_unit_test(test_check_refuses),
 		cmocka_unit_test(test_backhoe_recovery),
 		cmocka_unit_test(test_backhoe_pose_off_the_nominal_domain),
+		cmocka_unit_test(test_backhoe_prior_keeps_the_unseen),
 		cmocka_unit_test(test_standardised_residual_by_leverage),
 		cmocka_unit_test(test_names),
 	};
