@@ -91,10 +91,10 @@ static void survey(const struct bkd_config *nominal, const struct bkd_config *tr
 	pb.npose = npose;
 }
 
-/* Largest distance between each pin of a and of b over 200 fresh poses
+/* Largest distance between each pin of a and of b over n fresh poses
  * (one pass for every pin: each pose builds both models once). */
-static void worst_pins(const struct bkd_config *a, const struct bkd_config *b,
-		       uint64_t seed, double worst[BKD_PIN_COUNT])
+static void worst_pins_n(const struct bkd_config *a, const struct bkd_config *b,
+			 uint64_t seed, int n_poses, double worst[BKD_PIN_COUNT])
 {
 	struct trace_rng r;
 	double s[BKD_CYL_COUNT], pa[BKD_PIN_COUNT][2], pbn[BKD_PIN_COUNT][2];
@@ -102,7 +102,7 @@ static void worst_pins(const struct bkd_config *a, const struct bkd_config *b,
 	trace_rng_seed(&r, seed);
 	for (int p = 0; p < BKD_PIN_COUNT; p++)
 		worst[p] = 0.0;
-	for (int n = 0; n < 200; n++) {
+	for (int n = 0; n < n_poses; n++) {
 		draw_strokes(b, &r, s);
 		if (calib_pins_at(a, s, pa, NULL, 0) != 0)
 			continue;
@@ -112,14 +112,10 @@ static void worst_pins(const struct bkd_config *a, const struct bkd_config *b,
 	}
 }
 
-/* Largest distance between pin p of a and of b over 200 fresh poses. */
-static double worst_pin(const struct bkd_config *a, const struct bkd_config *b,
-			enum bkd_pin p, uint64_t seed)
+static void worst_pins(const struct bkd_config *a, const struct bkd_config *b,
+		       uint64_t seed, double worst[BKD_PIN_COUNT])
 {
-	double worst[BKD_PIN_COUNT];
-
-	worst_pins(a, b, seed, worst);
-	return worst[p];
+	worst_pins_n(a, b, seed, 200, worst);
 }
 
 static void test_pins_at_pin_pose(void **state)
@@ -178,6 +174,7 @@ static void test_exact_recovery_tip(void **state)
 {
 	struct bkd_config nominal, truth;
 	char err[BKD_ERR_MAX];
+	double worst[BKD_PIN_COUNT];
 
 	(void)state;
 	config_defaults(&nominal);
@@ -187,8 +184,11 @@ static void test_exact_recovery_tip(void **state)
 	pb.survey_sd = 1e-5;
 	assert_int_equal(calib_fit(&pb, &res, err, sizeof(err)), 0);
 	assert_true(res.rms < 1e-5);
-	assert_true(worst_pin(&nominal, &truth, BKD_PIN_T, 6) > 0.01);
-	assert_true(worst_pin(&res.fitted, &truth, BKD_PIN_T, 6) < 3e-4);
+	/* the nominal file's centimetres show at a few poses */
+	worst_pins_n(&nominal, &truth, 6, 20, worst);
+	assert_true(worst[BKD_PIN_T] > 0.01);
+	worst_pins(&res.fitted, &truth, 6, worst);
+	assert_true(worst[BKD_PIN_T] < 3e-4);
 }
 
 /*
