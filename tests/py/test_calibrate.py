@@ -6,7 +6,9 @@ with 2 mm noise) is calibrated with build/bucketd-calibrate; a dig cycle
 that the survey never saw is generated on the true machine
 (tools/tracegen --config TRUE.ini) and replayed through build/bucketd
 with the calibrated and with the nominal configuration; the tip outputs
-are compared with the generator's truth at their tick times.
+are compared with the generator's truth at their tick times. The same for
+the backhoe front (etc/reference-backhoe.ini): its goal, report and
+refusals.
 
 Run as a script it prints the tables of docs/calibration.md:
     .venv/bin/python tests/py/test_calibrate.py --table
