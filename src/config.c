@@ -26,8 +26,6 @@
 #include "bucketd/linkage.h"
 #include "config_impl.h"
 
-/* Longest line we accept; a longer one is refused rather than split. */
-#define LINE_MAX_LEN 512
 /* Largest file config_load() reads: a real one is ~2 KiB. */
 #define FILE_MAX_LEN (64 * 1024)
 /* Pins further than this from pin a are a typo (mm for m), not a shovel. */
@@ -52,46 +50,8 @@
 /* Pin-to-pin distances below this are coincident pins. */
 #define PIN_MIN_DIST 1e-3
 
-enum section {
-	SEC_MACHINE, SEC_PINS, SEC_CYLINDERS, SEC_TRACKER, SEC_SENSORS, SEC_BUS,
-	SEC_INPUTS, SEC_COUNT
-};
-
 static const char *const section_name[SEC_COUNT] = {
 	"machine", "pins", "cylinders", "tracker", "sensors", "bus", "inputs",
-};
-
-enum kind {
-	K_NAME,   /* char name[BKD_NAME_MAX] */
-	K_REAL,   /* double */
-	K_PIN,    /* double[2], "x, y" */
-	K_INT,    /* int */
-	K_BOOL,   /* bool: yes/no, true/false, 1/0 */
-	K_ENUM,   /* an enum with a string table (names) */
-	K_ADDR,   /* uint8_t J1939 source address */
-	K_REF,    /* char[BKD_INPUT_REF_MAX], "MESSAGE.SIGNAL"; empty: unset */
-	K_PATH,   /* char[BKD_PATH_MAX]; empty: unset */
-	K_LIST,   /* struct bkd_real_list, "v1, v2, ..." */
-	K_SCALE,  /* double, any value but 0 */
-	K_NAME64, /* uint64_t J1939 NAME, hex ("0x" optional) */
-	K_ARANGE, /* struct bkd_addr_range: "LO-HI" (each as K_ADDR) or "none" */
-};
-
-/* Range of a number: lo <= v (or lo < v when lo_open), v <= hi. */
-struct range {
-	double lo, hi;
-	bool lo_open;
-};
-
-struct key {
-	enum section sec;
-	const char *name;
-	enum kind kind;
-	size_t off;     /* offset of the field in struct bkd_config */
-	bool required;
-	struct range r; /* for K_REAL, K_INT, K_ADDR and both coordinates of K_PIN */
-	const char *unit;
-	const char *const *(*names)(size_t *n); /* K_ENUM: its string table */
 };
 
 #define OFF(f) offsetof(struct bkd_config, f)
@@ -192,48 +152,6 @@ struct parse_state {
 	int key_line[NKEYS];      /* line a key was set on, 0 if not yet */
 };
 
-static bool is_space(char c)
-{
-	return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
-}
-
-/* Trim leading and trailing white space in place; returns the new start. */
-static char *trim(char *s)
-{
-	char *end;
-
-	while (is_space(*s))
-		s++;
-	end = s + strlen(s);
-	while (end > s && is_space(end[-1]))
-		*--end = '\0';
-	return s;
-}
-
-/*
- * One number, the whole of s. strtod() alone would accept "1.5x" as 1.5
- * and "nan" as a number; both are refused here with their own reason.
- */
-static const char *parse_real(const char *s, double *out)
-{
-	char *end;
-
-	if (*s == '\0')
-		return "expected a number, got nothing";
-	errno = 0;
-	*out = strtod(s, &end);
-	if (end == s)
-		return "not a number";
-	while (is_space(*end))
-		end++;
-	if (*end != '\0')
-		return "trailing garbage after the number";
-	if (!isfinite(*out))
-		return "not finite";
-	/* ERANGE on underflow gives a usable (tiny) value; overflow is inf above. */
-	return NULL;
-}
-
 static const char *range_text(const struct range *r, char *buf, size_t len)
 {
 	if (r->hi == HUGE_VAL)
@@ -268,25 +186,6 @@ static double key_value(const struct key *k, const struct bkd_config *cfg, int c
 	default:
 		return 0.0;
 	}
-}
-
-/* "'newton' or 'robust'": the names of an enum key's table. */
-static const char *names_text(const struct key *k, char *buf, size_t len)
-{
-	size_t n, used = 0, shown = 0, left = 0;
-	const char *const *names = k->names(&n);
-
-	buf[0] = '\0';
-	for (size_t i = 0; i < n; i++)
-		left += names[i] != NULL;
-	for (size_t i = 0; i < n && used < len; i++) {
-		if (!names[i])
-			continue;
-		shown++;
-		used += (size_t)snprintf(buf + used, len - used, "%s'%s'",
-					 shown == 1 ? "" : shown == left ? " or " : ", ", names[i]);
-	}
-	return buf;
 }
 
 static int check_name(const struct key *k, const struct bkd_config *cfg, const char *at,
@@ -368,239 +267,6 @@ static int check_key(const struct key *k, const struct bkd_config *cfg, const ch
 	return 0;
 }
 
-static const char *set_pin(const char *v, double *xy)
-{
-	char buf[LINE_MAX_LEN];
-	char *comma;
-	double x, y;
-
-	snprintf(buf, sizeof(buf), "%s", v);
-	comma = strchr(buf, ',');
-	if (!comma || strchr(comma + 1, ','))
-		return "expected 'x, y'";
-	*comma = '\0';
-	if (parse_real(trim(buf), &x) || parse_real(trim(comma + 1), &y))
-		return "expected 'x, y'";
-	xy[0] = x;
-	xy[1] = y;
-	return NULL;
-}
-
-/* strtol() in base 10, or in base 16 after "0x" when hex is allowed: J1939
- * addresses read as decimal or, with 0x, as hex, as J1939 documents write
- * them; a leading 0 is never octal ("010" is 10). *end == v: no number. */
-static long read_long(const char *v, bool hex, char **end)
-{
-	errno = 0;
-	if (hex && v[0] == '0' && (v[1] == 'x' || v[1] == 'X')) {
-		if (!isxdigit((unsigned char)v[2])) {
-			*end = (char *)v;
-			return 0;
-		}
-		return strtol(v + 2, end, 16);
-	}
-	return strtol(v, end, 10);
-}
-
-/* One address of a range, 0..255 (the exact bound is check_key()'s). */
-static const char *read_address(const char *v, char **end, uint8_t *out)
-{
-	long n = read_long(v, true, end);
-
-	if (*end == v)
-		return "expected 'LO-HI' or 'none'";
-	if (errno == ERANGE || n < 0 || n > 255)
-		return "out of range";
-	*out = (uint8_t)n;
-	return NULL;
-}
-
-/* "128-247", "0x80 - 0xF7" or "none". */
-static const char *set_range(const char *v, struct bkd_addr_range *out)
-{
-	struct bkd_addr_range a = { .set = true };
-	const char *why;
-	char *p;
-
-	if (strcmp(v, "none") == 0) {
-		*out = (struct bkd_addr_range){ .set = false };
-		return NULL;
-	}
-	if ((why = read_address(v, &p, &a.lo)))
-		return why;
-	while (is_space(*p))
-		p++;
-	if (*p++ != '-')
-		return "expected 'LO-HI' or 'none'";
-	while (is_space(*p))
-		p++;
-	if ((why = read_address(p, &p, &a.hi)))
-		return why;
-	while (is_space(*p))
-		p++;
-	if (*p != '\0')
-		return "trailing garbage after the range";
-	*out = a;
-	return NULL;
-}
-
-/* A 64-bit NAME: up to 16 hex digits, "0x" optional. */
-static const char *set_name64(const char *v, uint64_t *out)
-{
-	uint64_t n = 0;
-	int digits = 0;
-
-	if (v[0] == '0' && (v[1] == 'x' || v[1] == 'X'))
-		v += 2;
-	for (; isxdigit((unsigned char)*v); v++, digits++) {
-		int d = isdigit((unsigned char)*v) ? *v - '0' : tolower((unsigned char)*v) - 'a' + 10;
-
-		n = n << 4 | (uint64_t)d;
-	}
-	if (digits == 0 || *v != '\0')
-		return "expected the 64-bit NAME in hex (up to 16 digits)";
-	if (digits > 16)
-		return "more than 16 hex digits (64 bits)";
-	*out = n;
-	return NULL;
-}
-
-static const char *set_integer(const struct key *k, const char *v, void *field)
-{
-	char *end;
-	long n;
-
-	n = read_long(v, k->kind == K_ADDR, &end);
-	if (end == v)
-		return "not an integer";
-	while (is_space(*end))
-		end++;
-	if (*end == '.' || *end == 'e' || *end == 'E')
-		return "not an integer";
-	if (*end != '\0')
-		return "trailing garbage after the number";
-	/* Gross overflow here; the exact range is check_key()'s, with its message. */
-	if (errno == ERANGE || n < -1000000 || n > 1000000 ||
-	    (k->kind == K_ADDR && (n < 0 || n > 255)))
-		return "out of range";
-	if (k->kind == K_INT)
-		*(int *)field = (int)n;
-	else
-		*(uint8_t *)field = (uint8_t)n;
-	return NULL;
-}
-
-#define STR_(x) #x
-#define XSTR_(x) STR_(x)
-
-/* "0, 3, 0x10": numbers separated by commas, at most BKD_INPUT_OK_MAX. */
-static const char *set_list(const char *v, struct bkd_real_list *out)
-{
-	char buf[LINE_MAX_LEN];
-	char *p = buf, *comma;
-	struct bkd_real_list l = { .n = 0 };
-
-	snprintf(buf, sizeof(buf), "%s", v);
-	for (;;) {
-		comma = strchr(p, ',');
-		if (comma)
-			*comma = '\0';
-		if (l.n == BKD_INPUT_OK_MAX)
-			return "more values than a list holds (" XSTR_(BKD_INPUT_OK_MAX) ")";
-		if (parse_real(trim(p), &l.v[l.n]))
-			return "expected numbers separated by commas";
-		l.n++;
-		if (!comma)
-			break;
-		p = comma + 1;
-	}
-	*out = l;
-	return NULL;
-}
-
-static const char *set_bool(const char *v, bool *out)
-{
-	static const char *const yes[] = { "yes", "true", "1" };
-	static const char *const no[] = { "no", "false", "0" };
-
-	for (size_t i = 0; i < sizeof(yes) / sizeof(yes[0]); i++) {
-		if (strcmp(v, yes[i]) == 0) {
-			*out = true;
-			return NULL;
-		}
-		if (strcmp(v, no[i]) == 0) {
-			*out = false;
-			return NULL;
-		}
-	}
-	return "expected yes/no, true/false or 1/0";
-}
-
-/* Store the text value v of key k into cfg, or explain why not (into buf
- * when the reason is composed). */
-static const char *set_key(const struct key *k, const char *v, struct bkd_config *cfg,
-			   char *buf, size_t len)
-{
-	char *base = (char *)cfg + k->off;
-	double x;
-	const char *why;
-	int e;
-
-	switch (k->kind) {
-	case K_NAME:
-		if (strlen(v) >= BKD_NAME_MAX)
-			return "too long";
-		strcpy(base, v);
-		return NULL;
-	case K_REAL:
-		if ((why = parse_real(v, &x)))
-			return why;
-		*(double *)(void *)base = x;
-		return NULL;
-	case K_SCALE:
-		if ((why = parse_real(v, &x)))
-			return why;
-		if (x == 0.0)
-			return "must not be 0 (leave the key out for the unit's scale)";
-		*(double *)(void *)base = x;
-		return NULL;
-	case K_REF:
-	case K_PATH:
-		if (strlen(v) >= (k->kind == K_REF ? BKD_INPUT_REF_MAX : BKD_PATH_MAX))
-			return "too long";
-		strcpy(base, v);
-		return NULL;
-	case K_LIST:
-		return set_list(v, (struct bkd_real_list *)(void *)base);
-	case K_PIN:
-		return set_pin(v, (double *)(void *)base);
-	case K_INT:
-	case K_ADDR:
-		return set_integer(k, v, base);
-	case K_BOOL:
-		return set_bool(v, (bool *)(void *)base);
-	case K_NAME64:
-		return set_name64(v, (uint64_t *)(void *)base);
-	case K_ARANGE:
-		return set_range(v, (struct bkd_addr_range *)(void *)base);
-	case K_ENUM: {
-		size_t n;
-		const char *const *names = k->names(&n);
-
-		for (e = 0; (size_t)e < n; e++) {
-			if (names[e] && strcmp(names[e], v) == 0) {
-				*(int *)(void *)base = e;
-				return NULL;
-			}
-		}
-		snprintf(buf, len, "expected ");
-		names_text(k, buf + strlen(buf), len - strlen(buf));
-		return buf;
-	}
-	}
-	return "internal: unknown kind";
-}
-
 static const struct key *find_key(int sec, const char *name, size_t *index)
 {
 	for (size_t i = 0; i < NKEYS; i++) {
@@ -626,7 +292,7 @@ static int assign(const struct key *k, const char *value, struct bkd_config *cfg
 		  char *err, size_t errlen)
 {
 	char buf[128];
-	const char *why = set_key(k, value, cfg, buf, sizeof(buf));
+	const char *why = config_set_value(k, value, cfg, buf, sizeof(buf));
 
 	if (why)
 		return bkd_fail(err, errlen, "%s[%s] %s: %s, got '%.64s'", at, section_name[k->sec],
