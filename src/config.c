@@ -1,23 +1,23 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * config.c - the machine configuration: a small INI parser driven by one
- * table of keys and range checks from the same table. Whether the pins
- * describe a linkage that assembles is machine_validate()'s (machine.h).
+ * config.c - the machine configuration's key table: one row per key
+ * (section, name, kind, field, range, unit), the range checks from the
+ * same rows, and config_parse(), which reads the file's items
+ * (config_ini.c) into the rows' fields (config_value.c) and checks the
+ * keys together ([pins] against the front, the required keys, [inputs]
+ * through config_inputs.c). Whether the pins describe a linkage that
+ * assembles is machine_validate()'s (machine.h).
  *
  * Every refusal names the line (or the command-line option), the section,
  * the key and the reason. The command-line overrides of options.c go
  * through the same rows (config_set()).
  *
  * Pure: config_parse() works on a string, no globals (the tables are
- * const), no allocation. config_load() is the only function that does I/O.
+ * const), no allocation. config_load() (config_load.c) reads the file.
  */
-#include <ctype.h>
-#include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "bucketd/errmsg.h"
@@ -26,8 +26,6 @@
 #include "bucketd/linkage.h"
 #include "config_impl.h"
 
-/* Largest file config_load() reads: a real one is ~2 KiB. */
-#define FILE_MAX_LEN (64 * 1024)
 /* Pins further than this from pin a are a typo (mm for m), not a shovel. */
 #define PIN_COORD_MAX 100.0
 /* A residual_limit above this (mm typed for m) would disable the
@@ -338,21 +336,9 @@ static void keep_line(struct bkd_config *cfg, const struct key *k, int line)
 				cfg->inputs.in[i].line[f] = line;
 }
 
-static int parse_section(struct parse_state *ps, char *s, char *err, size_t errlen)
+/* "[name]" (config_ini_next()): a section of the table, once. */
+static int parse_section(struct parse_state *ps, const char *name, char *err, size_t errlen)
 {
-	char *close = strchr(s, ']');
-	char *name;
-
-	if (!close) {
-		bkd_fail(err, errlen, "line %d: section header without ']'", ps->line);
-		return -1;
-	}
-	if (*trim(close + 1) != '\0') {
-		bkd_fail(err, errlen, "line %d: trailing garbage after the section header", ps->line);
-		return -1;
-	}
-	*close = '\0';
-	name = trim(s + 1);
 	for (int i = 0; i < SEC_COUNT; i++) {
 		if (strcmp(name, section_name[i]) == 0) {
 			if (ps->sec_seen[i]) {
@@ -368,26 +354,16 @@ static int parse_section(struct parse_state *ps, char *s, char *err, size_t errl
 	return -1;
 }
 
-static int parse_pair(struct parse_state *ps, char *s, struct bkd_config *cfg,
-		      char *err, size_t errlen)
+/* "name = value" (config_ini_next()): a key of the current section, once,
+ * with a value its row accepts. */
+static int parse_pair(struct parse_state *ps, const char *name, const char *value,
+		      struct bkd_config *cfg, char *err, size_t errlen)
 {
-	char *eq = strchr(s, '=');
 	const struct key *k;
-	const char *name, *value, *home;
+	const char *home;
 	char at[32];
 	size_t ki;
 
-	if (!eq) {
-		bkd_fail(err, errlen, "line %d: expected 'key = value', got '%.64s'", ps->line, s);
-		return -1;
-	}
-	*eq = '\0';
-	name = trim(s);
-	value = trim(eq + 1);
-	if (*name == '\0') {
-		bkd_fail(err, errlen, "line %d: a value without a key", ps->line);
-		return -1;
-	}
 	if (ps->sec < 0) {
 		bkd_fail(err, errlen, "line %d: %.64s: key before the first section", ps->line, name);
 		return -1;
@@ -448,7 +424,9 @@ static int check_front_pins(struct bkd_config *cfg, const int key_line[NKEYS], c
 int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t errlen)
 {
 	struct parse_state ps = { .line = 0, .sec = -1 };
-	const char *p = text;
+	struct config_ini ini;
+	struct config_ini_item item;
+	int rc;
 
 	if (err && errlen)
 		err[0] = '\0';
@@ -458,36 +436,15 @@ int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t err
 	}
 	config_defaults(cfg);
 
-	while (*p) {
-		const char *eol = strchr(p, '\n');
-		size_t n = eol ? (size_t)(eol - p) : strlen(p);
-		char line[LINE_MAX_LEN];
-		char *s, *c;
-
-		ps.line++;
-		if (n >= sizeof(line)) {
-			bkd_fail(err, errlen, "line %d: longer than %d characters", ps.line,
-			     LINE_MAX_LEN - 1);
+	config_ini_start(&ini, text);
+	while ((rc = config_ini_next(&ini, &item, err, errlen)) > 0) {
+		ps.line = ini.line;
+		if (item.section ? parse_section(&ps, item.name, err, errlen)
+				 : parse_pair(&ps, item.name, item.value, cfg, err, errlen))
 			return -1;
-		}
-		memcpy(line, p, n);
-		line[n] = '\0';
-		p += n + (eol ? 1 : 0);
-
-		/* ';' and '#' start a comment anywhere: no value needs them. */
-		c = strpbrk(line, ";#");
-		if (c)
-			*c = '\0';
-		s = trim(line);
-		if (*s == '\0')
-			continue;
-		if (*s == '[') {
-			if (parse_section(&ps, s, err, errlen))
-				return -1;
-		} else if (parse_pair(&ps, s, cfg, err, errlen)) {
-			return -1;
-		}
 	}
+	if (rc < 0)
+		return -1;
 
 	if (check_front_pins(cfg, ps.key_line, err, errlen))
 		return -1;
@@ -504,68 +461,6 @@ int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t err
 	if (cfg->inputs.present && config_check_inputs_keys(&cfg->inputs, err, errlen))
 		return -1;
 	return config_validate(cfg, err, errlen);
-}
-
-/* The DBC of [inputs], relative to the configuration file's directory,
- * read and resolved. The parsed database lives only while the
- * configuration loads: only the copied signals stay. */
-static int load_inputs_dbc(const char *path, struct bkd_config *cfg, char *err, size_t errlen)
-{
-	struct bkd_dbc db = { .msg = NULL };
-	int rc;
-	const char *slash = strrchr(path, '/');
-	char file[2 * BKD_PATH_MAX];
-	char why[BKD_ERR_MAX];
-	int dir = slash ? (int)(slash - path) : 0;
-
-	if (cfg->inputs.dbc[0] == '/' || !slash)
-		snprintf(file, sizeof(file), "%s", cfg->inputs.dbc);
-	else if (snprintf(file, sizeof(file), "%.*s/%s", dir, path, cfg->inputs.dbc) >=
-		 (int)sizeof(file))
-		return bkd_fail(err, errlen, "line %d: [inputs] dbc: path too long",
-				cfg->inputs.dbc_line);
-	if (dbc_load(file, &db, why, sizeof(why)))
-		rc = bkd_fail(err, errlen, "line %d: [inputs] dbc: %s", cfg->inputs.dbc_line, why);
-	else
-		rc = config_resolve_inputs(cfg, &db, err, errlen);
-	dbc_free(&db);
-	return rc;
-}
-
-int config_load(const char *path, struct bkd_config *cfg, char *err, size_t errlen)
-{
-	char buf[FILE_MAX_LEN + 1];
-	char inner[BKD_ERR_MAX];
-	size_t n;
-	FILE *f;
-
-	f = fopen(path, "r");
-	if (!f) {
-		bkd_fail(err, errlen, "%s: %s", path, strerror(errno));
-		return -1;
-	}
-	n = fread(buf, 1, sizeof(buf), f);
-	if (ferror(f)) {
-		bkd_fail(err, errlen, "%s: read error", path);
-		fclose(f);
-		return -1;
-	}
-	fclose(f);
-	if (n > FILE_MAX_LEN) {
-		bkd_fail(err, errlen, "%s: larger than %d bytes", path, FILE_MAX_LEN);
-		return -1;
-	}
-	buf[n] = '\0';
-	if (strlen(buf) != n) {
-		bkd_fail(err, errlen, "%s: contains a NUL byte", path);
-		return -1;
-	}
-	if (config_parse(buf, cfg, inner, sizeof(inner)) ||
-	    (cfg->inputs.present && load_inputs_dbc(path, cfg, inner, sizeof(inner)))) {
-		bkd_fail(err, errlen, "%s: %s", path, inner);
-		return -1;
-	}
-	return 0;
 }
 
 /* Whole factors within this relative distance of rate / sub count as whole:

@@ -2,10 +2,11 @@
 /*
  * config_impl.h - what the configuration's modules share, private to
  * them: the row type of the key table and the text helpers. config.c
- * (the key table, its checks and config_parse()) calls config_value.c
- * (a key's text into its field, by the row's kind) and config_inputs.c
- * (the [inputs] keys together, and their signals resolved against the
- * DBC); neither calls config.c.
+ * (the key table, its checks and config_parse()) calls config_ini.c (the
+ * INI syntax, item by item), config_value.c (a key's text into its field,
+ * by the row's kind) and config_inputs.c (the [inputs] keys together, and
+ * their signals resolved against the DBC); none of them calls config.c.
+ * config_load.c (the file, then the DBC) is above them all.
  */
 #ifndef BUCKETD_CONFIG_IMPL_H
 #define BUCKETD_CONFIG_IMPL_H
@@ -74,6 +75,26 @@ static inline char *trim(char *s)
 		*--end = '\0';
 	return s;
 }
+
+/* The INI reader (config_ini.c): config_ini_start() on the text, then
+ * config_ini_next() until it returns 0 (the end) or -1 (a line the
+ * syntax refuses: the message in err names the line). Each 1 is an item:
+ * a section header, its name; or a pair, key and value, both trimmed
+ * (the key not empty, the value maybe), valid until the next call. */
+struct config_ini {
+	const char *p;          /* the text not yet read */
+	int line;               /* number of the line last read */
+	char buf[LINE_MAX_LEN]; /* that line, cut into the item's strings */
+};
+
+struct config_ini_item {
+	bool section;      /* "[name]", else "name = value" */
+	const char *name;
+	const char *value; /* a pair's */
+};
+
+void config_ini_start(struct config_ini *r, const char *text);
+int config_ini_next(struct config_ini *r, struct config_ini_item *it, char *err, size_t errlen);
 
 /* Store the text value v of key k into cfg, or explain why not (into buf
  * when the reason is composed): config_value.c. The range check is
