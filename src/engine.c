@@ -21,16 +21,7 @@
 #include "bucketd/frames.h"
 #include "bucketd/inputs.h"
 #include "bucketd/j1939.h"
-
-/* Allowance on top of max_speed * dt for the speed rule, in the signal's
- * unit (m of stroke, rad of swing): sensor quantisation (0.01 mm) and
- * noise (tenths of a mm) must never make a slow cylinder look fast when
- * two samples arrive close together. */
-#define SPEED_ALLOWANCE 0.001
-
-/* The swing angle's speed rule compares angles modulo a turn, so a
- * single-turn sensor passing its wrap is not a jump. */
-#define TURN_RAD 6.283185307179586
+#include "engine_impl.h"
 
 /* The stale mask before any sample: every cylinder. */
 #define ALL_STALE (BKD_STALE_BIT(BKD_CYL_BOOM) | BKD_STALE_BIT(BKD_CYL_STICK) | \
@@ -76,12 +67,6 @@ static void canopen_setup(struct bkd_engine *e)
 			canopen_init(&e->canopen[e->canopen_count++], (uint8_t)id);
 		e->canopen_of[i] = j;
 	}
-}
-
-/* Whether mapped input i is a CANopen node at fault (canopen_fault()). */
-static bool canopen_faulted(const struct bkd_engine *e, int i)
-{
-	return e->canopen_of[i] >= 0 && canopen_fault(&e->canopen[e->canopen_of[i]]);
 }
 
 int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, size_t errlen)
@@ -145,356 +130,11 @@ uint64_t engine_tick_index_at_or_after(const struct bkd_engine *e, uint64_t t_us
 
 /* ------------------------------------------------------------ frames */
 
-/* How far apart two times are, either way. */
-static uint64_t apart(uint64_t a, uint64_t b)
-{
-	return a > b ? a - b : b - a;
-}
-
-/* Is a sample no longer fresh at time t? A sample is fed before the tick
- * it belongs to, so one stamped ahead of t by more than stale_after is
- * not of this clock (a step the engine was not told of): stale too. */
-static bool is_stale(const struct bkd_engine *e, const struct bkd_sample *s, uint64_t t)
-{
-	return !s->seen || apart(t, s->t_us) > e->stale_us;
-}
-
-/* One period of the tick grid, rounded down. */
-static uint64_t tick_period_us(const struct bkd_engine *e)
-{
-	return 1000000000u / e->rate_mhz;
-}
-
-/* Is the newest sample late for its sensor's own period at t (or is it
- * not to be trusted for another reason the outputs must say)? */
-static bool is_overdue(const struct bkd_engine *e, const struct bkd_sample *s, uint64_t t)
-{
-	uint64_t limit = e->stale_us;
-
-	if (is_stale(e, s, t) || s->fault || s->held)
-		return true;
-	if (s->period_us && BKD_OVERDUE_PERIODS * s->period_us < limit)
-		limit = BKD_OVERDUE_PERIODS * s->period_us;
-	/* staleness is judged at ticks: never sooner than a tick period */
-	if (limit < tick_period_us(e))
-		limit = tick_period_us(e);
-	return t > s->t_us && t - s->t_us > limit;
-}
-
-/*
- * The sensor's period from the arrivals of its frames: the mean of the
- * last BKD_PERIOD_WINDOW intervals. A gap of stale_after or more is a
- * dropout, not a period: it counts as one period, so the frames a stall
- * then delivers bunched pull the mean down no more than they would after
- * a shorter stall. A stall and its bunched frames leave the mean as it
- * was, where a smoothed interval would either shrink with the bunched
- * intervals or, skipping them, grow with the stall.
- */
-static void note_arrival(const struct bkd_engine *e, struct bkd_sample *s, uint64_t t)
-{
-	uint64_t dt = t - s->arrival_us;
-
-	if (s->arrival_us) {
-		/* not after the last arrival: a frame out of order, unless it
-		 * lies more than stale_after before it (the last is of another
-		 * clock): a gap, as a dropout is */
-		if (t <= s->arrival_us && s->arrival_us - t <= e->stale_us)
-			return;
-		if (apart(t, s->arrival_us) >= e->stale_us)
-			dt = s->period_us; /* 0 before the first period: not counted */
-		if (dt) {
-			if (s->intervals == BKD_PERIOD_WINDOW)
-				s->interval_sum -= s->interval_us[s->interval_head];
-			else
-				s->intervals++;
-			s->interval_us[s->interval_head] = (uint32_t)dt;
-			s->interval_sum += dt;
-			s->interval_head = (s->interval_head + 1) % BKD_PERIOD_WINDOW;
-			s->period_us = s->interval_sum / (uint64_t)s->intervals;
-		}
-	}
-	s->arrival_us = t;
-}
-
-static double gap_s(uint64_t t, uint64_t from)
-{
-	return t > from ? (double)(t - from) * 1e-6 : 0.0;
-}
-
-/* The fewest samples a stroke rate is fitted through. */
-#define RATE_MIN_SAMPLES 3
-
-/*
- * Cylinder c's stroke rate (m/s): the slope of the least-squares straight
- * line through its samples of the last smoothing_window before the newest
- * (at least RATE_MIN_SAMPLES of the sensor's periods), and the instant it
- * belongs to, the mean of their times. -1 when fewer than RATE_MIN_SAMPLES
- * samples lie in that span or they do not cover it (at start, after a
- * dropout or a clock step).
- */
-static int stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us)
-{
-	const struct bkd_stroke_hist *h = &e->hist[c];
-	const int newest = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
-	const uint64_t t0 = h->t_us[newest];
-	uint64_t span = e->rate_window_us, oldest = t0;
-	double x[BKD_TRACKER_HIST], y[BKD_TRACKER_HIST];
-	double mx = 0.0, my = 0.0, sxx = 0.0, sxy = 0.0;
-	int n = 0;
-
-	if (RATE_MIN_SAMPLES * e->cyl[c].period_us > span)
-		span = RATE_MIN_SAMPLES * e->cyl[c].period_us;
-	/* newest first: time (s, before t0) and stroke relative to the newest */
-	for (int slot = newest; n < h->n && t0 - h->t_us[slot] <= span; n++) {
-		oldest = h->t_us[slot];
-		x[n] = -(double)(t0 - oldest) * 1e-6;
-		y[n] = h->v[slot] - h->v[newest];
-		slot = slot ? slot - 1 : BKD_TRACKER_HIST - 1;
-	}
-	/* the fit must cover its span (to within the sensor's overdue
-	 * allowance): a line through the first few samples after a start or
-	 * a dropout is mostly noise */
-	if (n < RATE_MIN_SAMPLES || t0 - oldest + BKD_OVERDUE_PERIODS * e->cyl[c].period_us < span)
-		return -1;
-	for (int i = 0; i < n; i++) {
-		mx += x[i];
-		my += y[i];
-	}
-	mx /= n;
-	my /= n;
-	for (int i = 0; i < n; i++) {
-		double dx = x[i] - mx;
-
-		sxx += dx * dx;
-		sxy += dx * (y[i] - my);
-	}
-	if (!(sxx > 0.0))
-		return -1;
-	*rate = sxy / sxx;
-	*centre_us = t0 - (uint64_t)llround(-mx * 1e6);
-	return 0;
-}
-
-/* The speed rule of one input: its speed limit, and a turn (0 for none) it
- * compares modulo. */
-struct motion_limit {
-	double max_speed;
-	double turn;
-};
-
-/* Does v at t follow from ref at ref_t moving at rate, to within the speed
- * limit? Never judged over less than one tick period: a gateway or a loaded
- * sender can bunch samples, and two frames 0.1 ms apart still carry a
- * sample interval of motion between them. */
-static bool consistent(const struct bkd_engine *e, const struct motion_limit *r, double v,
-		       uint64_t t, double ref, uint64_t ref_t, double rate)
-{
-	double dt = gap_s(t, ref_t);
-	double d = v - ref - rate * dt;
-
-	if (r->turn > 0.0)
-		d = remainder(d, r->turn);
-	return fabs(d) <= r->max_speed * fmax(dt, 1.0 / e->cfg.rate_hz) + SPEED_ALLOWANCE;
-}
-
-/* The rate from (from_t, from) to (t, v), over at least one tick. */
-static double rate_between(const struct bkd_engine *e, const struct motion_limit *r, double from,
-			   uint64_t from_t, double v, uint64_t t)
-{
-	double d = v - from;
-
-	if (r->turn > 0.0)
-		d = remainder(d, r->turn);
-	return d / fmax(gap_s(t, from_t), 1.0 / e->cfg.rate_hz);
-}
-
-/* The stroke history of s, if s is a cylinder's sample. */
-static struct bkd_stroke_hist *hist_of(struct bkd_engine *e, const struct bkd_sample *s)
-{
-	for (int c = 0; c < BKD_CYL_COUNT; c++)
-		if (s == &e->cyl[c])
-			return &e->hist[c];
-	return NULL;
-}
-
-static void hist_push(struct bkd_stroke_hist *h, uint64_t t, double v)
-{
-	h->t_us[h->head] = t;
-	h->v[h->head] = v;
-	h->head = (h->head + 1) % BKD_TRACKER_HIST;
-	if (h->n < BKD_TRACKER_HIST)
-		h->n++;
-}
-
-static void store(struct bkd_engine *e, struct bkd_sample *s, uint64_t t, double v)
-{
-	struct bkd_stroke_hist *h = hist_of(e, s);
-
-	/* A frame stamped earlier than the stored one (a reordered log) is
-	 * valid but not newer; keep the newest, unless the stored one lies
-	 * more than stale_after ahead: it is of another clock, forget it. */
-	if (s->seen && t < s->t_us) {
-		if (s->t_us - t <= e->stale_us)
-			return;
-		s->seen = false;
-		if (h)
-			h->n = 0;
-	}
-	if (h && s->seen && t == s->t_us && h->n) {
-		/* a second sample at the same instant replaces the first */
-		h->n--;
-		h->head = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
-	}
-	if (h)
-		hist_push(h, t, v);
-	s->seen = true;
-	s->t_us = t;
-	s->value = v;
-	s->fault = false;
-	s->out_of_range = false;
-	s->bad_frame = false;
-}
-
-/* A held frame the next one did not confirm: it disagreed with both its
- * neighbours, a glitch. */
-/* Does (x_t, x) lie on the line from (a_t, a) to (b_t, b), a_t < x_t <
- * b_t, to within SPEED_ALLOWANCE (modulo r->turn, if any)? */
-static bool on_line(const struct motion_limit *r, double a, uint64_t a_t, double b, uint64_t b_t,
-		    double x, uint64_t x_t)
-{
-	double d, f;
-
-	if (!(a_t < x_t && x_t < b_t))
-		return false;
-	f = (double)(x_t - a_t) / (double)(b_t - a_t);
-	d = b - a;
-	if (r->turn > 0.0)
-		d = remainder(d, r->turn);
-	d = x - (a + f * d);
-	if (r->turn > 0.0)
-		d = remainder(d, r->turn);
-	return fabs(d) <= SPEED_ALLOWANCE;
-}
-
-static void drop_held(struct bkd_engine *e, struct bkd_sample *s)
-{
-	if (s->held)
-		e->counters.rejected[BKD_REJECT_TOO_FAST]++;
-	s->held = false;
-}
-
-/*
- * The speed rule. A frame that agrees with the newest sample (moving at
- * the rate of a confirmed fast motion, if any) is accepted. One that does
- * not is held; if the next frame agrees with the held one, moving as the
- * held one says, the motion is real: both are accepted and the event is
- * counted (fast_motion). A held frame that lies on the line from the
- * newest sample to the next frame (motion just past the limit) is
- * accepted with it. A held frame the next one does not confirm is a
- * glitch, rejected as too fast. The rule compares with the newest sample
- * only while that sample is fresh: after a dropout the cylinder may really
- * have moved, and a rule against a stale sample would lock the sensor out
- * forever after one glitch.
- */
-static void speed_rule(struct bkd_engine *e, struct bkd_sample *s, const struct motion_limit *r,
-		       uint64_t t, double v)
-{
-	const bool fresh = !is_stale(e, s, t);
-
-	if (!fresh || consistent(e, r, v, t, s->value, s->t_us, s->rate)) {
-		/* a held frame on the line from the newest sample to this one
-		 * (within SPEED_ALLOWANCE) was motion just past the limit that
-		 * this frame confirms, not a glitch */
-		if (fresh && s->held &&
-		    on_line(r, s->value, s->t_us, v, t, s->held_value, s->held_t_us)) {
-			s->held = false;
-			e->counters.frames_in++;
-			store(e, s, s->held_t_us, s->held_value);
-		}
-		drop_held(e, s);
-		/* still faster than the limit: follow it at its new rate */
-		s->rate = fresh && !consistent(e, r, v, t, s->value, s->t_us, 0.0) ?
-			rate_between(e, r, s->value, s->t_us, v, t) : 0.0;
-		e->counters.frames_in++;
-		store(e, s, t, v);
-		return;
-	}
-	if (s->held) {
-		double held_rate = rate_between(e, r, s->value, s->t_us, s->held_value, s->held_t_us);
-
-		if (consistent(e, r, v, t, s->held_value, s->held_t_us, held_rate)) {
-			if (s->rate == 0.0)
-				e->counters.fast_motion++;
-			s->held = false;
-			s->rate = rate_between(e, r, s->held_value, s->held_t_us, v, t);
-			e->counters.frames_in += 2;
-			store(e, s, s->held_t_us, s->held_value);
-			store(e, s, t, v);
-			return;
-		}
-		drop_held(e, s);
-	}
-	s->held = true;
-	s->held_t_us = t;
-	s->held_value = v;
-}
-
-/* A stroke sample of cylinder c at t, judged by the end-stop band and
- * the speed rule. */
-static void accept_stroke(struct bkd_engine *e, int c, uint64_t t, double stroke)
-{
-	const struct motion_limit rule = { e->cfg.max_speed_mps, 0.0 };
-	const double tol = e->cfg.end_stop_tolerance;
-
-	if (!inputs_stroke_in_range(stroke, e->cfg.stroke[c], tol)) {
-		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
-		e->cyl[c].out_of_range = true;
-		return;
-	}
-	speed_rule(e, &e->cyl[c], &rule, t, stroke);
-}
-
-/* A swing angle at t, judged by its range and its speed rule (modulo a
- * turn). */
-static void accept_swing(struct bkd_engine *e, uint64_t t, double angle)
-{
-	const struct motion_limit rule = { e->cfg.swing_max_speed, TURN_RAD };
-
-	if (angle < e->cfg.swing_min || angle > e->cfg.swing_max) {
-		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
-		e->swing.out_of_range = true;
-		return;
-	}
-	speed_rule(e, &e->swing, &rule, t, angle);
-}
-
-/* The sample that input i (BKD_INPUT_*) feeds. */
-static struct bkd_sample *input_sample(struct bkd_engine *e, int i)
-{
-	if (i < BKD_CYL_COUNT)
-		return &e->cyl[i];
-	return i == BKD_INPUT_SWING ? &e->swing : &e->tilt[i - BKD_INPUT_PITCH];
-}
-
-/* Everything of a sample that is a time or was measured against one goes:
- * the sample, a held frame, the speed it followed, the arrivals its period
- * came from. What its last frame said of the sensor (fault, out of range,
- * bad length: trouble codes) stays until a sample is accepted. */
-static void forget_sample(struct bkd_sample *s)
-{
-	const struct bkd_sample was = *s;
-
-	memset(s, 0, sizeof(*s));
-	s->fault = was.fault;
-	s->out_of_range = was.out_of_range;
-	s->bad_frame = was.bad_frame;
-}
-
 void engine_clock_step(struct bkd_engine *e, uint64_t t_us)
 {
 	e->counters.clock_steps++;
 	for (int i = 0; i < BKD_INPUT_COUNT; i++)
-		forget_sample(input_sample(e, i));
+		engine_forget_sample(input_sample(e, i));
 	memset(e->hist, 0, sizeof(e->hist));
 	/* the tracker's state and the undistorted stage's history are a
 	 * series of those samples: it re-seeds from the first set */
@@ -506,96 +146,6 @@ void engine_clock_step(struct bkd_engine *e, uint64_t t_us)
 	/* the sensors have stale_after on the new clock to speak again before
 	 * their silence is a trouble code */
 	e->ticked = false;
-}
-
-static void on_cylinder(struct bkd_engine *e, int c, const struct bkd_stamped_frame *sf)
-{
-	struct bkd_decoded d;
-
-	if (frames_decode(&sf->f, &d, NULL, 0) < 0) {
-		/* The id matched, so only the length can be wrong. */
-		e->counters.rejected[BKD_REJECT_BAD_DLC]++;
-		e->cyl[c].bad_frame = true;
-		return;
-	}
-	note_arrival(e, &e->cyl[c], sf->t_us);
-	if (d.u.cylinder.status != 0) {
-		e->counters.rejected[BKD_REJECT_SENSOR_FAULT]++;
-		e->cyl[c].fault = true;
-		return;
-	}
-	accept_stroke(e, c, sf->t_us, d.u.cylinder.stroke);
-}
-
-static void on_swing(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
-{
-	struct bkd_decoded d;
-
-	if (frames_decode(&sf->f, &d, NULL, 0) < 0) {
-		e->counters.rejected[BKD_REJECT_BAD_DLC]++;
-		e->swing.bad_frame = true;
-		return;
-	}
-	note_arrival(e, &e->swing, sf->t_us);
-	if (d.u.swing.status != 0) {
-		e->counters.rejected[BKD_REJECT_SENSOR_FAULT]++;
-		e->swing.fault = true;
-		return;
-	}
-	accept_swing(e, sf->t_us, d.u.swing.angle);
-}
-
-/* One accepted reading of mapped input i: cylinders and the swing by
- * their own rules, the tilt within BKD_TILT_LIMIT_RAD. */
-static void accept_mapped(struct bkd_engine *e, int i, uint64_t t, double v)
-{
-	if (i < BKD_CYL_COUNT) {
-		accept_stroke(e, i, t, v);
-		return;
-	}
-	if (i == BKD_INPUT_SWING) {
-		accept_swing(e, t, v);
-		return;
-	}
-	if (fabs(v) > BKD_TILT_LIMIT_RAD) {
-		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
-		return;
-	}
-	e->counters.frames_in++;
-	store(e, input_sample(e, i), t, v);
-}
-
-/* A frame under an [inputs] mapping: each input whose message it is
- * judges it on its own (a frame that carries pitch and roll gives two
- * samples, or two rejections). Whether any input took it. A frame of the
- * right length counts as an arrival for the sensor's period, as on_cylinder
- * does; a sensor fault flags the sample at once. */
-static bool on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
-{
-	bool mine = false;
-
-	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
-		const struct bkd_input_map *m = &e->cfg.inputs.in[i];
-		double v = 0.0;
-		int why;
-
-		if (!inputs_matches(m, &sf->f))
-			continue;
-		mine = true;
-		/* a CANopen node at fault: as a SensorStatus that is not ok */
-		why = canopen_faulted(e, i) ? BKD_REJECT_SENSOR_FAULT : inputs_read(m, &sf->f, &v);
-		if (why != BKD_REJECT_BAD_DLC)
-			note_arrival(e, input_sample(e, i), sf->t_us);
-		if (why == BKD_REJECT_SENSOR_FAULT)
-			input_sample(e, i)->fault = true;
-		if (why == BKD_REJECT_BAD_DLC)
-			input_sample(e, i)->bad_frame = true;
-		if (why >= 0)
-			e->counters.rejected[why]++;
-		else
-			accept_mapped(e, i, sf->t_us, v);
-	}
-	return mine;
 }
 
 /* A claim's change for the shell (engine_take_j1939_note()): shown now
@@ -724,7 +274,7 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 		if (canopen_on_frame(&e->canopen[j], sf))
 			return;
 	if (e->cfg.inputs.present) {
-		if (!on_mapped(e, sf))
+		if (!engine_on_mapped(e, sf))
 			e->counters.unknown_id++;
 		return;
 	}
@@ -736,7 +286,7 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 				if (f->fd)
 					e->counters.rejected[BKD_REJECT_CAN_FD]++;
 				else
-					on_cylinder(e, c, sf);
+					engine_on_cylinder(e, c, sf);
 				return;
 			}
 		}
@@ -744,7 +294,7 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 			if (f->fd)
 				e->counters.rejected[BKD_REJECT_CAN_FD]++;
 			else
-				on_swing(e, sf);
+				engine_on_swing(e, sf);
 			return;
 		}
 	}
@@ -844,13 +394,6 @@ static void level_tip(double r, double h, double pitch, double roll, double swin
 	out[2] = vz;
 }
 
-/* Whether a sample has been stale for longer than invalid_after_s (or
- * was never seen): then it is no longer held. */
-static bool is_expired(const struct bkd_engine *e, const struct bkd_sample *s, uint64_t t)
-{
-	return is_stale(e, s, t) && (!s->seen || apart(t, s->t_us) > e->stale_us + e->invalid_us);
-}
-
 /* BucketTip3D: the swing's 3-D tip, levelled when [inputs] maps the
  * tilt. An expired tilt makes it invalid, a stale one stale: a tip on
  * sloping ground without the slope is not the tip. */
@@ -898,7 +441,7 @@ static void put_rates(const struct bkd_engine *e, uint64_t t, const struct bkd_e
 	for (int c = 0; c < BKD_CYL_COUNT && ok; c++) {
 		uint64_t centre = t;
 
-		ok = stroke_rate(e, c, &dlen[c], &centre) == 0;
+		ok = engine_stroke_rate(e, c, &dlen[c], &centre) == 0;
 		age += gap_s(t, centre) / BKD_CYL_COUNT;
 	}
 	ok = ok && tracker_rates(&e->tracker, dlen, rate) == 0;

@@ -1,0 +1,416 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * engine_samples.c - the sample rules of the engine: a sensor's frame
+ * decoded (bucketd's own messages, or an [inputs] mapping through
+ * inputs.c) and judged (length, sensor status, the range with the
+ * end-stop band, the speed rule that holds a jump until the next frame
+ * tells motion from a glitch) into the newest sample of its input; the
+ * sensors' periods from their arrivals; the stroke history and the
+ * stroke rate of BucketRates.
+ *
+ * Pure, as the engine: every decision depends only on the frames' time
+ * stamps (docs/architecture.md, "Time and determinism").
+ */
+#include <math.h>
+#include <string.h>
+
+#include "bucketd/engine.h"
+#include "bucketd/frames.h"
+#include "bucketd/inputs.h"
+#include "engine_impl.h"
+
+/* Allowance on top of max_speed * dt for the speed rule, in the signal's
+ * unit (m of stroke, rad of swing): sensor quantisation (0.01 mm) and
+ * noise (tenths of a mm) must never make a slow cylinder look fast when
+ * two samples arrive close together. */
+#define SPEED_ALLOWANCE 0.001
+
+/* The swing angle's speed rule compares angles modulo a turn, so a
+ * single-turn sensor passing its wrap is not a jump. */
+#define TURN_RAD 6.283185307179586
+
+/*
+ * The sensor's period from the arrivals of its frames: the mean of the
+ * last BKD_PERIOD_WINDOW intervals. A gap of stale_after or more is a
+ * dropout, not a period: it counts as one period, so the frames a stall
+ * then delivers bunched pull the mean down no more than they would after
+ * a shorter stall. A stall and its bunched frames leave the mean as it
+ * was, where a smoothed interval would either shrink with the bunched
+ * intervals or, skipping them, grow with the stall.
+ */
+static void note_arrival(const struct bkd_engine *e, struct bkd_sample *s, uint64_t t)
+{
+	uint64_t dt = t - s->arrival_us;
+
+	if (s->arrival_us) {
+		/* not after the last arrival: a frame out of order, unless it
+		 * lies more than stale_after before it (the last is of another
+		 * clock): a gap, as a dropout is */
+		if (t <= s->arrival_us && s->arrival_us - t <= e->stale_us)
+			return;
+		if (apart(t, s->arrival_us) >= e->stale_us)
+			dt = s->period_us; /* 0 before the first period: not counted */
+		if (dt) {
+			if (s->intervals == BKD_PERIOD_WINDOW)
+				s->interval_sum -= s->interval_us[s->interval_head];
+			else
+				s->intervals++;
+			s->interval_us[s->interval_head] = (uint32_t)dt;
+			s->interval_sum += dt;
+			s->interval_head = (s->interval_head + 1) % BKD_PERIOD_WINDOW;
+			s->period_us = s->interval_sum / (uint64_t)s->intervals;
+		}
+	}
+	s->arrival_us = t;
+}
+
+/* The fewest samples a stroke rate is fitted through. */
+#define RATE_MIN_SAMPLES 3
+
+/*
+ * Cylinder c's stroke rate (m/s): the slope of the least-squares straight
+ * line through its samples of the last smoothing_window before the newest
+ * (at least RATE_MIN_SAMPLES of the sensor's periods), and the instant it
+ * belongs to, the mean of their times. -1 when fewer than RATE_MIN_SAMPLES
+ * samples lie in that span or they do not cover it (at start, after a
+ * dropout or a clock step).
+ */
+int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us)
+{
+	const struct bkd_stroke_hist *h = &e->hist[c];
+	const int newest = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
+	const uint64_t t0 = h->t_us[newest];
+	uint64_t span = e->rate_window_us, oldest = t0;
+	double x[BKD_TRACKER_HIST], y[BKD_TRACKER_HIST];
+	double mx = 0.0, my = 0.0, sxx = 0.0, sxy = 0.0;
+	int n = 0;
+
+	if (RATE_MIN_SAMPLES * e->cyl[c].period_us > span)
+		span = RATE_MIN_SAMPLES * e->cyl[c].period_us;
+	/* newest first: time (s, before t0) and stroke relative to the newest */
+	for (int slot = newest; n < h->n && t0 - h->t_us[slot] <= span; n++) {
+		oldest = h->t_us[slot];
+		x[n] = -(double)(t0 - oldest) * 1e-6;
+		y[n] = h->v[slot] - h->v[newest];
+		slot = slot ? slot - 1 : BKD_TRACKER_HIST - 1;
+	}
+	/* the fit must cover its span (to within the sensor's overdue
+	 * allowance): a line through the first few samples after a start or
+	 * a dropout is mostly noise */
+	if (n < RATE_MIN_SAMPLES || t0 - oldest + BKD_OVERDUE_PERIODS * e->cyl[c].period_us < span)
+		return -1;
+	for (int i = 0; i < n; i++) {
+		mx += x[i];
+		my += y[i];
+	}
+	mx /= n;
+	my /= n;
+	for (int i = 0; i < n; i++) {
+		double dx = x[i] - mx;
+
+		sxx += dx * dx;
+		sxy += dx * (y[i] - my);
+	}
+	if (!(sxx > 0.0))
+		return -1;
+	*rate = sxy / sxx;
+	*centre_us = t0 - (uint64_t)llround(-mx * 1e6);
+	return 0;
+}
+
+/* The speed rule of one input: its speed limit, and a turn (0 for none) it
+ * compares modulo. */
+struct motion_limit {
+	double max_speed;
+	double turn;
+};
+
+/* Does v at t follow from ref at ref_t moving at rate, to within the speed
+ * limit? Never judged over less than one tick period: a gateway or a loaded
+ * sender can bunch samples, and two frames 0.1 ms apart still carry a
+ * sample interval of motion between them. */
+static bool consistent(const struct bkd_engine *e, const struct motion_limit *r, double v,
+		       uint64_t t, double ref, uint64_t ref_t, double rate)
+{
+	double dt = gap_s(t, ref_t);
+	double d = v - ref - rate * dt;
+
+	if (r->turn > 0.0)
+		d = remainder(d, r->turn);
+	return fabs(d) <= r->max_speed * fmax(dt, 1.0 / e->cfg.rate_hz) + SPEED_ALLOWANCE;
+}
+
+/* The rate from (from_t, from) to (t, v), over at least one tick. */
+static double rate_between(const struct bkd_engine *e, const struct motion_limit *r, double from,
+			   uint64_t from_t, double v, uint64_t t)
+{
+	double d = v - from;
+
+	if (r->turn > 0.0)
+		d = remainder(d, r->turn);
+	return d / fmax(gap_s(t, from_t), 1.0 / e->cfg.rate_hz);
+}
+
+/* The stroke history of s, if s is a cylinder's sample. */
+static struct bkd_stroke_hist *hist_of(struct bkd_engine *e, const struct bkd_sample *s)
+{
+	for (int c = 0; c < BKD_CYL_COUNT; c++)
+		if (s == &e->cyl[c])
+			return &e->hist[c];
+	return NULL;
+}
+
+static void hist_push(struct bkd_stroke_hist *h, uint64_t t, double v)
+{
+	h->t_us[h->head] = t;
+	h->v[h->head] = v;
+	h->head = (h->head + 1) % BKD_TRACKER_HIST;
+	if (h->n < BKD_TRACKER_HIST)
+		h->n++;
+}
+
+static void store(struct bkd_engine *e, struct bkd_sample *s, uint64_t t, double v)
+{
+	struct bkd_stroke_hist *h = hist_of(e, s);
+
+	/* A frame stamped earlier than the stored one (a reordered log) is
+	 * valid but not newer; keep the newest, unless the stored one lies
+	 * more than stale_after ahead: it is of another clock, forget it. */
+	if (s->seen && t < s->t_us) {
+		if (s->t_us - t <= e->stale_us)
+			return;
+		s->seen = false;
+		if (h)
+			h->n = 0;
+	}
+	if (h && s->seen && t == s->t_us && h->n) {
+		/* a second sample at the same instant replaces the first */
+		h->n--;
+		h->head = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
+	}
+	if (h)
+		hist_push(h, t, v);
+	s->seen = true;
+	s->t_us = t;
+	s->value = v;
+	s->fault = false;
+	s->out_of_range = false;
+	s->bad_frame = false;
+}
+
+/* Does (x_t, x) lie on the line from (a_t, a) to (b_t, b), a_t < x_t <
+ * b_t, to within SPEED_ALLOWANCE (modulo r->turn, if any)? */
+static bool on_line(const struct motion_limit *r, double a, uint64_t a_t, double b, uint64_t b_t,
+		    double x, uint64_t x_t)
+{
+	double d, f;
+
+	if (!(a_t < x_t && x_t < b_t))
+		return false;
+	f = (double)(x_t - a_t) / (double)(b_t - a_t);
+	d = b - a;
+	if (r->turn > 0.0)
+		d = remainder(d, r->turn);
+	d = x - (a + f * d);
+	if (r->turn > 0.0)
+		d = remainder(d, r->turn);
+	return fabs(d) <= SPEED_ALLOWANCE;
+}
+
+/* A held frame the next one did not confirm: it disagreed with both its
+ * neighbours, a glitch. */
+static void drop_held(struct bkd_engine *e, struct bkd_sample *s)
+{
+	if (s->held)
+		e->counters.rejected[BKD_REJECT_TOO_FAST]++;
+	s->held = false;
+}
+
+/*
+ * The speed rule. A frame that agrees with the newest sample (moving at
+ * the rate of a confirmed fast motion, if any) is accepted. One that does
+ * not is held; if the next frame agrees with the held one, moving as the
+ * held one says, the motion is real: both are accepted and the event is
+ * counted (fast_motion). A held frame that lies on the line from the
+ * newest sample to the next frame (motion just past the limit) is
+ * accepted with it. A held frame the next one does not confirm is a
+ * glitch, rejected as too fast. The rule compares with the newest sample
+ * only while that sample is fresh: after a dropout the cylinder may really
+ * have moved, and a rule against a stale sample would lock the sensor out
+ * forever after one glitch.
+ */
+static void speed_rule(struct bkd_engine *e, struct bkd_sample *s, const struct motion_limit *r,
+		       uint64_t t, double v)
+{
+	const bool fresh = !is_stale(e, s, t);
+
+	if (!fresh || consistent(e, r, v, t, s->value, s->t_us, s->rate)) {
+		/* a held frame on the line from the newest sample to this one
+		 * (within SPEED_ALLOWANCE) was motion just past the limit that
+		 * this frame confirms, not a glitch */
+		if (fresh && s->held &&
+		    on_line(r, s->value, s->t_us, v, t, s->held_value, s->held_t_us)) {
+			s->held = false;
+			e->counters.frames_in++;
+			store(e, s, s->held_t_us, s->held_value);
+		}
+		drop_held(e, s);
+		/* still faster than the limit: follow it at its new rate */
+		s->rate = fresh && !consistent(e, r, v, t, s->value, s->t_us, 0.0) ?
+			rate_between(e, r, s->value, s->t_us, v, t) : 0.0;
+		e->counters.frames_in++;
+		store(e, s, t, v);
+		return;
+	}
+	if (s->held) {
+		double held_rate = rate_between(e, r, s->value, s->t_us, s->held_value, s->held_t_us);
+
+		if (consistent(e, r, v, t, s->held_value, s->held_t_us, held_rate)) {
+			if (s->rate == 0.0)
+				e->counters.fast_motion++;
+			s->held = false;
+			s->rate = rate_between(e, r, s->held_value, s->held_t_us, v, t);
+			e->counters.frames_in += 2;
+			store(e, s, s->held_t_us, s->held_value);
+			store(e, s, t, v);
+			return;
+		}
+		drop_held(e, s);
+	}
+	s->held = true;
+	s->held_t_us = t;
+	s->held_value = v;
+}
+
+/* A stroke sample of cylinder c at t, judged by the end-stop band and
+ * the speed rule. */
+static void accept_stroke(struct bkd_engine *e, int c, uint64_t t, double stroke)
+{
+	const struct motion_limit rule = { e->cfg.max_speed_mps, 0.0 };
+	const double tol = e->cfg.end_stop_tolerance;
+
+	if (!inputs_stroke_in_range(stroke, e->cfg.stroke[c], tol)) {
+		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
+		e->cyl[c].out_of_range = true;
+		return;
+	}
+	speed_rule(e, &e->cyl[c], &rule, t, stroke);
+}
+
+/* A swing angle at t, judged by its range and its speed rule (modulo a
+ * turn). */
+static void accept_swing(struct bkd_engine *e, uint64_t t, double angle)
+{
+	const struct motion_limit rule = { e->cfg.swing_max_speed, TURN_RAD };
+
+	if (angle < e->cfg.swing_min || angle > e->cfg.swing_max) {
+		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
+		e->swing.out_of_range = true;
+		return;
+	}
+	speed_rule(e, &e->swing, &rule, t, angle);
+}
+
+/* Everything of a sample that is a time or was measured against one goes:
+ * the sample, a held frame, the speed it followed, the arrivals its period
+ * came from. What its last frame said of the sensor (fault, out of range,
+ * bad length: trouble codes) stays until a sample is accepted. */
+void engine_forget_sample(struct bkd_sample *s)
+{
+	const struct bkd_sample was = *s;
+
+	memset(s, 0, sizeof(*s));
+	s->fault = was.fault;
+	s->out_of_range = was.out_of_range;
+	s->bad_frame = was.bad_frame;
+}
+
+void engine_on_cylinder(struct bkd_engine *e, int c, const struct bkd_stamped_frame *sf)
+{
+	struct bkd_decoded d;
+
+	if (frames_decode(&sf->f, &d, NULL, 0) < 0) {
+		/* The id matched, so only the length can be wrong. */
+		e->counters.rejected[BKD_REJECT_BAD_DLC]++;
+		e->cyl[c].bad_frame = true;
+		return;
+	}
+	note_arrival(e, &e->cyl[c], sf->t_us);
+	if (d.u.cylinder.status != 0) {
+		e->counters.rejected[BKD_REJECT_SENSOR_FAULT]++;
+		e->cyl[c].fault = true;
+		return;
+	}
+	accept_stroke(e, c, sf->t_us, d.u.cylinder.stroke);
+}
+
+void engine_on_swing(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
+{
+	struct bkd_decoded d;
+
+	if (frames_decode(&sf->f, &d, NULL, 0) < 0) {
+		e->counters.rejected[BKD_REJECT_BAD_DLC]++;
+		e->swing.bad_frame = true;
+		return;
+	}
+	note_arrival(e, &e->swing, sf->t_us);
+	if (d.u.swing.status != 0) {
+		e->counters.rejected[BKD_REJECT_SENSOR_FAULT]++;
+		e->swing.fault = true;
+		return;
+	}
+	accept_swing(e, sf->t_us, d.u.swing.angle);
+}
+
+/* One accepted reading of mapped input i: cylinders and the swing by
+ * their own rules, the tilt within BKD_TILT_LIMIT_RAD. */
+static void accept_mapped(struct bkd_engine *e, int i, uint64_t t, double v)
+{
+	if (i < BKD_CYL_COUNT) {
+		accept_stroke(e, i, t, v);
+		return;
+	}
+	if (i == BKD_INPUT_SWING) {
+		accept_swing(e, t, v);
+		return;
+	}
+	if (fabs(v) > BKD_TILT_LIMIT_RAD) {
+		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
+		return;
+	}
+	e->counters.frames_in++;
+	store(e, input_sample(e, i), t, v);
+}
+
+/* A frame under an [inputs] mapping: each input whose message it is
+ * judges it on its own (a frame that carries pitch and roll gives two
+ * samples, or two rejections). Whether any input took it. A frame of the
+ * right length counts as an arrival for the sensor's period, as engine_on_cylinder()
+ * does; a sensor fault flags the sample at once. */
+bool engine_on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
+{
+	bool mine = false;
+
+	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
+		const struct bkd_input_map *m = &e->cfg.inputs.in[i];
+		double v = 0.0;
+		int why;
+
+		if (!inputs_matches(m, &sf->f))
+			continue;
+		mine = true;
+		/* a CANopen node at fault: as a SensorStatus that is not ok */
+		why = canopen_faulted(e, i) ? BKD_REJECT_SENSOR_FAULT : inputs_read(m, &sf->f, &v);
+		if (why != BKD_REJECT_BAD_DLC)
+			note_arrival(e, input_sample(e, i), sf->t_us);
+		if (why == BKD_REJECT_SENSOR_FAULT)
+			input_sample(e, i)->fault = true;
+		if (why == BKD_REJECT_BAD_DLC)
+			input_sample(e, i)->bad_frame = true;
+		if (why >= 0)
+			e->counters.rejected[why]++;
+		else
+			accept_mapped(e, i, sf->t_us, v);
+	}
+	return mine;
+}
