@@ -4,7 +4,8 @@
  * holds it by value (include bucketd/engine.h, not this file: it needs the
  * counters and tracker types declared there).
  *
- * Fields are private to engine.c; tests read them only through engine.h.
+ * Fields are private to the engine (src/engine*.c); tests read them only
+ * through engine.h.
  */
 #ifndef BUCKETD_ENGINE_STATE_H
 #define BUCKETD_ENGINE_STATE_H
@@ -118,7 +119,7 @@ struct bkd_engine {
 	bool any_tick;               /* a tick has run since init: last_tick_us */
 	uint64_t last_tick_us;       /* is valid (the clock a step leaves) */
 	bool ticked_faults;          /* faults holds the set the diagnostics have */
-	uint32_t faults;             /* the active faults, engine.c's DTC_BIT()s */
+	uint32_t faults;             /* the active faults, engine_j1939.c's DTC_BIT()s */
 
 	/* The CANopen sensors (canopen.h): each node id of [inputs] once,
 	 * and the node of each input (-1: not CANopen). */
