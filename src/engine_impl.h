@@ -3,10 +3,13 @@
  * engine_impl.h - what the engine's modules share, private to them.
  * engine.c (init, the tick grid, a frame's dispatch, the tick, queries)
  * calls engine_samples.c (the sample rules: a sensor's frame into its
- * sample, the speed rule, the sensors' periods, the stroke rates) and
- * engine_j1939.c (the address claim, the diagnostics and their notes and
- * trouble codes); neither calls engine.c. Both judge a sample's age by the
- * staleness rules below, inline: they run for every frame and tick.
+ * sample, the speed rule, the sensors' periods, the stroke rates),
+ * engine_j1939.c with src/engine_j1939.h (the address claim, the
+ * diagnostics, their notes and trouble codes) and engine_output.c (a
+ * tick's estimate into the output frames; it reads the stroke rates of
+ * engine_samples.c); none of them calls engine.c. They judge a sample's
+ * age by the staleness rules below, inline: they run for every frame and
+ * tick.
  */
 #ifndef BUCKETD_ENGINE_IMPL_H
 #define BUCKETD_ENGINE_IMPL_H
@@ -99,26 +102,16 @@ void engine_forget_sample(struct bkd_sample *s);
  * the samples do not cover its span. */
 int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us);
 
-/* ------------------------------------------------------------ J1939 wiring (engine_j1939.c) */
+/* ------------------------------------------------------------ output encoding (engine_output.c) */
 
-/* The address claim and the diagnostics of e->cfg (engine_init()). */
-int engine_j1939_init(struct bkd_engine *e, char *err, size_t errlen);
+/* The position frames of tick time t from est, whose bits they carry:
+ * BucketAngles, BucketRates, BucketTip, and BucketTip3D while the swing
+ * sample is fresh, into out (at most 4); the count written. */
+size_t engine_put_positions(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
+			    const struct bkd_out_bits *bits, uint8_t sa, struct bkd_frame *out);
 
-/* A claim's change, kept for engine_take_j1939_note(); the held notes
- * whose window is over at t (all: every one) made due. */
-void engine_keep_note(struct bkd_engine *e, const struct j1939_ac_note *n, uint64_t t_us);
-void engine_flush_notes(struct bkd_engine *e, uint64_t t, bool all);
-
-/* An address claim or a request, handed to the claim procedure and the
- * diagnostics: whether sf was one (then it is no input). */
-bool engine_on_j1939(struct bkd_engine *e, const struct bkd_stamped_frame *sf);
-
-/* [bus] priority into a J1939 identifier. */
-void engine_set_priority(struct bkd_frame *f, int prio);
-
-/* The trouble codes active at tick time t (docs/j1939.md, "Trouble
- * codes") from the samples, whether the tracker has a valid estimate and
- * the stale mask, handed to the diagnostics when the set changes. */
-void engine_set_active_faults(struct bkd_engine *e, uint64_t t, bool tracked, uint8_t stale);
+/* TrackerStatus, TrackerCounters and BusHealth into out[0..3); 3. */
+size_t engine_put_status(struct bkd_engine *e, const struct bkd_estimate *est, bool valid,
+			 uint8_t stale, uint8_t counter, uint8_t sa, struct bkd_frame *out);
 
 #endif

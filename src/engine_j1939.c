@@ -1,11 +1,11 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * engine_j1939.c - the engine's J1939 wiring (docs/j1939.md): the address
- * claim and the diagnostics set up from the configuration, the claims and
- * requests among the received frames handed to them, the claim's notes
- * for the shell (rate-limited per event), [bus] priority on bucketd's own
- * frames, and the trouble codes active at a tick from the samples and
- * the tracking. The procedures themselves are j1939.c's.
+ * engine_j1939.c - the engine's J1939 wiring (docs/j1939.md), the part
+ * off the frame and tick paths (those are inline in engine_j1939.h): the
+ * address claim and the diagnostics set up from the configuration, the
+ * claim's notes taken by the shell, and the trouble codes active at a
+ * tick from the samples and the tracking. The procedures themselves are
+ * j1939.c's.
  *
  * Pure, as the engine: the notes and the faults depend only on the
  * frames' time stamps and the tick times.
@@ -15,6 +15,7 @@
 #include "bucketd/engine.h"
 #include "bucketd/j1939.h"
 #include "engine_impl.h"
+#include "engine_j1939.h"
 
 /* The address claim and the diagnostics of e->cfg: the NAME, the
  * preferred address and the range; the software identification
@@ -36,57 +37,6 @@ int engine_j1939_init(struct bkd_engine *e, char *err, size_t errlen)
 		return -1;
 	return j1939_diag_init(&e->diag, soft, cfg->software_version[0] ? 2 : 1, &ecu, err,
 			       errlen);
-}
-
-/* A claim's change for the shell (engine_take_j1939_note()): shown now
- * if none of its event was shown in the last BKD_J1939_NOTE_WINDOW_US,
- * else held and counted. */
-void engine_keep_note(struct bkd_engine *e, const struct j1939_ac_note *n, uint64_t t_us)
-{
-	struct bkd_note_slot *s;
-
-	if (n->event == J1939_AC_EV_NONE)
-		return;
-	s = &e->notes[n->event];
-	s->last.ac = *n;
-	s->last.t_us = t_us;
-	if (s->shown && t_us >= s->shown_us && t_us - s->shown_us < BKD_J1939_NOTE_WINDOW_US) {
-		s->held++;
-		e->notes_held = true;
-		return;
-	}
-	s->out = s->last;
-	s->out.count = s->held + 1;
-	s->out.since_us = s->shown_us;
-	s->held = 0;
-	s->shown = true;
-	s->shown_us = t_us;
-	s->due = true;
-}
-
-/* The held notes whose window is over at t (all: every one) are due,
- * the last of each with its count. */
-void engine_flush_notes(struct bkd_engine *e, uint64_t t, bool all)
-{
-	bool held = false;
-
-	if (!e->notes_held)
-		return;
-	for (unsigned i = 0; i < J1939_AC_EV_COUNT; i++) {
-		struct bkd_note_slot *s = &e->notes[i];
-
-		if (s->held && (all || t < s->shown_us ||
-				t - s->shown_us >= BKD_J1939_NOTE_WINDOW_US)) {
-			s->out = s->last;
-			s->out.count = s->held;
-			s->out.since_us = s->shown_us;
-			s->held = 0;
-			s->shown_us = s->last.t_us;
-			s->due = true;
-		}
-		held |= s->held != 0;
-	}
-	e->notes_held = held;
 }
 
 void engine_flush_j1939_notes(struct bkd_engine *e)
@@ -119,41 +69,6 @@ bool engine_take_j1939_note(struct bkd_engine *e, struct bkd_j1939_note *out)
 const struct j1939_ac *engine_j1939_ac(const struct bkd_engine *e)
 {
 	return &e->ac;
-}
-
-/* Address claims and requests (J1939) are the claim procedure's and the
- * diagnostics', not inputs: whether f was one. */
-bool engine_on_j1939(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
-{
-	struct j1939_ac_note note;
-	struct j1939_request r;
-	uint64_t name;
-	uint8_t sa;
-
-	const uint32_t pf = (sf->f.id >> 16) & 0xFFu;
-
-	/* most frames are sensors': only these two PDU formats matter here */
-	if (!sf->f.extended || sf->f.fd || sf->f.rtr ||
-	    (pf != (J1939_PGN_ADDRESS_CLAIM >> 8) && pf != (J1939_PGN_REQUEST >> 8)))
-		return false;
-	j1939_ac_on_frame(&e->ac, sf->t_us, &sf->f, &note);
-	engine_keep_note(e, &note, sf->t_us);
-	if (j1939_claim_parse(&sf->f, &name, &sa))
-		return true;
-	if (!j1939_request_parse(&sf->f, j1939_ac_address(&e->ac), &r))
-		return false;
-	j1939_diag_on_request(&e->diag, &r);
-	return true;
-}
-
-/* [bus] priority into a J1939 identifier. */
-void engine_set_priority(struct bkd_frame *f, int prio)
-{
-	struct j1939_id id;
-
-	j1939_id_unpack(f->id, &id);
-	id.priority = (uint8_t)prio;
-	f->id = j1939_id_pack(&id);
 }
 
 /* Whether sensor s (the cylinders, then the swing) is stale for its
