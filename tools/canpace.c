@@ -61,6 +61,7 @@
  */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <limits.h>
 #include <net/if.h>
 #include <sched.h>
 #include <stdio.h>
@@ -173,76 +174,79 @@ static void realtime(int prio)
 		fprintf(stderr, "canpace: mlockall: %s\n", strerror(errno));
 }
 
-int main(int argc, char **argv)
-{
-	struct sockaddr_can addr = { .can_family = AF_CAN };
-	const char *late_path = NULL;
-	long long t0 = -1, worst = 0, keep_us = -1, shift = 0;
-	/* no more -a marks than arguments: sized by argc, not by a limit
-	 * (make demo cues its progress line every half second) */
-	long long *marks = calloc((size_t)argc, sizeof(*marks));
-	unsigned long sent = 0, refused = 0;
-	size_t n, i, n_marks = 0, next_mark = 0;
-	struct item *v;
-	FILE *in;
-	int fd, opt, prio = 0, cpu = -1;
+/* The command line. */
+struct opts {
+	const char *late_path; /* -l */
+	long long t0;          /* -s, -1: 10 ms after the log is read */
+	long long keep_us;     /* -k, -1: keep the schedule */
+	int prio, cpu;         /* -p (0: normal), -c (-1: any) */
+	/* -a, in order of time; no more marks than arguments: sized by
+	 * argc, not by a limit (make demo cues its progress line every half
+	 * second) */
+	long long *marks;
+	size_t n_marks;
+	const char *iface, *log;
+};
 
-	if (!marks) {
-		fprintf(stderr, "canpace: out of memory\n");
-		return 1;
+/* Insert mark m into o's sorted list. */
+static void add_mark(struct opts *o, long long m)
+{
+	size_t j = o->n_marks++;
+
+	while (j > 0 && o->marks[j - 1] > m) {
+		o->marks[j] = o->marks[j - 1];
+		j--;
 	}
+	o->marks[j] = m;
+}
+
+/* 0, or -1 for a usage error. */
+static int parse_args(int argc, char **argv, struct opts *o)
+{
+	int opt;
+
 	while ((opt = getopt(argc, argv, "s:l:p:c:k:a:")) != -1) {
 		switch (opt) {
 		case 's':
-			t0 = strtoll(optarg, NULL, 10);
+			o->t0 = strtoll(optarg, NULL, 10);
 			break;
 		case 'l':
-			late_path = optarg;
+			o->late_path = optarg;
 			break;
 		case 'p':
-			prio = atoi(optarg);
+			o->prio = atoi(optarg);
 			break;
 		case 'c':
-			cpu = atoi(optarg);
+			o->cpu = atoi(optarg);
 			break;
 		case 'k':
-			keep_us = strtoll(optarg, NULL, 10);
+			o->keep_us = strtoll(optarg, NULL, 10);
 			break;
 		case 'a':
-			/* in order of time: insertion into the sorted list */
-			{
-				long long m = (long long)(strtod(optarg, NULL) * 1e6);
-				size_t j = n_marks++;
-
-				while (j > 0 && marks[j - 1] > m) {
-					marks[j] = marks[j - 1];
-					j--;
-				}
-				marks[j] = m;
-			}
+			add_mark(o, (long long)(strtod(optarg, NULL) * 1e6));
 			break;
 		default:
-			goto usage;
+			return -1;
 		}
 	}
 	if (argc - optind != 2)
-		goto usage;
-	in = fopen(argv[optind + 1], "r");
-	if (!in) {
-		perror(argv[optind + 1]);
-		return 1;
-	}
-	v = load(in, &n);
-	fclose(in);
-	if (!v) {
-		fprintf(stderr, "canpace: out of memory reading %s\n", argv[optind + 1]);
-		return 1;
-	}
-	fd = socket(PF_CAN, SOCK_RAW, CAN_RAW);
-	addr.can_ifindex = (int)if_nametoindex(argv[optind]);
+		return -1;
+	o->iface = argv[optind];
+	o->log = argv[optind + 1];
+	return 0;
+}
+
+/* A raw CAN socket bound to iface, receiving nothing, on CPU cpu (if >=
+ * 0); -1 with the reason printed. */
+static int open_socket(const char *iface, int cpu)
+{
+	struct sockaddr_can addr = { .can_family = AF_CAN };
+	int fd = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+
+	addr.can_ifindex = (int)if_nametoindex(iface);
 	if (fd < 0 || !addr.can_ifindex || bind(fd, (struct sockaddr *)&addr, sizeof(addr)) < 0) {
 		perror("canpace: socket");
-		return 1;
+		return -1;
 	}
 	/* Send only: receive nothing, so the socket queue never fills. */
 	setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, NULL, 0);
@@ -253,69 +257,124 @@ int main(int argc, char **argv)
 		CPU_SET(cpu, &set);
 		if (sched_setaffinity(0, sizeof(set), &set) < 0) {
 			fprintf(stderr, "canpace: cannot run on CPU %d: %s\n", cpu, strerror(errno));
-			return 1;
+			return -1;
 		}
 	}
-	if (prio > 0)
-		realtime(prio);
-	if (t0 < 0)
-		t0 = mono_us() + 10000;
+	return fd;
+}
 
-	for (i = 0; i < n; i++) {
+/* What play() did. */
+struct tally {
+	unsigned long sent, refused;
+	long long worst, shift;
+};
+
+/* Print the -a marks up to rel (us from the first frame) not yet printed. */
+static void print_marks(const struct opts *o, size_t *next, long long rel)
+{
+	for (; *next < o->n_marks && o->marks[*next] <= rel; (*next)++) {
+		printf("at %.6f\n", (double)o->marks[*next] / 1e6);
+		fflush(stdout);
+	}
+}
+
+/* Send v[0..n) on fd at the log's pace from o->t0; 0, or -1 on a write
+ * error (printed). */
+static int play(int fd, struct item *v, size_t n, const struct opts *o, struct tally *ty)
+{
+	size_t next_mark = 0;
+
+	for (size_t i = 0; i < n; i++) {
 		long long rel = v[i].t_us - v[0].t_us;
-		long long due = t0 + shift + rel;
+		long long due = o->t0 + ty->shift + rel;
 		struct timespec ts = { .tv_sec = due / 1000000, .tv_nsec = (due % 1000000) * 1000 };
 		int rc;
 
 		while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
 			;
-		for (; next_mark < n_marks && marks[next_mark] <= rel; next_mark++) {
-			printf("at %.6f\n", (double)marks[next_mark] / 1e6);
-			fflush(stdout);
-		}
+		print_marks(o, &next_mark, rel);
 		v[i].late_us = mono_us() - due;
-		if (keep_us >= 0 && v[i].late_us > keep_us)
-			shift += v[i].late_us;
-		v[i].shift_us = shift;
+		if (o->keep_us >= 0 && v[i].late_us > o->keep_us)
+			ty->shift += v[i].late_us;
+		v[i].shift_us = ty->shift;
 		rc = send_frame(fd, &v[i].f);
 		if (rc < 0) {
 			perror("canpace: write");
-			return 1;
+			return -1;
 		}
 		v[i].refused = rc;
 		if (rc)
-			refused++;
+			ty->refused++;
 		else
-			sent++;
-		if (v[i].late_us > worst)
-			worst = v[i].late_us;
+			ty->sent++;
+		if (v[i].late_us > ty->worst)
+			ty->worst = v[i].late_us;
 	}
-	for (; next_mark < n_marks; next_mark++) {
-		printf("at %.6f\n", (double)marks[next_mark] / 1e6);
-		fflush(stdout);
-	}
-	if (late_path) {
-		FILE *lf = fopen(late_path, "w");
+	/* the marks after the last frame */
+	print_marks(o, &next_mark, LLONG_MAX);
+	return 0;
+}
 
-		if (!lf) {
-			perror(late_path);
-			return 1;
-		}
-		for (i = 0; i < n; i++)
-			fprintf(lf, "%lld %d %lld\n", v[i].late_us, v[i].refused, v[i].shift_us);
-		if (fclose(lf)) {
-			perror(late_path);
-			return 1;
-		}
+/* The -l file: a line per frame; 0, or -1 (printed). */
+static int write_lateness(const char *path, const struct item *v, size_t n)
+{
+	FILE *lf = fopen(path, "w");
+
+	if (!lf) {
+		perror(path);
+		return -1;
 	}
+	for (size_t i = 0; i < n; i++)
+		fprintf(lf, "%lld %d %lld\n", v[i].late_us, v[i].refused, v[i].shift_us);
+	if (fclose(lf)) {
+		perror(path);
+		return -1;
+	}
+	return 0;
+}
+
+int main(int argc, char **argv)
+{
+	struct opts o = { .t0 = -1, .keep_us = -1, .cpu = -1 };
+	struct tally ty = { 0 };
+	struct item *v;
+	size_t n;
+	FILE *in;
+	int fd;
+
+	o.marks = calloc((size_t)argc, sizeof(*o.marks));
+	if (!o.marks) {
+		fprintf(stderr, "canpace: out of memory\n");
+		return 1;
+	}
+	if (parse_args(argc, argv, &o)) {
+		fprintf(stderr, "usage: canpace [-s START_US] [-l LATENESS_FILE] [-p PRIO] [-c CPU] "
+			"[-k KEEP_US] [-a SECONDS]... IFACE LOG\n");
+		return 2;
+	}
+	in = fopen(o.log, "r");
+	if (!in) {
+		perror(o.log);
+		return 1;
+	}
+	v = load(in, &n);
+	fclose(in);
+	if (!v) {
+		fprintf(stderr, "canpace: out of memory reading %s\n", o.log);
+		return 1;
+	}
+	fd = open_socket(o.iface, o.cpu);
+	if (fd < 0)
+		return 1;
+	if (o.prio > 0)
+		realtime(o.prio);
+	if (o.t0 < 0)
+		o.t0 = mono_us() + 10000;
+	if (play(fd, v, n, &o, &ty) || (o.late_path && write_lateness(o.late_path, v, n)))
+		return 1;
 	fprintf(stderr, "canpace: %lu frames sent, %lu refused, worst send lateness %.3f ms, "
-		"schedule shifted by %.3f ms\n", sent, refused, (double)worst / 1000.0,
-		(double)shift / 1000.0);
+		"schedule shifted by %.3f ms\n", ty.sent, ty.refused, (double)ty.worst / 1000.0,
+		(double)ty.shift / 1000.0);
 	free(v);
 	return 0;
-
-usage:
-	fprintf(stderr, "usage: canpace [-s START_US] [-l LATENESS_FILE] [-p PRIO] [-c CPU] "
-		"[-k KEEP_US] [-a SECONDS]... IFACE LOG\n");
-	return 2;
 }
