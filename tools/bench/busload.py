@@ -3,7 +3,7 @@
 
     python -m bench.busload [--config INI] [--dbc dbc/bucketd.dbc] [--bitrate 250000 500000]
 
-Which frame goes out how often follows src/engine.c: BucketAngles, BucketRates and
+Which frame goes out how often follows src/engine.c (engine_on_tick()): BucketAngles, BucketRates and
 BucketTip every 1/output_rate_hz, BucketTip3D too while a swing sensor is
 fresh, TrackerStatus, TrackerCounters and BusHealth every 1/status_rate_hz. Rates come
 from the [bus] section (defaults: src/config_defaults.c). Bits per frame are

@@ -19,7 +19,7 @@ import cantools
 import numpy as np
 
 # The unit tables of bucketd (dbc_unit_metres() in src/dbcfile.c, the
-# angle units of config.c), for the default scale.
+# angle units of config_inputs.c), for the default scale.
 LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "um": 1e-6, "\u00b5m": 1e-6, "micron": 1e-6}
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0, "\u00b0": math.pi / 180.0}
 CYLINDER_INPUTS = ("boom", "stick", "bucket")

@@ -1,4 +1,4 @@
-"""bucketd's configuration format, read the way src/config.c reads it.
+"""bucketd's configuration format, read the way src/config_ini.c reads it.
 
 A file is lines of `[section]` and `key = value`; ';' and '#' start a
 comment anywhere on a line; blank lines are skipped. Pins are `x, y`
