@@ -8,8 +8,8 @@
  * diagnostics, their notes and trouble codes) and engine_output.c (a
  * tick's estimate into the output frames; it reads the stroke rates of
  * engine_samples.c); none of them calls engine.c. They judge a sample's
- * age by the staleness rules below, inline: they run for every frame and
- * tick.
+ * age by the staleness rules below, which are inline, as the small
+ * helpers after them: they run for every frame and tick.
  */
 #ifndef BUCKETD_ENGINE_IMPL_H
 #define BUCKETD_ENGINE_IMPL_H
@@ -65,6 +65,9 @@ static inline bool is_expired(const struct bkd_engine *e, const struct bkd_sampl
 	return is_stale(e, s, t) && (!s->seen || apart(t, s->t_us) > e->stale_us + e->invalid_us);
 }
 
+/* ------------------------------------------------------------ the samples */
+
+/* Seconds from `from` to t; 0 when t is not later. */
 static inline double gap_s(uint64_t t, uint64_t from)
 {
 	return t > from ? (double)(t - from) * 1e-6 : 0.0;
