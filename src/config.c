@@ -1,34 +1,31 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * config.c - the machine configuration: a small INI parser driven by one
- * table of keys and range checks from the same table. Whether the pins
- * describe a linkage that assembles is machine_validate()'s (machine.h).
+ * config.c - the machine configuration's key table: one row per key
+ * (section, name, kind, field, range, unit), the range checks from the
+ * same rows, and config_parse(), which reads the file's items
+ * (config_ini.c) into the rows' fields (config_value.c) and checks the
+ * keys together ([pins] against the front, the required keys, [inputs]
+ * through config_inputs.c). Whether the pins describe a linkage that
+ * assembles is machine_validate()'s (machine.h).
  *
  * Every refusal names the line (or the command-line option), the section,
  * the key and the reason. The command-line overrides of options.c go
  * through the same rows (config_set()).
  *
  * Pure: config_parse() works on a string, no globals (the tables are
- * const), no allocation. config_load() is the only function that does I/O.
+ * const), no allocation. config_load() (config_load.c) reads the file.
  */
-#include <ctype.h>
-#include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "bucketd/errmsg.h"
 #include "bucketd/canopen.h"
 #include "bucketd/config.h"
 #include "bucketd/linkage.h"
+#include "config_impl.h"
 
-/* Longest line we accept; a longer one is refused rather than split. */
-#define LINE_MAX_LEN 512
-/* Largest file config_load() reads: a real one is ~2 KiB. */
-#define FILE_MAX_LEN (64 * 1024)
 /* Pins further than this from pin a are a typo (mm for m), not a shovel. */
 #define PIN_COORD_MAX 100.0
 /* A residual_limit above this (mm typed for m) would disable the
@@ -53,78 +50,8 @@
 /* Pin-to-pin distances below this are coincident pins. */
 #define PIN_MIN_DIST 1e-3
 
-enum section {
-	SEC_MACHINE, SEC_PINS, SEC_CYLINDERS, SEC_TRACKER, SEC_SENSORS, SEC_BUS,
-	SEC_INPUTS, SEC_COUNT
-};
-
 static const char *const section_name[SEC_COUNT] = {
 	"machine", "pins", "cylinders", "tracker", "sensors", "bus", "inputs",
-};
-
-#define PIN_NAME_(u, n) [BKD_PIN_##u] = n,
-static const char *const pin_table[] = { BKD_PIN_LIST(PIN_NAME_) };
-#define CYL_NAME_(u, n) [BKD_CYL_##u] = n,
-static const char *const cyl_table[] = { BKD_CYL_LIST(CYL_NAME_) };
-#define INPUT_NAME_(u, n) [BKD_INPUT_##u] = n,
-static const char *const input_table[] = { BKD_INPUT_LIST(INPUT_NAME_) };
-static const char *const match_table[] = {
-	[BKD_DBC_MATCH_ID] = "id",
-	[BKD_DBC_MATCH_PGN_SA] = "pgn_sa",
-	[BKD_DBC_MATCH_PGN] = "pgn",
-};
-static const char *const algorithm_table[] = {
-	[BKD_ALG_NEWTON] = "newton",
-	[BKD_ALG_ROBUST] = "robust",
-};
-static const char *const output_mode_table[] = {
-	[BKD_OUTPUT_DEFORMED] = "deformed",
-	[BKD_OUTPUT_UNDISTORTED] = "undistorted",
-};
-
-BKD_DEFINE_STRING_TABLE(bkd_pin, enum bkd_pin, pin_table)
-BKD_DEFINE_STRING_TABLE(bkd_cyl, enum bkd_cyl, cyl_table)
-BKD_DEFINE_STRING_TABLE(bkd_input, enum bkd_input, input_table)
-BKD_DEFINE_STRING_TABLE(bkd_dbc_match, enum bkd_dbc_match, match_table)
-BKD_DEFINE_STRING_TABLE(bkd_algorithm, enum bkd_algorithm, algorithm_table)
-
-/* The cylinders' inputs are the cylinders, in the same order. */
-_Static_assert((int)BKD_INPUT_BOOM == (int)BKD_CYL_BOOM && (int)BKD_INPUT_STICK == (int)BKD_CYL_STICK &&
-	       (int)BKD_INPUT_BUCKET == (int)BKD_CYL_BUCKET, "inputs start with the cylinders");
-BKD_DEFINE_STRING_TABLE(bkd_output_mode, enum bkd_output_mode, output_mode_table)
-
-enum kind {
-	K_NAME,   /* char name[BKD_NAME_MAX] */
-	K_REAL,   /* double */
-	K_PIN,    /* double[2], "x, y" */
-	K_INT,    /* int */
-	K_BOOL,   /* bool: yes/no, true/false, 1/0 */
-	K_ENUM,   /* an enum with a string table (names) */
-	K_ADDR,   /* uint8_t J1939 source address */
-	K_REF,    /* char[BKD_INPUT_REF_MAX], "MESSAGE.SIGNAL"; empty: unset */
-	K_PATH,   /* char[BKD_PATH_MAX]; empty: unset */
-	K_LIST,   /* struct bkd_real_list, "v1, v2, ..." */
-	K_SCALE,  /* double, any value but 0 */
-	K_NAME64, /* uint64_t J1939 NAME, hex ("0x" optional) */
-	K_ARANGE, /* struct bkd_addr_range: "LO-HI" (each as K_ADDR) or "none" */
-	K_COV,    /* struct bkd_geom_cov: BKD_GEOM_NCOV numbers, a covariance's upper triangle */
-};
-
-/* Range of a number: lo <= v (or lo < v when lo_open), v <= hi. */
-struct range {
-	double lo, hi;
-	bool lo_open;
-};
-
-struct key {
-	enum section sec;
-	const char *name;
-	enum kind kind;
-	size_t off;     /* offset of the field in struct bkd_config */
-	bool required;
-	struct range r; /* for K_REAL, K_INT, K_ADDR and both coordinates of K_PIN */
-	const char *unit;
-	const char *const *(*names)(size_t *n); /* K_ENUM: its string table */
 };
 
 #define OFF(f) offsetof(struct bkd_config, f)
@@ -228,48 +155,6 @@ struct parse_state {
 	int key_line[NKEYS];      /* line a key was set on, 0 if not yet */
 };
 
-static bool is_space(char c)
-{
-	return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
-}
-
-/* Trim leading and trailing white space in place; returns the new start. */
-static char *trim(char *s)
-{
-	char *end;
-
-	while (is_space(*s))
-		s++;
-	end = s + strlen(s);
-	while (end > s && is_space(end[-1]))
-		*--end = '\0';
-	return s;
-}
-
-/*
- * One number, the whole of s. strtod() alone would accept "1.5x" as 1.5
- * and "nan" as a number; both are refused here with their own reason.
- */
-static const char *parse_real(const char *s, double *out)
-{
-	char *end;
-
-	if (*s == '\0')
-		return "expected a number, got nothing";
-	errno = 0;
-	*out = strtod(s, &end);
-	if (end == s)
-		return "not a number";
-	while (is_space(*end))
-		end++;
-	if (*end != '\0')
-		return "trailing garbage after the number";
-	if (!isfinite(*out))
-		return "not finite";
-	/* ERANGE on underflow gives a usable (tiny) value; overflow is inf above. */
-	return NULL;
-}
-
 static const char *range_text(const struct range *r, char *buf, size_t len)
 {
 	if (r->hi == HUGE_VAL)
@@ -304,25 +189,6 @@ static double key_value(const struct key *k, const struct bkd_config *cfg, int c
 	default:
 		return 0.0;
 	}
-}
-
-/* "'newton' or 'robust'": the names of an enum key's table. */
-static const char *names_text(const struct key *k, char *buf, size_t len)
-{
-	size_t n, used = 0, shown = 0, left = 0;
-	const char *const *names = k->names(&n);
-
-	buf[0] = '\0';
-	for (size_t i = 0; i < n; i++)
-		left += names[i] != NULL;
-	for (size_t i = 0; i < n && used < len; i++) {
-		if (!names[i])
-			continue;
-		shown++;
-		used += (size_t)snprintf(buf + used, len - used, "%s'%s'",
-					 shown == 1 ? "" : shown == left ? " or " : ", ", names[i]);
-	}
-	return buf;
 }
 
 static int check_name(const struct key *k, const struct bkd_config *cfg, const char *at,
@@ -427,270 +293,6 @@ static int check_key(const struct key *k, const struct bkd_config *cfg, const ch
 	return 0;
 }
 
-static const char *set_pin(const char *v, double *xy)
-{
-	char buf[LINE_MAX_LEN];
-	char *comma;
-	double x, y;
-
-	snprintf(buf, sizeof(buf), "%s", v);
-	comma = strchr(buf, ',');
-	if (!comma || strchr(comma + 1, ','))
-		return "expected 'x, y'";
-	*comma = '\0';
-	if (parse_real(trim(buf), &x) || parse_real(trim(comma + 1), &y))
-		return "expected 'x, y'";
-	xy[0] = x;
-	xy[1] = y;
-	return NULL;
-}
-
-/* strtol() in base 10, or in base 16 after "0x" when hex is allowed: J1939
- * addresses read as decimal or, with 0x, as hex, as J1939 documents write
- * them; a leading 0 is never octal ("010" is 10). *end == v: no number. */
-static long read_long(const char *v, bool hex, char **end)
-{
-	errno = 0;
-	if (hex && v[0] == '0' && (v[1] == 'x' || v[1] == 'X')) {
-		if (!isxdigit((unsigned char)v[2])) {
-			*end = (char *)v;
-			return 0;
-		}
-		return strtol(v + 2, end, 16);
-	}
-	return strtol(v, end, 10);
-}
-
-/* One address of a range, 0..255 (the exact bound is check_key()'s). */
-static const char *read_address(const char *v, char **end, uint8_t *out)
-{
-	long n = read_long(v, true, end);
-
-	if (*end == v)
-		return "expected 'LO-HI' or 'none'";
-	if (errno == ERANGE || n < 0 || n > 255)
-		return "out of range";
-	*out = (uint8_t)n;
-	return NULL;
-}
-
-/* "128-247", "0x80 - 0xF7" or "none". */
-static const char *set_range(const char *v, struct bkd_addr_range *out)
-{
-	struct bkd_addr_range a = { .set = true };
-	const char *why;
-	char *p;
-
-	if (strcmp(v, "none") == 0) {
-		*out = (struct bkd_addr_range){ .set = false };
-		return NULL;
-	}
-	if ((why = read_address(v, &p, &a.lo)))
-		return why;
-	while (is_space(*p))
-		p++;
-	if (*p++ != '-')
-		return "expected 'LO-HI' or 'none'";
-	while (is_space(*p))
-		p++;
-	if ((why = read_address(p, &p, &a.hi)))
-		return why;
-	while (is_space(*p))
-		p++;
-	if (*p != '\0')
-		return "trailing garbage after the range";
-	*out = a;
-	return NULL;
-}
-
-/* A 64-bit NAME: up to 16 hex digits, "0x" optional. */
-static const char *set_name64(const char *v, uint64_t *out)
-{
-	uint64_t n = 0;
-	int digits = 0;
-
-	if (v[0] == '0' && (v[1] == 'x' || v[1] == 'X'))
-		v += 2;
-	for (; isxdigit((unsigned char)*v); v++, digits++) {
-		int d = isdigit((unsigned char)*v) ? *v - '0' : tolower((unsigned char)*v) - 'a' + 10;
-
-		n = n << 4 | (uint64_t)d;
-	}
-	if (digits == 0 || *v != '\0')
-		return "expected the 64-bit NAME in hex (up to 16 digits)";
-	if (digits > 16)
-		return "more than 16 hex digits (64 bits)";
-	*out = n;
-	return NULL;
-}
-
-static const char *set_integer(const struct key *k, const char *v, void *field)
-{
-	char *end;
-	long n;
-
-	n = read_long(v, k->kind == K_ADDR, &end);
-	if (end == v)
-		return "not an integer";
-	while (is_space(*end))
-		end++;
-	if (*end == '.' || *end == 'e' || *end == 'E')
-		return "not an integer";
-	if (*end != '\0')
-		return "trailing garbage after the number";
-	/* Gross overflow here; the exact range is check_key()'s, with its message. */
-	if (errno == ERANGE || n < -1000000 || n > 1000000 ||
-	    (k->kind == K_ADDR && (n < 0 || n > 255)))
-		return "out of range";
-	if (k->kind == K_INT)
-		*(int *)field = (int)n;
-	else
-		*(uint8_t *)field = (uint8_t)n;
-	return NULL;
-}
-
-#define STR_(x) #x
-#define XSTR_(x) STR_(x)
-
-/* "0, 3, 0x10": numbers separated by commas, at most BKD_INPUT_OK_MAX. */
-static const char *set_list(const char *v, struct bkd_real_list *out)
-{
-	char buf[LINE_MAX_LEN];
-	char *p = buf, *comma;
-	struct bkd_real_list l = { .n = 0 };
-
-	snprintf(buf, sizeof(buf), "%s", v);
-	for (;;) {
-		comma = strchr(p, ',');
-		if (comma)
-			*comma = '\0';
-		if (l.n == BKD_INPUT_OK_MAX)
-			return "more values than a list holds (" XSTR_(BKD_INPUT_OK_MAX) ")";
-		if (parse_real(trim(p), &l.v[l.n]))
-			return "expected numbers separated by commas";
-		l.n++;
-		if (!comma)
-			break;
-		p = comma + 1;
-	}
-	*out = l;
-	return NULL;
-}
-
-/* geometry_cov: exactly BKD_GEOM_NCOV numbers (a covariance's check is
- * check_cov()'s). */
-static const char *set_cov(const char *v, struct bkd_geom_cov *out)
-{
-	static const char *const why = "expected 21 numbers separated by commas";
-	char buf[LINE_MAX_LEN];
-	char *p = buf, *comma;
-	struct bkd_geom_cov c = { .set = true };
-	int n = 0;
-
-	_Static_assert(BKD_GEOM_NCOV == 21, "the message counts the numbers");
-	snprintf(buf, sizeof(buf), "%s", v);
-	for (;;) {
-		comma = strchr(p, ',');
-		if (comma)
-			*comma = '\0';
-		if (n == BKD_GEOM_NCOV || parse_real(trim(p), &c.v[n]))
-			return why;
-		n++;
-		if (!comma)
-			break;
-		p = comma + 1;
-	}
-	if (n != BKD_GEOM_NCOV)
-		return why;
-	*out = c;
-	return NULL;
-}
-
-static const char *set_bool(const char *v, bool *out)
-{
-	static const char *const yes[] = { "yes", "true", "1" };
-	static const char *const no[] = { "no", "false", "0" };
-
-	for (size_t i = 0; i < sizeof(yes) / sizeof(yes[0]); i++) {
-		if (strcmp(v, yes[i]) == 0) {
-			*out = true;
-			return NULL;
-		}
-		if (strcmp(v, no[i]) == 0) {
-			*out = false;
-			return NULL;
-		}
-	}
-	return "expected yes/no, true/false or 1/0";
-}
-
-/* Store the text value v of key k into cfg, or explain why not (into buf
- * when the reason is composed). */
-static const char *set_key(const struct key *k, const char *v, struct bkd_config *cfg,
-			   char *buf, size_t len)
-{
-	char *base = (char *)cfg + k->off;
-	double x;
-	const char *why;
-	int e;
-
-	switch (k->kind) {
-	case K_NAME:
-		if (strlen(v) >= BKD_NAME_MAX)
-			return "too long";
-		strcpy(base, v);
-		return NULL;
-	case K_REAL:
-		if ((why = parse_real(v, &x)))
-			return why;
-		*(double *)(void *)base = x;
-		return NULL;
-	case K_SCALE:
-		if ((why = parse_real(v, &x)))
-			return why;
-		if (x == 0.0)
-			return "must not be 0 (leave the key out for the unit's scale)";
-		*(double *)(void *)base = x;
-		return NULL;
-	case K_REF:
-	case K_PATH:
-		if (strlen(v) >= (k->kind == K_REF ? BKD_INPUT_REF_MAX : BKD_PATH_MAX))
-			return "too long";
-		strcpy(base, v);
-		return NULL;
-	case K_LIST:
-		return set_list(v, (struct bkd_real_list *)(void *)base);
-	case K_COV:
-		return set_cov(v, (struct bkd_geom_cov *)(void *)base);
-	case K_PIN:
-		return set_pin(v, (double *)(void *)base);
-	case K_INT:
-	case K_ADDR:
-		return set_integer(k, v, base);
-	case K_BOOL:
-		return set_bool(v, (bool *)(void *)base);
-	case K_NAME64:
-		return set_name64(v, (uint64_t *)(void *)base);
-	case K_ARANGE:
-		return set_range(v, (struct bkd_addr_range *)(void *)base);
-	case K_ENUM: {
-		size_t n;
-		const char *const *names = k->names(&n);
-
-		for (e = 0; (size_t)e < n; e++) {
-			if (names[e] && strcmp(names[e], v) == 0) {
-				*(int *)(void *)base = e;
-				return NULL;
-			}
-		}
-		snprintf(buf, len, "expected ");
-		names_text(k, buf + strlen(buf), len - strlen(buf));
-		return buf;
-	}
-	}
-	return "internal: unknown kind";
-}
-
 static const struct key *find_key(int sec, const char *name, size_t *index)
 {
 	for (size_t i = 0; i < NKEYS; i++) {
@@ -716,7 +318,7 @@ static int assign(const struct key *k, const char *value, struct bkd_config *cfg
 		  char *err, size_t errlen)
 {
 	char buf[128];
-	const char *why = set_key(k, value, cfg, buf, sizeof(buf));
+	const char *why = config_set_value(k, value, cfg, buf, sizeof(buf));
 
 	if (why)
 		return bkd_fail(err, errlen, "%s[%s] %s: %s, got '%.64s'", at, section_name[k->sec],
@@ -762,21 +364,9 @@ static void keep_line(struct bkd_config *cfg, const struct key *k, int line)
 				cfg->inputs.in[i].line[f] = line;
 }
 
-static int parse_section(struct parse_state *ps, char *s, char *err, size_t errlen)
+/* "[name]" (config_ini_next()): a section of the table, once. */
+static int parse_section(struct parse_state *ps, const char *name, char *err, size_t errlen)
 {
-	char *close = strchr(s, ']');
-	char *name;
-
-	if (!close) {
-		bkd_fail(err, errlen, "line %d: section header without ']'", ps->line);
-		return -1;
-	}
-	if (*trim(close + 1) != '\0') {
-		bkd_fail(err, errlen, "line %d: trailing garbage after the section header", ps->line);
-		return -1;
-	}
-	*close = '\0';
-	name = trim(s + 1);
 	for (int i = 0; i < SEC_COUNT; i++) {
 		if (strcmp(name, section_name[i]) == 0) {
 			if (ps->sec_seen[i]) {
@@ -792,26 +382,16 @@ static int parse_section(struct parse_state *ps, char *s, char *err, size_t errl
 	return -1;
 }
 
-static int parse_pair(struct parse_state *ps, char *s, struct bkd_config *cfg,
-		      char *err, size_t errlen)
+/* "name = value" (config_ini_next()): a key of the current section, once,
+ * with a value its row accepts. */
+static int parse_pair(struct parse_state *ps, const char *name, const char *value,
+		      struct bkd_config *cfg, char *err, size_t errlen)
 {
-	char *eq = strchr(s, '=');
 	const struct key *k;
-	const char *name, *value, *home;
+	const char *home;
 	char at[32];
 	size_t ki;
 
-	if (!eq) {
-		bkd_fail(err, errlen, "line %d: expected 'key = value', got '%.64s'", ps->line, s);
-		return -1;
-	}
-	*eq = '\0';
-	name = trim(s);
-	value = trim(eq + 1);
-	if (*name == '\0') {
-		bkd_fail(err, errlen, "line %d: a value without a key", ps->line);
-		return -1;
-	}
 	if (ps->sec < 0) {
 		bkd_fail(err, errlen, "line %d: %.64s: key before the first section", ps->line, name);
 		return -1;
@@ -843,60 +423,6 @@ static int parse_pair(struct parse_state *ps, char *s, struct bkd_config *cfg,
 	return assign(k, value, cfg, at, err, errlen);
 }
 
-/* The keys of one input, as "line N: [inputs] boom_zero: " for messages. */
-static const char *const input_key_suffix[BKD_IKEY_COUNT] = {
-	[BKD_IKEY_SIGNAL] = "", [BKD_IKEY_STATUS] = "_status", [BKD_IKEY_STATUS_OK] = "_status_ok",
-	[BKD_IKEY_ZERO] = "_zero", [BKD_IKEY_SCALE] = "_scale", [BKD_IKEY_MATCH] = "_match",
-	[BKD_IKEY_CANOPEN_NODE] = "_canopen_node",
-};
-
-static int input_fail(const struct bkd_input_map *m, int i, enum bkd_input_key k, char *err,
-		      size_t errlen, const char *fmt, const char *arg)
-{
-	char at[32] = "";
-	char why[BKD_ERR_MAX];
-
-	if (m->line[k])
-		snprintf(at, sizeof(at), "line %d: ", m->line[k]);
-	snprintf(why, sizeof(why), fmt, arg);
-	return bkd_fail(err, errlen, "%s[inputs] %s%s: %s", at, bkd_input_to_string((enum bkd_input)i),
-			input_key_suffix[k], why);
-}
-
-/* The keys of [inputs] together: the cylinders and the file are needed,
- * an input's other keys need the input, a status list its status signal,
- * and the tilt needs pitch, roll and the swing of the 3-D tip. */
-static int check_inputs_keys(const struct bkd_inputs *in, char *err, size_t errlen)
-{
-	if (!in->dbc[0])
-		return bkd_fail(err, errlen, "[inputs] dbc: missing");
-	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
-		const struct bkd_input_map *m = &in->in[i];
-		const char *name = bkd_input_to_string((enum bkd_input)i);
-
-		if (!m->ref[0] && i < BKD_CYL_COUNT)
-			return input_fail(m, i, BKD_IKEY_SIGNAL, err, errlen, "missing", NULL);
-		for (int k = 1; k < BKD_IKEY_COUNT && !m->ref[0]; k++)
-			if (m->line[k])
-				return input_fail(m, i, (enum bkd_input_key)k, err, errlen,
-						  "not mapped: no '%s = MESSAGE.SIGNAL'", name);
-		if (m->line[BKD_IKEY_STATUS_OK] && !m->status_ref[0])
-			return input_fail(m, i, BKD_IKEY_STATUS_OK, err, errlen,
-					  "needs %s_status, the signal it is a value of", name);
-	}
-	if (!in->in[BKD_INPUT_PITCH].ref[0] != !in->in[BKD_INPUT_ROLL].ref[0]) {
-		int i = in->in[BKD_INPUT_PITCH].ref[0] ? BKD_INPUT_PITCH : BKD_INPUT_ROLL;
-
-		return input_fail(&in->in[i], i, BKD_IKEY_SIGNAL, err, errlen,
-				  "pitch and roll go together: map %s too",
-				  i == BKD_INPUT_PITCH ? "roll" : "pitch");
-	}
-	if (in->in[BKD_INPUT_PITCH].ref[0] && !in->in[BKD_INPUT_SWING].ref[0])
-		return input_fail(&in->in[BKD_INPUT_PITCH], BKD_INPUT_PITCH, BKD_IKEY_SIGNAL, err,
-				  errlen, "%s", "the tilt rotates the 3-D tip: map swing too");
-	return 0;
-}
-
 /* The pins of [pins] are those of the front: each it uses given, none
  * other (a file for one front read as another's is refused, not guessed). */
 static int check_front_pins(struct bkd_config *cfg, const int key_line[NKEYS], char *err,
@@ -926,7 +452,9 @@ static int check_front_pins(struct bkd_config *cfg, const int key_line[NKEYS], c
 int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t errlen)
 {
 	struct parse_state ps = { .line = 0, .sec = -1 };
-	const char *p = text;
+	struct config_ini ini;
+	struct config_ini_item item;
+	int rc;
 
 	if (err && errlen)
 		err[0] = '\0';
@@ -936,36 +464,15 @@ int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t err
 	}
 	config_defaults(cfg);
 
-	while (*p) {
-		const char *eol = strchr(p, '\n');
-		size_t n = eol ? (size_t)(eol - p) : strlen(p);
-		char line[LINE_MAX_LEN];
-		char *s, *c;
-
-		ps.line++;
-		if (n >= sizeof(line)) {
-			bkd_fail(err, errlen, "line %d: longer than %d characters", ps.line,
-			     LINE_MAX_LEN - 1);
+	config_ini_start(&ini, text);
+	while ((rc = config_ini_next(&ini, &item, err, errlen)) > 0) {
+		ps.line = ini.line;
+		if (item.section ? parse_section(&ps, item.name, err, errlen)
+				 : parse_pair(&ps, item.name, item.value, cfg, err, errlen))
 			return -1;
-		}
-		memcpy(line, p, n);
-		line[n] = '\0';
-		p += n + (eol ? 1 : 0);
-
-		/* ';' and '#' start a comment anywhere: no value needs them. */
-		c = strpbrk(line, ";#");
-		if (c)
-			*c = '\0';
-		s = trim(line);
-		if (*s == '\0')
-			continue;
-		if (*s == '[') {
-			if (parse_section(&ps, s, err, errlen))
-				return -1;
-		} else if (parse_pair(&ps, s, cfg, err, errlen)) {
-			return -1;
-		}
 	}
+	if (rc < 0)
+		return -1;
 
 	if (check_front_pins(cfg, ps.key_line, err, errlen))
 		return -1;
@@ -979,243 +486,9 @@ int config_parse(const char *text, struct bkd_config *cfg, char *err, size_t err
 		}
 	}
 	cfg->inputs.present = ps.sec_seen[SEC_INPUTS];
-	if (cfg->inputs.present && check_inputs_keys(&cfg->inputs, err, errlen))
+	if (cfg->inputs.present && config_check_inputs_keys(&cfg->inputs, err, errlen))
 		return -1;
 	return config_validate(cfg, err, errlen);
-}
-
-/* The radians of one degree, for angle inputs in "deg". */
-#define RAD_PER_DEG (3.14159265358979323846 / 180.0)
-
-/* Radians per unit of an angle unit: "rad" 1, "deg" or "°" pi/180; 0 for
- * any other. */
-static double unit_radians(const char *unit)
-{
-	if (strcmp(unit, "rad") == 0)
-		return 1.0;
-	if (strcmp(unit, "deg") == 0 || strcmp(unit, "\xc2\xb0") == 0)
-		return RAD_PER_DEG;
-	return 0.0;
-}
-
-/* A signal that shares bits with another of its message: the DBC is
- * wrong about one of them, and which one is the sensor's value it does
- * not say. */
-static int check_overlap(const struct bkd_input_map *m, int i, const struct bkd_dbc *db,
-			 const struct bkd_dbc_signal *s, enum bkd_input_key k, char *err,
-			 size_t errlen)
-{
-	const struct bkd_dbc_signal *o = dbc_overlap(db, s);
-	const char *mname = dbc_signal_message(db, s)->name;
-	char why[BKD_ERR_MAX + 4 * BKD_DBC_NAME_MAX];
-
-	if (!o)
-		return 0;
-	snprintf(why, sizeof(why), "%s.%s (%s:%d) shares bits with %s.%s (%s:%d): correct the DBC",
-		 mname, s->name, db->file, s->line, mname, o->name, db->file, o->line);
-	return input_fail(m, i, k, err, errlen, "%s", why);
-}
-
-/* The *_status_ok values (physical, none given: 0) as the status
- * signal's raw bits, each one a raw value gives. */
-static int status_ok_to_raw(struct bkd_input_map *m, int i, char *err, size_t errlen)
-{
-	static const struct bkd_real_list none = { { 0.0 }, 1 };
-	const struct bkd_real_list *ok = m->status_ok.n ? &m->status_ok : &none;
-	char why[BKD_ERR_MAX];
-
-	m->n_status_ok_raw = 0;
-	if (!m->has_status)
-		return 0;
-	for (int k = 0; k < ok->n; k++) {
-		if (dbc_raw_of(&m->status, ok->v[k], &m->status_ok_raw[k]))
-			continue;
-		snprintf(why, sizeof(why), "%.15g is no value of %s (raw x %.15g + %.15g, %u bits%s)%s",
-			 ok->v[k], m->status_ref, m->status.factor, m->status.offset,
-			 m->status.length, m->status.is_signed ? " signed" : "",
-			 m->status_ok.n ? "" : ": give the healthy values");
-		return input_fail(m, i, m->status_ok.n ? BKD_IKEY_STATUS_OK : BKD_IKEY_STATUS, err,
-				  errlen, "%s", why);
-	}
-	m->n_status_ok_raw = ok->n;
-	return 0;
-}
-
-/* A multiplexed health signal must be in every frame of the value: on
- * its page. (Both are mappable: a multiplexed one has its multiplexor.) */
-static int check_status_page(const struct bkd_input_map *m, int i, const struct bkd_dbc *db,
-			     const struct bkd_dbc_signal *sig, const struct bkd_dbc_signal *st,
-			     char *err, size_t errlen)
-{
-	char why[BKD_ERR_MAX];
-
-	if (st->mux != BKD_DBC_MULTIPLEXED ||
-	    (sig->mux == BKD_DBC_MULTIPLEXED && st->mux_value == sig->mux_value))
-		return 0;
-	snprintf(why, sizeof(why), "%s is sent only when %s.%s is %u: it must be in every frame "
-		 "the value is in", m->status_ref, m->msg.name,
-		 dbc_multiplexor(db, dbc_signal_message(db, st))->name, (unsigned)st->mux_value);
-	return input_fail(m, i, BKD_IKEY_STATUS, err, errlen, "%s", why);
-}
-
-/* Copy input i's signals out of db and settle its scale. */
-static int resolve_input(struct bkd_input_map *m, int i, const struct bkd_dbc *db, char *err,
-			 size_t errlen)
-{
-	char why[BKD_ERR_MAX];
-	const struct bkd_dbc_signal *sig = dbc_find(db, m->ref, why, sizeof(why));
-	const struct bkd_dbc_signal *st = NULL;
-
-	if (!sig || dbc_mappable(db, sig, why, sizeof(why)))
-		return input_fail(m, i, BKD_IKEY_SIGNAL, err, errlen, "%s", why);
-	m->sig = *sig;
-	m->msg = *dbc_signal_message(db, sig);
-	if (sig->mux == BKD_DBC_MULTIPLEXED)
-		m->mux = *dbc_multiplexor(db, dbc_signal_message(db, sig));
-	m->has_status = m->status_ref[0] != '\0';
-	if (m->has_status) {
-		st = dbc_find(db, m->status_ref, why, sizeof(why));
-		if (!st || dbc_mappable(db, st, why, sizeof(why)))
-			return input_fail(m, i, BKD_IKEY_STATUS, err, errlen, "%s", why);
-		if (dbc_signal_message(db, st) != dbc_signal_message(db, sig))
-			return input_fail(m, i, BKD_IKEY_STATUS, err, errlen,
-					  "must be a signal of %s, the message of the value",
-					  m->msg.name);
-		if (check_status_page(m, i, db, sig, st, err, errlen))
-			return -1;
-		m->status = *st;
-	}
-	if (check_overlap(m, i, db, sig, BKD_IKEY_SIGNAL, err, errlen) ||
-	    (m->has_status && check_overlap(m, i, db, st, BKD_IKEY_STATUS, err, errlen)) ||
-	    status_ok_to_raw(m, i, err, errlen))
-		return -1;
-	if (m->match != BKD_DBC_MATCH_ID && !m->msg.extended) {
-		snprintf(why, sizeof(why), "%s needs a 29-bit identifier; %s has an 11-bit one",
-			 bkd_dbc_match_to_string(m->match), m->msg.name);
-		return input_fail(m, i, BKD_IKEY_MATCH, err, errlen, "%s", why);
-	}
-	m->unit_scale = m->scale;
-	if (m->unit_scale == 0.0)
-		m->unit_scale = i < BKD_CYL_COUNT ? dbc_unit_metres(sig->unit) : unit_radians(sig->unit);
-	if (m->unit_scale == 0.0) {
-		snprintf(why, sizeof(why), "unit '%s' of %s is not %s: give %s_scale", sig->unit, m->ref,
-			 i < BKD_CYL_COUNT ? "a length (m, cm, mm, um)" : "an angle (rad, deg)",
-			 bkd_input_to_string((enum bkd_input)i));
-		return input_fail(m, i, BKD_IKEY_SIGNAL, err, errlen, "%s", why);
-	}
-	return 0;
-}
-
-/* No signal is the value of two inputs: one sensor cannot be two
- * cylinders (a health signal may serve several). */
-static int check_one_input_per_signal(const struct bkd_inputs *in, char *err, size_t errlen)
-{
-	char why[BKD_ERR_MAX];
-
-	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
-		const struct bkd_input_map *a = &in->in[i];
-
-		for (int j = 0; j < i && a->ref[0]; j++) {
-			const struct bkd_input_map *b = &in->in[j];
-
-			if (!b->ref[0] || strcmp(a->ref, b->ref) != 0)
-				continue;
-			snprintf(why, sizeof(why), "%s is already %s's signal (line %d): one signal "
-				 "cannot be two inputs", a->ref, bkd_input_to_string((enum bkd_input)j),
-				 b->line[BKD_IKEY_SIGNAL]);
-			return input_fail(a, i, BKD_IKEY_SIGNAL, err, errlen, "%s", why);
-		}
-	}
-	return 0;
-}
-
-int config_resolve_inputs(struct bkd_config *cfg, const struct bkd_dbc *db, char *err,
-			  size_t errlen)
-{
-	struct bkd_inputs *in = &cfg->inputs;
-	char one[BKD_ERR_MAX];
-	size_t pos = 0;
-
-	in->resolved = false;
-	if (!in->present)
-		return 0;
-	/* every input's problems, not only the first one's */
-	for (int i = 0; i <= BKD_INPUT_COUNT; i++) {
-		int rc = i < BKD_INPUT_COUNT ? (in->in[i].ref[0] &&
-			 resolve_input(&in->in[i], i, db, one, sizeof(one)))
-					     : check_one_input_per_signal(in, one, sizeof(one));
-
-		if (rc && pos + 1 < errlen)
-			pos += (size_t)snprintf(err + pos, errlen - pos, "%s%s", pos ? "; " : "", one);
-		if (pos >= errlen)
-			pos = errlen - 1;
-	}
-	if (pos)
-		return -1;
-	in->resolved = true;
-	return 0;
-}
-
-/* The DBC of [inputs], relative to the configuration file's directory,
- * read and resolved. The parsed database lives only while the
- * configuration loads: only the copied signals stay. */
-static int load_inputs_dbc(const char *path, struct bkd_config *cfg, char *err, size_t errlen)
-{
-	struct bkd_dbc db = { .msg = NULL };
-	int rc;
-	const char *slash = strrchr(path, '/');
-	char file[2 * BKD_PATH_MAX];
-	char why[BKD_ERR_MAX];
-	int dir = slash ? (int)(slash - path) : 0;
-
-	if (cfg->inputs.dbc[0] == '/' || !slash)
-		snprintf(file, sizeof(file), "%s", cfg->inputs.dbc);
-	else if (snprintf(file, sizeof(file), "%.*s/%s", dir, path, cfg->inputs.dbc) >=
-		 (int)sizeof(file))
-		return bkd_fail(err, errlen, "line %d: [inputs] dbc: path too long",
-				cfg->inputs.dbc_line);
-	if (dbc_load(file, &db, why, sizeof(why)))
-		rc = bkd_fail(err, errlen, "line %d: [inputs] dbc: %s", cfg->inputs.dbc_line, why);
-	else
-		rc = config_resolve_inputs(cfg, &db, err, errlen);
-	dbc_free(&db);
-	return rc;
-}
-
-int config_load(const char *path, struct bkd_config *cfg, char *err, size_t errlen)
-{
-	char buf[FILE_MAX_LEN + 1];
-	char inner[BKD_ERR_MAX];
-	size_t n;
-	FILE *f;
-
-	f = fopen(path, "r");
-	if (!f) {
-		bkd_fail(err, errlen, "%s: %s", path, strerror(errno));
-		return -1;
-	}
-	n = fread(buf, 1, sizeof(buf), f);
-	if (ferror(f)) {
-		bkd_fail(err, errlen, "%s: read error", path);
-		fclose(f);
-		return -1;
-	}
-	fclose(f);
-	if (n > FILE_MAX_LEN) {
-		bkd_fail(err, errlen, "%s: larger than %d bytes", path, FILE_MAX_LEN);
-		return -1;
-	}
-	buf[n] = '\0';
-	if (strlen(buf) != n) {
-		bkd_fail(err, errlen, "%s: contains a NUL byte", path);
-		return -1;
-	}
-	if (config_parse(buf, cfg, inner, sizeof(inner)) ||
-	    (cfg->inputs.present && load_inputs_dbc(path, cfg, inner, sizeof(inner)))) {
-		bkd_fail(err, errlen, "%s: %s", path, inner);
-		return -1;
-	}
-	return 0;
 }
 
 /* Whole factors within this relative distance of rate / sub count as whole:

@@ -1,8 +1,11 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * engine.c - the step code live mode and replay mode share: validate and
- * store input frames, decide staleness at each tick, run the tracker and
- * encode the outputs.
+ * engine.c - the step code live mode and replay mode share: the engine
+ * set up from a configuration, the tick grid, each received frame handed
+ * to the J1939 wiring (engine_j1939.c), a CANopen node or the sample
+ * rules (engine_samples.c), and the tick: staleness, one tracker step,
+ * the output frames (engine_output.c) and the diagnostics; the queries of
+ * engine.h.
  *
  * Pure. Every decision depends only on frame time stamps, tick times and
  * the tick index, never on wall-clock time or on how many calls came
@@ -10,8 +13,6 @@
  * (docs/architecture.md, "Time and determinism").
  */
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
 #include <string.h>
 
 #include "bucketd/canopen.h"
@@ -21,42 +22,12 @@
 #include "bucketd/frames.h"
 #include "bucketd/inputs.h"
 #include "bucketd/j1939.h"
-
-/* Allowance on top of max_speed * dt for the speed rule, in the signal's
- * unit (m of stroke, rad of swing): sensor quantisation (0.01 mm) and
- * noise (tenths of a mm) must never make a slow cylinder look fast when
- * two samples arrive close together. */
-#define SPEED_ALLOWANCE 0.001
-
-/* The swing angle's speed rule compares angles modulo a turn, so a
- * single-turn sensor passing its wrap is not a jump. */
-#define TURN_RAD 6.283185307179586
+#include "engine_impl.h"
+#include "engine_j1939.h"
 
 /* The stale mask before any sample: every cylinder. */
 #define ALL_STALE (BKD_STALE_BIT(BKD_CYL_BOOM) | BKD_STALE_BIT(BKD_CYL_STICK) | \
 		   BKD_STALE_BIT(BKD_CYL_BUCKET))
-
-/* The address claim and the diagnostics of e->cfg: the NAME, the
- * preferred address and the range; the software identification
- * (BKD_SOFTWARE_ID, the version) and the ECU identification (serial
- * number: the NAME in hex; location: the machine's name; type:
- * BKD_SOFTWARE_ID). */
-static int j1939_init(struct bkd_engine *e, char *err, size_t errlen)
-{
-	const struct bkd_config *cfg = &e->cfg;
-	const char *soft[] = { BKD_SOFTWARE_ID, cfg->software_version };
-	char serial[2 * sizeof(uint64_t) + 1];
-	struct j1939_ecu_id ecu = { .serial_number = serial, .location = cfg->name,
-				    .type = BKD_SOFTWARE_ID };
-	const struct bkd_addr_range *r = &cfg->address_range;
-
-	snprintf(serial, sizeof(serial), "%016llX", (unsigned long long)cfg->j1939_name);
-	if (j1939_ac_init(&e->ac, cfg->j1939_name, cfg->source_address, r->set ? r->lo : 1,
-			  r->set ? r->hi : 0, err, errlen))
-		return -1;
-	return j1939_diag_init(&e->diag, soft, cfg->software_version[0] ? 2 : 1, &ecu, err,
-			       errlen);
-}
 
 /* A node per distinct [inputs] X_canopen_node (pitch and roll may share
  * one inclinometer). */
@@ -76,12 +47,6 @@ static void canopen_setup(struct bkd_engine *e)
 			canopen_init(&e->canopen[e->canopen_count++], (uint8_t)id);
 		e->canopen_of[i] = j;
 	}
-}
-
-/* Whether mapped input i is a CANopen node at fault (canopen_fault()). */
-static bool canopen_faulted(const struct bkd_engine *e, int i)
-{
-	return e->canopen_of[i] >= 0 && canopen_fault(&e->canopen[e->canopen_of[i]]);
 }
 
 int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, size_t errlen)
@@ -113,7 +78,7 @@ int engine_init(struct bkd_engine *e, const struct bkd_config *cfg, char *err, s
 
 	if (tracker_init(&e->tracker, cfg, err, errlen) < 0)
 		return -1;
-	return j1939_init(e, err, errlen);
+	return engine_j1939_init(e, err, errlen);
 }
 
 /* ------------------------------------------------------------ tick grid */
@@ -145,400 +110,11 @@ uint64_t engine_tick_index_at_or_after(const struct bkd_engine *e, uint64_t t_us
 
 /* ------------------------------------------------------------ frames */
 
-/* How far apart two times are, either way. */
-static uint64_t apart(uint64_t a, uint64_t b)
-{
-	return a > b ? a - b : b - a;
-}
-
-/* Is a sample no longer fresh at time t? A sample is fed before the tick
- * it belongs to, so one stamped ahead of t by more than stale_after is
- * not of this clock (a step the engine was not told of): stale too. */
-static bool is_stale(const struct bkd_engine *e, const struct bkd_sample *s, uint64_t t)
-{
-	return !s->seen || apart(t, s->t_us) > e->stale_us;
-}
-
-/* One period of the tick grid, rounded down. */
-static uint64_t tick_period_us(const struct bkd_engine *e)
-{
-	return 1000000000u / e->rate_mhz;
-}
-
-/* Is the newest sample late for its sensor's own period at t (or is it
- * not to be trusted for another reason the outputs must say)? */
-static bool is_overdue(const struct bkd_engine *e, const struct bkd_sample *s, uint64_t t)
-{
-	uint64_t limit = e->stale_us;
-
-	if (is_stale(e, s, t) || s->fault || s->held)
-		return true;
-	if (s->period_us && BKD_OVERDUE_PERIODS * s->period_us < limit)
-		limit = BKD_OVERDUE_PERIODS * s->period_us;
-	/* staleness is judged at ticks: never sooner than a tick period */
-	if (limit < tick_period_us(e))
-		limit = tick_period_us(e);
-	return t > s->t_us && t - s->t_us > limit;
-}
-
-/*
- * The sensor's period from the arrivals of its frames: the mean of the
- * last BKD_PERIOD_WINDOW intervals. A gap of stale_after or more is a
- * dropout, not a period: it counts as one period, so the frames a stall
- * then delivers bunched pull the mean down no more than they would after
- * a shorter stall. A stall and its bunched frames leave the mean as it
- * was, where a smoothed interval would either shrink with the bunched
- * intervals or, skipping them, grow with the stall.
- */
-static void note_arrival(const struct bkd_engine *e, struct bkd_sample *s, uint64_t t)
-{
-	uint64_t dt = t - s->arrival_us;
-
-	if (s->arrival_us) {
-		/* not after the last arrival: a frame out of order, unless it
-		 * lies more than stale_after before it (the last is of another
-		 * clock): a gap, as a dropout is */
-		if (t <= s->arrival_us && s->arrival_us - t <= e->stale_us)
-			return;
-		if (apart(t, s->arrival_us) >= e->stale_us)
-			dt = s->period_us; /* 0 before the first period: not counted */
-		if (dt) {
-			if (s->intervals == BKD_PERIOD_WINDOW)
-				s->interval_sum -= s->interval_us[s->interval_head];
-			else
-				s->intervals++;
-			s->interval_us[s->interval_head] = (uint32_t)dt;
-			s->interval_sum += dt;
-			s->interval_head = (s->interval_head + 1) % BKD_PERIOD_WINDOW;
-			s->period_us = s->interval_sum / (uint64_t)s->intervals;
-		}
-	}
-	s->arrival_us = t;
-}
-
-static double gap_s(uint64_t t, uint64_t from)
-{
-	return t > from ? (double)(t - from) * 1e-6 : 0.0;
-}
-
-/* The fewest samples a stroke rate is fitted through. */
-#define RATE_MIN_SAMPLES 3
-
-/* A stroke-rate fit's samples, newest first: time (s, before the newest)
- * and stroke relative to the newest, and the age (us) of the oldest. */
-struct rate_fit {
-	double x[BKD_TRACKER_HIST], y[BKD_TRACKER_HIST];
-	uint64_t oldest_age;
-	int n;
-};
-
-/*
- * Take the ring's slots from, from - 1, ... (count of them, contiguous)
- * while within span of t0 (v0 the newest stroke); false once one is not.
- * An age within span is far below 2^63, so its signed conversion gives
- * the double the unsigned one would.
- */
-static bool take_run(const struct bkd_stroke_hist *h, int from, int count, uint64_t t0,
-		     double v0, uint64_t span, struct rate_fit *f)
-{
-	const uint64_t *t = &h->t_us[from];
-	const double *v = &h->v[from];
-	double *x = &f->x[f->n], *y = &f->y[f->n];
-	int i;
-
-	for (i = 0; i < count; i++) {
-		const uint64_t age = t0 - t[-i];
-
-		if (age > span)
-			break;
-		x[i] = -(double)(int64_t)age * 1e-6;
-		y[i] = v[-i] - v0;
-	}
-	if (i > 0)
-		f->oldest_age = t0 - t[1 - i];
-	f->n += i;
-	return i == count;
-}
-
-/*
- * Cylinder c's stroke rate (m/s): the slope of the least-squares straight
- * line through its samples of the last smoothing_window before the newest
- * (at least RATE_MIN_SAMPLES of the sensor's periods), and the instant it
- * belongs to, the mean of their times. -1 when fewer than RATE_MIN_SAMPLES
- * samples lie in that span or they do not cover it (at start, after a
- * dropout or a clock step).
- */
-static int stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us)
-{
-	const struct bkd_stroke_hist *h = &e->hist[c];
-	const int newest = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
-	const uint64_t t0 = h->t_us[newest];
-	uint64_t span = e->rate_window_us;
-	struct rate_fit f;
-	double mx = 0.0, my = 0.0, sxx = 0.0, sxy = 0.0;
-
-	if (RATE_MIN_SAMPLES * e->cyl[c].period_us > span)
-		span = RATE_MIN_SAMPLES * e->cyl[c].period_us;
-	f.oldest_age = 0;
-	f.n = 0;
-	/* the ring newest first: the slots down to 0, then from the top */
-	if (take_run(h, newest, newest + 1 < h->n ? newest + 1 : h->n, t0, h->v[newest], span,
-		     &f) &&
-	    h->n > newest + 1)
-		take_run(h, BKD_TRACKER_HIST - 1, h->n - newest - 1, t0, h->v[newest], span, &f);
-	/* the fit must cover its span (to within the sensor's overdue
-	 * allowance): a line through the first few samples after a start or
-	 * a dropout is mostly noise */
-	if (f.n < RATE_MIN_SAMPLES ||
-	    f.oldest_age + BKD_OVERDUE_PERIODS * e->cyl[c].period_us < span)
-		return -1;
-	for (int i = 0; i < f.n; i++) {
-		mx += f.x[i];
-		my += f.y[i];
-	}
-	mx /= f.n;
-	my /= f.n;
-	for (int i = 0; i < f.n; i++) {
-		double dx = f.x[i] - mx;
-
-		sxx += dx * dx;
-		sxy += dx * (f.y[i] - my);
-	}
-	if (!(sxx > 0.0))
-		return -1;
-	*rate = sxy / sxx;
-	*centre_us = t0 - (uint64_t)llround(-mx * 1e6);
-	return 0;
-}
-
-/* The speed rule of one input: its speed limit, and a turn (0 for none) it
- * compares modulo. */
-struct motion_limit {
-	double max_speed;
-	double turn;
-};
-
-/* Does v at t follow from ref at ref_t moving at rate, to within the speed
- * limit? Never judged over less than one tick period: a gateway or a loaded
- * sender can bunch samples, and two frames 0.1 ms apart still carry a
- * sample interval of motion between them. */
-static bool consistent(const struct bkd_engine *e, const struct motion_limit *r, double v,
-		       uint64_t t, double ref, uint64_t ref_t, double rate)
-{
-	double dt = gap_s(t, ref_t);
-	double d = v - ref - rate * dt;
-
-	if (r->turn > 0.0)
-		d = remainder(d, r->turn);
-	return fabs(d) <= r->max_speed * fmax(dt, 1.0 / e->cfg.rate_hz) + SPEED_ALLOWANCE;
-}
-
-/* The rate from (from_t, from) to (t, v), over at least one tick. */
-static double rate_between(const struct bkd_engine *e, const struct motion_limit *r, double from,
-			   uint64_t from_t, double v, uint64_t t)
-{
-	double d = v - from;
-
-	if (r->turn > 0.0)
-		d = remainder(d, r->turn);
-	return d / fmax(gap_s(t, from_t), 1.0 / e->cfg.rate_hz);
-}
-
-/* The stroke history of s, if s is a cylinder's sample. */
-static struct bkd_stroke_hist *hist_of(struct bkd_engine *e, const struct bkd_sample *s)
-{
-	for (int c = 0; c < BKD_CYL_COUNT; c++)
-		if (s == &e->cyl[c])
-			return &e->hist[c];
-	return NULL;
-}
-
-static void hist_push(struct bkd_stroke_hist *h, uint64_t t, double v)
-{
-	h->t_us[h->head] = t;
-	h->v[h->head] = v;
-	h->head = (h->head + 1) % BKD_TRACKER_HIST;
-	if (h->n < BKD_TRACKER_HIST)
-		h->n++;
-}
-
-/* The weight of the newest rate in a cylinder's trend: an average over
- * about 1 / TREND_GAIN samples, quiet enough that bringing a sample up to
- * a period forward adds a fraction of its noise. */
-#define TREND_GAIN 0.25
-
-static void store(struct bkd_engine *e, struct bkd_sample *s, uint64_t t, double v)
-{
-	struct bkd_stroke_hist *h = hist_of(e, s);
-
-	/* A frame stamped earlier than the stored one (a reordered log) is
-	 * valid but not newer; keep the newest, unless the stored one lies
-	 * more than stale_after ahead: it is of another clock, forget it. */
-	if (s->seen && t < s->t_us) {
-		if (s->t_us - t <= e->stale_us)
-			return;
-		s->seen = false;
-		if (h)
-			h->n = 0;
-	}
-	if (h && s->seen && t == s->t_us && h->n) {
-		/* a second sample at the same instant replaces the first */
-		h->n--;
-		h->head = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
-	}
-	if (h) {
-		hist_push(h, t, v);
-		s->trend = s->seen && t > s->t_us && t - s->t_us <= e->stale_us ?
-			s->trend + TREND_GAIN * ((v - s->value) / gap_s(t, s->t_us) - s->trend) : 0.0;
-	}
-	s->seen = true;
-	s->t_us = t;
-	s->value = v;
-	s->fault = false;
-	s->out_of_range = false;
-	s->bad_frame = false;
-}
-
-/* A held frame the next one did not confirm: it disagreed with both its
- * neighbours, a glitch. */
-/* Does (x_t, x) lie on the line from (a_t, a) to (b_t, b), a_t < x_t <
- * b_t, to within SPEED_ALLOWANCE (modulo r->turn, if any)? */
-static bool on_line(const struct motion_limit *r, double a, uint64_t a_t, double b, uint64_t b_t,
-		    double x, uint64_t x_t)
-{
-	double d, f;
-
-	if (!(a_t < x_t && x_t < b_t))
-		return false;
-	f = (double)(x_t - a_t) / (double)(b_t - a_t);
-	d = b - a;
-	if (r->turn > 0.0)
-		d = remainder(d, r->turn);
-	d = x - (a + f * d);
-	if (r->turn > 0.0)
-		d = remainder(d, r->turn);
-	return fabs(d) <= SPEED_ALLOWANCE;
-}
-
-static void drop_held(struct bkd_engine *e, struct bkd_sample *s)
-{
-	if (s->held)
-		e->counters.rejected[BKD_REJECT_TOO_FAST]++;
-	s->held = false;
-}
-
-/*
- * The speed rule. A frame that agrees with the newest sample (moving at
- * the rate of a confirmed fast motion, if any) is accepted. One that does
- * not is held; if the next frame agrees with the held one, moving as the
- * held one says, the motion is real: both are accepted and the event is
- * counted (fast_motion). A held frame that lies on the line from the
- * newest sample to the next frame (motion just past the limit) is
- * accepted with it. A held frame the next one does not confirm is a
- * glitch, rejected as too fast. The rule compares with the newest sample
- * only while that sample is fresh: after a dropout the cylinder may really
- * have moved, and a rule against a stale sample would lock the sensor out
- * forever after one glitch.
- */
-static void speed_rule(struct bkd_engine *e, struct bkd_sample *s, const struct motion_limit *r,
-		       uint64_t t, double v)
-{
-	const bool fresh = !is_stale(e, s, t);
-
-	if (!fresh || consistent(e, r, v, t, s->value, s->t_us, s->rate)) {
-		/* a held frame on the line from the newest sample to this one
-		 * (within SPEED_ALLOWANCE) was motion just past the limit that
-		 * this frame confirms, not a glitch */
-		if (fresh && s->held &&
-		    on_line(r, s->value, s->t_us, v, t, s->held_value, s->held_t_us)) {
-			s->held = false;
-			e->counters.frames_in++;
-			store(e, s, s->held_t_us, s->held_value);
-		}
-		drop_held(e, s);
-		/* still faster than the limit: follow it at its new rate */
-		s->rate = fresh && !consistent(e, r, v, t, s->value, s->t_us, 0.0) ?
-			rate_between(e, r, s->value, s->t_us, v, t) : 0.0;
-		e->counters.frames_in++;
-		store(e, s, t, v);
-		return;
-	}
-	if (s->held) {
-		double held_rate = rate_between(e, r, s->value, s->t_us, s->held_value, s->held_t_us);
-
-		if (consistent(e, r, v, t, s->held_value, s->held_t_us, held_rate)) {
-			if (s->rate == 0.0)
-				e->counters.fast_motion++;
-			s->held = false;
-			s->rate = rate_between(e, r, s->held_value, s->held_t_us, v, t);
-			e->counters.frames_in += 2;
-			store(e, s, s->held_t_us, s->held_value);
-			store(e, s, t, v);
-			return;
-		}
-		drop_held(e, s);
-	}
-	s->held = true;
-	s->held_t_us = t;
-	s->held_value = v;
-}
-
-/* A stroke sample of cylinder c at t, judged by the end-stop band and
- * the speed rule. */
-static void accept_stroke(struct bkd_engine *e, int c, uint64_t t, double stroke)
-{
-	const struct motion_limit rule = { e->cfg.max_speed_mps, 0.0 };
-	const double tol = e->cfg.end_stop_tolerance;
-
-	if (!inputs_stroke_in_range(stroke, e->cfg.stroke[c], tol)) {
-		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
-		e->cyl[c].out_of_range = true;
-		return;
-	}
-	speed_rule(e, &e->cyl[c], &rule, t, stroke);
-}
-
-/* A swing angle at t, judged by its range and its speed rule (modulo a
- * turn). */
-static void accept_swing(struct bkd_engine *e, uint64_t t, double angle)
-{
-	const struct motion_limit rule = { e->cfg.swing_max_speed, TURN_RAD };
-
-	if (angle < e->cfg.swing_min || angle > e->cfg.swing_max) {
-		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
-		e->swing.out_of_range = true;
-		return;
-	}
-	speed_rule(e, &e->swing, &rule, t, angle);
-}
-
-/* The sample that input i (BKD_INPUT_*) feeds. */
-static struct bkd_sample *input_sample(struct bkd_engine *e, int i)
-{
-	if (i < BKD_CYL_COUNT)
-		return &e->cyl[i];
-	return i == BKD_INPUT_SWING ? &e->swing : &e->tilt[i - BKD_INPUT_PITCH];
-}
-
-/* Everything of a sample that is a time or was measured against one goes:
- * the sample, a held frame, the speed it followed, the arrivals its period
- * came from. What its last frame said of the sensor (fault, out of range,
- * bad length: trouble codes) stays until a sample is accepted. */
-static void forget_sample(struct bkd_sample *s)
-{
-	const struct bkd_sample was = *s;
-
-	memset(s, 0, sizeof(*s));
-	s->fault = was.fault;
-	s->out_of_range = was.out_of_range;
-	s->bad_frame = was.bad_frame;
-}
-
 void engine_clock_step(struct bkd_engine *e, uint64_t t_us)
 {
 	e->counters.clock_steps++;
 	for (int i = 0; i < BKD_INPUT_COUNT; i++)
-		forget_sample(input_sample(e, i));
+		engine_forget_sample(input_sample(e, i));
 	memset(e->hist, 0, sizeof(e->hist));
 	/* the tracker's state and the undistorted stage's history are a
 	 * series of those samples: it re-seeds from the first set */
@@ -550,210 +126,6 @@ void engine_clock_step(struct bkd_engine *e, uint64_t t_us)
 	/* the sensors have stale_after on the new clock to speak again before
 	 * their silence is a trouble code */
 	e->ticked = false;
-}
-
-static void on_cylinder(struct bkd_engine *e, int c, const struct bkd_stamped_frame *sf)
-{
-	struct bkd_decoded d;
-
-	if (frames_decode(&sf->f, &d, NULL, 0) < 0) {
-		/* The id matched, so only the length can be wrong. */
-		e->counters.rejected[BKD_REJECT_BAD_DLC]++;
-		e->cyl[c].bad_frame = true;
-		return;
-	}
-	note_arrival(e, &e->cyl[c], sf->t_us);
-	if (d.u.cylinder.status != 0) {
-		e->counters.rejected[BKD_REJECT_SENSOR_FAULT]++;
-		e->cyl[c].fault = true;
-		return;
-	}
-	accept_stroke(e, c, sf->t_us, d.u.cylinder.stroke);
-}
-
-static void on_swing(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
-{
-	struct bkd_decoded d;
-
-	if (frames_decode(&sf->f, &d, NULL, 0) < 0) {
-		e->counters.rejected[BKD_REJECT_BAD_DLC]++;
-		e->swing.bad_frame = true;
-		return;
-	}
-	note_arrival(e, &e->swing, sf->t_us);
-	if (d.u.swing.status != 0) {
-		e->counters.rejected[BKD_REJECT_SENSOR_FAULT]++;
-		e->swing.fault = true;
-		return;
-	}
-	accept_swing(e, sf->t_us, d.u.swing.angle);
-}
-
-/* One accepted reading of mapped input i: cylinders and the swing by
- * their own rules, the tilt within BKD_TILT_LIMIT_RAD. */
-static void accept_mapped(struct bkd_engine *e, int i, uint64_t t, double v)
-{
-	if (i < BKD_CYL_COUNT) {
-		accept_stroke(e, i, t, v);
-		return;
-	}
-	if (i == BKD_INPUT_SWING) {
-		accept_swing(e, t, v);
-		return;
-	}
-	if (fabs(v) > BKD_TILT_LIMIT_RAD) {
-		e->counters.rejected[BKD_REJECT_OUT_OF_RANGE]++;
-		return;
-	}
-	e->counters.frames_in++;
-	store(e, input_sample(e, i), t, v);
-}
-
-/* A frame under an [inputs] mapping: each input whose message it is
- * judges it on its own (a frame that carries pitch and roll gives two
- * samples, or two rejections). Whether any input took it. A frame of the
- * right length counts as an arrival for the sensor's period, as on_cylinder
- * does; a sensor fault flags the sample at once. */
-static bool on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
-{
-	bool mine = false;
-
-	for (int i = 0; i < BKD_INPUT_COUNT; i++) {
-		const struct bkd_input_map *m = &e->cfg.inputs.in[i];
-		double v = 0.0;
-		int why;
-
-		if (!inputs_matches(m, &sf->f))
-			continue;
-		mine = true;
-		/* a CANopen node at fault: as a SensorStatus that is not ok */
-		why = canopen_faulted(e, i) ? BKD_REJECT_SENSOR_FAULT : inputs_read(m, &sf->f, &v);
-		if (why != BKD_REJECT_BAD_DLC)
-			note_arrival(e, input_sample(e, i), sf->t_us);
-		if (why == BKD_REJECT_SENSOR_FAULT)
-			input_sample(e, i)->fault = true;
-		if (why == BKD_REJECT_BAD_DLC)
-			input_sample(e, i)->bad_frame = true;
-		if (why >= 0)
-			e->counters.rejected[why]++;
-		else
-			accept_mapped(e, i, sf->t_us, v);
-	}
-	return mine;
-}
-
-/* A claim's change for the shell (engine_take_j1939_note()): shown now
- * if none of its event was shown in the last BKD_J1939_NOTE_WINDOW_US,
- * else held and counted. */
-static void keep_note(struct bkd_engine *e, const struct j1939_ac_note *n, uint64_t t_us)
-{
-	struct bkd_note_slot *s;
-
-	if (n->event == J1939_AC_EV_NONE)
-		return;
-	s = &e->notes[n->event];
-	s->last.ac = *n;
-	s->last.t_us = t_us;
-	if (s->shown && t_us >= s->shown_us && t_us - s->shown_us < BKD_J1939_NOTE_WINDOW_US) {
-		s->held++;
-		e->notes_held = true;
-		return;
-	}
-	s->out = s->last;
-	s->out.count = s->held + 1;
-	s->out.since_us = s->shown_us;
-	s->held = 0;
-	s->shown = true;
-	s->shown_us = t_us;
-	s->due = true;
-	e->notes_due = true;
-}
-
-/* The held notes whose window is over at t (all: every one) are due,
- * the last of each with its count. */
-static void flush_notes(struct bkd_engine *e, uint64_t t, bool all)
-{
-	bool held = false;
-
-	if (!e->notes_held)
-		return;
-	for (unsigned i = 0; i < J1939_AC_EV_COUNT; i++) {
-		struct bkd_note_slot *s = &e->notes[i];
-
-		if (s->held && (all || t < s->shown_us ||
-				t - s->shown_us >= BKD_J1939_NOTE_WINDOW_US)) {
-			s->out = s->last;
-			s->out.count = s->held;
-			s->out.since_us = s->shown_us;
-			s->held = 0;
-			s->shown_us = s->last.t_us;
-			s->due = true;
-			e->notes_due = true;
-		}
-		held |= s->held != 0;
-	}
-	e->notes_held = held;
-}
-
-void engine_flush_j1939_notes(struct bkd_engine *e)
-{
-	flush_notes(e, 0, true);
-}
-
-void engine_bus_reset(struct bkd_engine *e)
-{
-	j1939_ac_bus_reset(&e->ac);
-}
-
-bool engine_take_j1939_note(struct bkd_engine *e, struct bkd_j1939_note *out)
-{
-	struct bkd_note_slot *first = NULL;
-
-	if (!e->notes_due)
-		return false;
-	for (unsigned i = 0; i < J1939_AC_EV_COUNT; i++) {
-		struct bkd_note_slot *s = &e->notes[i];
-
-		if (s->due && (!first || s->out.t_us < first->out.t_us))
-			first = s;
-	}
-	if (!first) {
-		e->notes_due = false;
-		return false;
-	}
-	*out = first->out;
-	first->due = false;
-	return true;
-}
-
-const struct j1939_ac *engine_j1939_ac(const struct bkd_engine *e)
-{
-	return &e->ac;
-}
-
-/* Address claims and requests (J1939) are the claim procedure's and the
- * diagnostics', not inputs: whether f was one. */
-static bool on_j1939(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
-{
-	struct j1939_ac_note note;
-	struct j1939_request r;
-	uint64_t name;
-	uint8_t sa;
-
-	const uint32_t pf = (sf->f.id >> 16) & 0xFFu;
-
-	/* most frames are sensors': only these two PDU formats matter here */
-	if (!sf->f.extended || sf->f.fd || sf->f.rtr ||
-	    (pf != (J1939_PGN_ADDRESS_CLAIM >> 8) && pf != (J1939_PGN_REQUEST >> 8)))
-		return false;
-	j1939_ac_on_frame(&e->ac, sf->t_us, &sf->f, &note);
-	keep_note(e, &note, sf->t_us);
-	if (j1939_claim_parse(&sf->f, &name, &sa))
-		return true;
-	if (!j1939_request_parse(&sf->f, j1939_ac_address(&e->ac), &r))
-		return false;
-	j1939_diag_on_request(&e->diag, &r);
-	return true;
 }
 
 void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
@@ -768,13 +140,13 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 			engine_bus_reset(e);
 		return;
 	}
-	if (on_j1939(e, sf))
+	if (engine_is_j1939(f) && engine_on_j1939(e, sf))
 		return;
 	for (int j = 0; j < e->canopen_count; j++)
 		if (canopen_on_frame(&e->canopen[j], sf))
 			return;
 	if (e->cfg.inputs.present) {
-		if (!on_mapped(e, sf))
+		if (!engine_on_mapped(e, sf))
 			e->counters.unknown_id++;
 		return;
 	}
@@ -786,7 +158,7 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 				if (f->fd)
 					e->counters.rejected[BKD_REJECT_CAN_FD]++;
 				else
-					on_cylinder(e, c, sf);
+					engine_on_cylinder(e, c, sf);
 				return;
 			}
 		}
@@ -794,7 +166,7 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 			if (f->fd)
 				e->counters.rejected[BKD_REJECT_CAN_FD]++;
 			else
-				on_swing(e, sf);
+				engine_on_swing(e, sf);
 			return;
 		}
 	}
@@ -802,11 +174,6 @@ void engine_on_frame(struct bkd_engine *e, const struct bkd_stamped_frame *sf)
 }
 
 /* ------------------------------------------------------------ ticks */
-
-static uint8_t mod256(uint32_t v)
-{
-	return (uint8_t)(v & 0xFFu);
-}
 
 /* Stale mask at t (is_overdue()), and whether a cylinder's newest sample
  * is older than stale_after_s + invalid_after_s (or it was never seen),
@@ -897,244 +264,6 @@ static void zero_invalid(struct bkd_estimate *est, bool expired)
 	}
 }
 
-/*
- * The tooth tip r ahead of the swing axis and h above the ground at it,
- * in the house frame (x forward along the boom, y to the left, z up),
- * levelled by the house's pitch (front up positive) and roll (right side
- * down positive), pitch applied after roll as an inclinometer on the house
- * reports them, then turned by the swing angle about the vertical:
- *   v = Ry(pitch) Rx(roll) (r, 0, h),  out = Rz(swing) v.
- * docs/bus.md, "Chassis tilt", is this formula's documentation.
- */
-static void level_tip(double r, double h, double pitch, double roll, double swing, double out[3])
-{
-	double vx = r * cos(pitch) - h * cos(roll) * sin(pitch);
-	double vy = -h * sin(roll);
-	double vz = r * sin(pitch) + h * cos(roll) * cos(pitch);
-
-	out[0] = vx * cos(swing) - vy * sin(swing);
-	out[1] = vx * sin(swing) + vy * cos(swing);
-	out[2] = vz;
-}
-
-/* Whether a sample has been stale for longer than invalid_after_s (or
- * was never seen): then it is no longer held. */
-static bool is_expired(const struct bkd_engine *e, const struct bkd_sample *s, uint64_t t)
-{
-	return is_stale(e, s, t) && (!s->seen || apart(t, s->t_us) > e->stale_us + e->invalid_us);
-}
-
-/* BucketTip3D: the swing's 3-D tip, levelled when [inputs] maps the
- * tilt. An expired tilt makes it invalid, a stale one stale: a tip on
- * sloping ground without the slope is not the tip. */
-static void put_tip3d(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
-		      const struct bkd_out_bits *bits, struct bkd_tip3d_msg *t3)
-{
-	const bool tilt = e->cfg.inputs.present && e->cfg.inputs.in[BKD_INPUT_PITCH].ref[0];
-	double r = e->cfg.boom_foot_ahead_of_swing + est->tip_x;
-	double h = e->cfg.boom_foot_height + est->tip_y;
-	double p[3];
-
-	*t3 = (struct bkd_tip3d_msg){ .bits = *bits };
-	if (tilt) {
-		bool gone = is_expired(e, &e->tilt[0], t) || is_expired(e, &e->tilt[1], t);
-
-		t3->bits.valid = bits->valid && !gone;
-		t3->bits.distorted = t3->bits.valid && bits->distorted;
-		t3->bits.stale = bits->stale || is_stale(e, &e->tilt[0], t) || is_stale(e, &e->tilt[1], t);
-		t3->tilt_applied = !gone;
-	}
-	if (!t3->bits.valid)
-		return;
-	if (!tilt) {
-		t3->x = r * cos(e->swing.value);
-		t3->y = r * sin(e->swing.value);
-		t3->z = h;
-		return;
-	}
-	level_tip(r, h, e->tilt[0].value, e->tilt[1].value, e->swing.value, p);
-	t3->x = p[0];
-	t3->y = p[1];
-	t3->z = p[2];
-}
-
-/* BucketRates: the tracker's angular rates for the cylinders' fitted
- * stroke rates, valid with the positions; Distorted while the reference
- * is deformed (its Jacobian is not the machine's). */
-static void put_rates(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
-		      const struct bkd_out_bits *bits, uint8_t sa, struct bkd_frame *f)
-{
-	struct bkd_rates_msg r = { .bits = *bits };
-	double dlen[BKD_CYL_COUNT], rate[3], age = 0.0;
-	bool ok = bits->valid;
-
-	for (int c = 0; c < BKD_CYL_COUNT && ok; c++) {
-		uint64_t centre = t;
-
-		ok = stroke_rate(e, c, &dlen[c], &centre) == 0;
-		age += gap_s(t, centre) / BKD_CYL_COUNT;
-	}
-	ok = ok && tracker_rates(&e->tracker, dlen, rate) == 0;
-	r.bits.valid = ok;
-	r.bits.distorted = ok && (bits->distorted || est->deformation > 0.0);
-	if (ok) {
-		r.boom = rate[0];
-		r.stick = rate[1];
-		r.bucket = rate[2];
-		r.sample_age = age;
-	}
-	frames_encode_rates(&r, sa, f);
-}
-
-static size_t put_positions(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
-			    const struct bkd_out_bits *bits, uint8_t sa, struct bkd_frame *out)
-{
-	struct bkd_angles_msg a = { est->boom_angle, est->stick_angle, est->bucket_angle, *bits };
-	struct bkd_tip_msg tip = { est->tip_x, est->tip_y, *bits, est->tip_sigma };
-	size_t n = 0;
-
-	frames_encode_angles(&a, sa, &out[n++]);
-	put_rates(e, t, est, bits, sa, &out[n++]);
-	frames_encode_tip(&tip, sa, &out[n++]);
-
-	/* The 3-D tip only while a swing sample is fresh: an old swing angle
-	 * would put the bucket where it is not; a late one says Stale. */
-	if (!is_stale(e, &e->swing, t)) {
-		struct bkd_tip3d_msg t3;
-
-		put_tip3d(e, t, est, bits, &t3);
-		t3.bits.stale |= is_overdue(e, &e->swing, t);
-		frames_encode_tip3d(&t3, sa, &out[n++]);
-	}
-	return n;
-}
-
-/* BusHealth: the shell's tally, and whether it or the error frames grew
- * since the last BusHealth frame: trouble while the address claim held
- * the frames back still reaches the consumers; and the J1939 requests
- * never answered (the diagnostics' count). */
-static void put_bus_health(struct bkd_engine *e, uint8_t counter, uint8_t sa, struct bkd_frame *f)
-{
-	const struct bkd_bus_tally *b = &e->bus, *was = &e->bus_sent;
-	struct bkd_bus_health_msg m = {
-		.tx_dropped = (uint16_t)b->tx_dropped,
-		.late_unsent = (uint16_t)b->late_unsent,
-		.rx_dropped = (uint16_t)b->rx_dropped,
-		.trouble = b->tx_dropped != was->tx_dropped || b->late_unsent != was->late_unsent ||
-			   b->rx_dropped != was->rx_dropped ||
-			   e->counters.error_frames != e->error_frames_sent,
-		.clock_steps = mod256(e->counters.clock_steps),
-		.counter = counter,
-		.requests_dropped = (uint8_t)(e->diag.req_dropped & 7u),
-	};
-
-	frames_encode_bus_health(&m, sa, f);
-	e->bus_sent = *b;
-	e->error_frames_sent = e->counters.error_frames;
-}
-
-static size_t put_status(struct bkd_engine *e, const struct bkd_estimate *est, bool valid,
-			 uint8_t stale, uint8_t counter, uint8_t sa, struct bkd_frame *out)
-{
-	const struct bkd_counters *c = &e->counters;
-	struct bkd_status_msg st = {
-		.sigma = est->sigma,
-		.residual = est->residual,
-		.deformation = est->deformation,
-		.valid = valid,
-		.singular = est->flags & BKD_EST_SINGULAR,
-		.distorted = est->flags & BKD_EST_DISTORTED,
-		.unresolved = est->flags & BKD_EST_UNRESOLVED,
-		.reseeded = e->reseeded,
-		.stale_sensors = stale,
-		.rejected = mod256(engine_rejected_total(c)),
-		.counter = counter,
-	};
-	struct bkd_counters_msg cm = {
-		.unknown_id = mod256(c->unknown_id),
-		.error_frames = mod256(c->error_frames),
-		.reseeds = mod256(c->reseeds),
-		.uncalibrated = !e->cfg.calibrated,
-		.counter = counter,
-	};
-
-	for (int r = 0; r < BKD_REJECT_COUNT; r++)
-		cm.rejected[r] = mod256(c->rejected[r]);
-	frames_encode_status(&st, sa, &out[0]);
-	frames_encode_counters(&cm, sa, &out[1]);
-	put_bus_health(e, counter, sa, &out[2]);
-	return 3;
-}
-
-/* [bus] priority into a J1939 identifier. */
-static void set_priority(struct bkd_frame *f, int prio)
-{
-	struct j1939_id id;
-
-	j1939_id_unpack(f->id, &id);
-	id.priority = (uint8_t)prio;
-	f->id = j1939_id_pack(&id);
-}
-
-/* Whether sensor s (the cylinders, then the swing) is stale for its
- * trouble code: no accepted sample for stale_after. A cylinder never
- * heard counts once stale_after has passed since the first tick (or the
- * last clock step); the swing only once it has been heard (a machine may
- * have none). */
-static bool dtc_stale(const struct bkd_engine *e, unsigned s, uint64_t t)
-{
-	const struct bkd_sample *x = s < BKD_CYL_COUNT ? &e->cyl[s] : &e->swing;
-
-	if (x->seen)
-		return is_stale(e, x, t);
-	return s < BKD_CYL_COUNT && t > e->first_tick_us && t - e->first_tick_us > e->stale_us;
-}
-
-/* The faults active at t (docs/j1939.md, "Trouble codes") as a mask, bit
- * DTC_BIT(sensor, fault): per sensor (the cylinders, then the swing)
- * stale, out of range, sensor fault, bad length; tracking lost (the
- * tracker has no valid estimate while every cylinder is fresh) and not
- * calibrated on sensor 0's row. */
-#define DTC_BIT(s, f) (1u << ((s) * J1939_FAULT_COUNT + (f)))
-_Static_assert(J1939_SENSORS * J1939_FAULT_COUNT <= 32, "the fault mask fits 32 bits");
-_Static_assert(J1939_SENSORS == BKD_CYL_COUNT + 1, "the sensors are the cylinders and the swing");
-
-static uint32_t active_faults(const struct bkd_engine *e, uint64_t t, bool tracked, uint8_t stale)
-{
-	uint32_t on = 0;
-
-	for (unsigned s = 0; s < J1939_SENSORS; s++) {
-		const struct bkd_sample *x = s < BKD_CYL_COUNT ? &e->cyl[s] : &e->swing;
-
-		on |= dtc_stale(e, s, t) ? DTC_BIT(s, J1939_FAULT_STALE) : 0;
-		on |= x->out_of_range ? DTC_BIT(s, J1939_FAULT_OUT_OF_RANGE) : 0;
-		on |= x->fault ? DTC_BIT(s, J1939_FAULT_SENSOR) : 0;
-		on |= x->bad_frame ? DTC_BIT(s, J1939_FAULT_BAD_FRAME) : 0;
-	}
-	on |= !tracked && stale == 0 ? DTC_BIT(0, J1939_FAULT_TRACKING_LOST) : 0;
-	on |= !e->cfg.calibrated ? DTC_BIT(0, J1939_FAULT_NOT_CALIBRATED) : 0;
-	return on;
-}
-
-/* The diagnostics learn the active set when it changes (the same set
- * again changes nothing in them, and building it is most of the cost). */
-static void set_faults(struct bkd_engine *e, uint32_t on)
-{
-	struct j1939_dtc codes[J1939_DTC_MAX];
-	size_t n = 0;
-
-	if (e->ticked_faults && on == e->faults)
-		return;
-	e->faults = on;
-	e->ticked_faults = true;
-	for (unsigned s = 0; s < J1939_SENSORS; s++)
-		for (int f = 0; f < J1939_FAULT_COUNT; f++)
-			if ((on & DTC_BIT(s, f)) && n < J1939_DTC_MAX &&
-			    j1939_fault_dtc((enum j1939_fault)f, s, &codes[n]))
-				n++;
-	j1939_diag_set_active(&e->diag, codes, n);
-}
-
 /* The CANopen nodes at tick time t: their heartbeats judged, a node at
  * fault flags its inputs' samples (as SensorStatus does, until a sample
  * is accepted), and the due NMT Starts into out (at most
@@ -1168,10 +297,10 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	}
 	e->any_tick = true;
 	e->last_tick_us = t;
-	flush_notes(e, t, false);
+	engine_flush_notes(e, t, false);
 	/* The claim goes first; nothing else leaves before it holds. */
 	n = j1939_ac_on_tick(&e->ac, t, out, &note);
-	keep_note(e, &note, t);
+	engine_keep_note(e, &note, t);
 	may = j1939_ac_may_send(&e->ac, t);
 	sa = j1939_ac_address(&e->ac);
 
@@ -1198,11 +327,11 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 			.counter = counter,
 		};
 
-		n += put_positions(e, t, &est, &bits, sa, &out[n]);
+		n += engine_put_positions(e, t, &est, &bits, sa, &out[n]);
 	}
 	if (k % e->status_every == 0) {
 		if (may)
-			n += put_status(e, &est, valid, stale, counter, sa, &out[n]);
+			n += engine_put_status(e, &est, valid, stale, counter, sa, &out[n]);
 		/* Reseeded reports the status period, sent or not: so a
 		 * replay of a log that starts mid-run, whose own address
 		 * claim holds its first frames back, sends the live run's
@@ -1210,24 +339,15 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 		e->reseeded = false;
 	}
 	for (size_t i = own; i < n; i++)
-		set_priority(&out[i], e->cfg.priority);
+		engine_set_priority(&out[i], e->cfg.priority);
 
-	set_faults(e, active_faults(e, t, tracked, stale));
+	engine_set_active_faults(e, t, tracked, stale);
 	n += j1939_diag_on_tick(&e->diag, t, may, sa, &out[n]);
 	memcpy(&out[n], nmt, n_nmt * sizeof(nmt[0]));
 	n += n_nmt;
 
 	e->counters.frames_out += (uint32_t)n;
 	return n;
-}
-
-uint32_t engine_rejected_total(const struct bkd_counters *c)
-{
-	uint32_t sum = 0;
-
-	for (int r = 0; r < BKD_REJECT_COUNT; r++)
-		sum += c->rejected[r];
-	return sum;
 }
 
 /* ------------------------------------------------------------ queries */
