@@ -485,3 +485,40 @@ def test_live_limits_as_documented():
 			f"test_live.py: {rms * 1000:g} mm, {mx * 1000:g} mm"
 	assert live_limits_in_docs("| bucket toggle | x | tip RMS <= 15 mm, max <= 80 mm |") == \
 		{"bucket toggle": (15.0, 80.0)}
+
+
+def preset_mentions(text):
+	"""(preset, seconds) for each "`NAME` (N s)" of a scenario table."""
+	return [(m.group(1), float(m.group(2))) for m in re.finditer(r"`([a-z][a-z-]*)` \((\d+) s\)", text)]
+
+
+def test_scenario_presets_as_documented():
+	"""The scenario tables of the docs name tracegen's presets at their
+	lengths, and `tracegen --list-scenarios` says, for every preset whose
+	cycles differ per front, what it does on each front."""
+	from bucketsim import cli, scenarios
+	from bucketsim.geometry import FRONT_PINS
+	import io
+	problems = []
+	for f in doc_files():
+		for name, secs in preset_mentions(f.read_text(errors="replace")):
+			sc = scenarios.PRESETS.get(name)
+			if sc is None:
+				problems.append(f"{f.name}: `{name}` is not a tracegen preset")
+			elif sc.duration != secs:
+				problems.append(f"{f.name}: `{name}` ({secs:g} s); the preset lasts {sc.duration:g} s")
+	assert not problems, "\n".join(problems)
+	assert preset_mentions("| x | `toggle` (35 s) | y |") == [("toggle", 35.0)]
+	out = io.StringIO()
+	cli.list_scenarios(out)
+	listing = out.getvalue()
+	for name, sc in scenarios.PRESETS.items():
+		assert re.search(rf"^{re.escape(name)} +{sc.duration:.0f} s  ", listing, re.M), name
+		kinds = set(sc.mix or ([sc.cycles] if isinstance(sc.cycles, str) else sc.cycles))
+		if sc.fronts:
+			assert set(sc.fronts) == set(FRONT_PINS), name
+			for front, note in sc.fronts.items():
+				assert f"{front}: {note}" in listing and note in sc.describe(front), (name, front)
+		elif name == "normal" or kinds & (set(scenarios.FRONT_NOTES) - {"normal"}):
+			# Its cycles differ per front: it refers to the preset that says how.
+			assert re.search(r"`[a-z-]+`", sc.doc), f"{name}: no word of what it does per front"

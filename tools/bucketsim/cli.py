@@ -34,7 +34,8 @@ def _parser():
 		       help="a constant chassis tilt in degrees (pitch front up +, roll right side "
 		       "down +), sent through the pitch and roll of --inputs")
 	p.add_argument("--scenario", default="normal", help="preset, see --list-scenarios (default normal)")
-	p.add_argument("--list-scenarios", action="store_true", help="list the presets and exit")
+	p.add_argument("--list-scenarios", action="store_true",
+		       help="list the presets, what each does on each front, and exit")
 	p.add_argument("--family", choices=family.PLACES, default=None,
 		       help="instead of a preset: member --seed of the randomized evaluation family that "
 		       "approaches this place of the machine (bucket toggle on the curled or forward end, "
@@ -134,11 +135,21 @@ def _tilt(text):
 	return p, r
 
 
+def list_scenarios(out=sys.stdout):
+	"""Every preset with its length and what it does; under a preset whose
+	cycles differ per front, one line per front."""
+	print("Every preset runs on either front ([machine] front of --config); its cycles "
+	      "are found from that machine's geometry.", file=out)
+	for name, sc in scenarios.PRESETS.items():
+		print(f"{name:18s} {sc.duration:6.0f} s  {sc.doc}", file=out)
+		for front, note in sc.fronts.items():
+			print(f"{'':29s}{front}: {note}", file=out)
+
+
 def main(argv=None):
 	args = _parser().parse_args(argv)
 	if args.list_scenarios:
-		for name, sc in scenarios.PRESETS.items():
-			print(f"{name:18s} {sc.duration:6.0f} s  {sc.doc}")
+		list_scenarios()
 		return 0
 	if not args.output:
 		print("tracegen: -o OUT is required", file=sys.stderr)
@@ -169,7 +180,7 @@ def main(argv=None):
 		sm = SensorModel(rate_hz=args.rate or machine.rate_hz, quant=args.quant, noise=noise,
 				 jitter=args.jitter, faults=faults, seed=args.seed)
 		load = sc.foreign_load if args.foreign_load is None else args.foreign_load
-		meta = {"scenario": sc.name, "description": sc.doc, "config": os.path.abspath(args.config),
+		meta = {"scenario": sc.name, "description": sc.describe(machine.front), "config": os.path.abspath(args.config),
 			"pin_error_m": sc.pin_error if args.pin_error is None else args.pin_error}
 		if args.inputs:
 			meta["inputs"] = os.path.abspath(args.inputs)

@@ -2,20 +2,55 @@
 
 Fault times are fractions of the trace's duration, so every preset works
 with any --duration; each preset says what a tracker should show.
+Every preset runs on either front ([machine] front of the configuration):
+its cycles are found from that machine's geometry (cycle.py), and where
+that makes a preset do something different per front, `fronts` says
+what it does on each (FRONT_NOTES for the cycle kinds).
 """
 
 import numpy as np
 
 from .cycle import CYCLES, build_path
-from .geometry import geometry_of
+from .geometry import FRONT_PINS, geometry_of
 from .sensors import Fault
+
+# What each cycle kind does on each front (cycle.py), in the words of
+# docs/model.md: the shovel's bucket toggle is the bucket cylinder in line
+# with the bucket lever (z14 parallel to z15); a backhoe's is the bucket
+# four-bar's dead point (link j-k in line with the bucket lever i-k).
+FRONT_NOTES = {
+	"normal": {
+		"face_shovel": "crowds the stick out through the bank, hoists, curls the bucket back",
+		"backhoe": "crowds the stick in toward the machine with the bucket curling under, "
+			   "curls it full, hoists",
+	},
+	"toggle": {
+		"face_shovel": "the curl at the top of the hoist runs the bucket to its toggle "
+			       "(bucket cylinder in line with the bucket lever; a length maximum)",
+		"backhoe": "the dump opens the bucket to the four-bar's dead point (link j-k in line "
+			   "with the bucket lever i-k; on etc/reference-backhoe.ini a length minimum) "
+			   "and holds it there 1.5 s (a backhoe whose dead point is on the curled end "
+			   "curls into it)",
+	},
+	"stick-toggle": {
+		"face_shovel": "the stroke end nearest a stick toggle (z9 parallel to z10), held "
+			       "through the hoist",
+		"backhoe": "the stroke end nearest a stick toggle (e on the line f-d), held through "
+			   "the curl and the hoist",
+	},
+	"fast-dump": {
+		"face_shovel": "the dump rolls the bucket forward",
+		"backhoe": "the dump opens the bucket (not into the dead point)",
+	},
+}
 
 
 class Scenario:
 	def __init__(self, name, doc, cycles="normal", faults=(), pin_error=0.0, foreign_load=0.0,
-		     swing=False, duration=60.0, mix=None):
+		     swing=False, duration=60.0, mix=None, fronts=None):
 		self.name = name
 		self.doc = doc
+		self.fronts = fronts or {}    # {front: what the preset does there}, where fronts differ
 		self.cycles = cycles          # cycle kind, or a list of kinds in order
 		self.faults = faults          # (kind, sensor, start fraction, duration s, value)
 		self.pin_error = pin_error
@@ -36,6 +71,11 @@ class Scenario:
 			return (seq * (n // len(seq) + 1))[:n]
 		return [self.cycles] * n
 
+	def describe(self, front):
+		"""What the preset does on `front`: its doc and that front's note."""
+		note = self.fronts.get(front)
+		return f"{self.doc}; {front}: {note}" if note else self.doc
+
 	def make_faults(self, duration):
 		return [Fault(k, s, frac * duration, d, v) for (k, s, frac, d, v) in self.faults]
 
@@ -55,20 +95,26 @@ _SINGLE = {
 PRESETS = {}
 
 
+def _notes(*kinds):
+	"""{front: what these cycle kinds do there} from FRONT_NOTES."""
+	return {f: "; ".join(FRONT_NOTES[k][f] for k in kinds) for f in FRONT_PINS}
+
+
 def _add(s):
 	PRESETS[s.name] = s
 
 
-_add(Scenario("normal", "normal dig cycles (sigma stays well above sigma_t)"))
-_add(Scenario("toggle", "every cycle curls the bucket into its toggle at the top (true sigma reaches 0)",
-	      cycles="toggle", duration=35.0))
-_add(Scenario("demo", "two cycles: a normal one, then one through the bucket toggle",
+_add(Scenario("normal", "normal dig cycles of the machine's front (sigma stays well above sigma_t)",
+	      fronts=_notes("normal")))
+_add(Scenario("toggle", "every cycle takes the bucket into its toggle (true sigma reaches 0)",
+	      cycles="toggle", duration=35.0, fronts=_notes("toggle")))
+_add(Scenario("demo", "two cycles: a normal one, then one through the bucket toggle of `toggle`",
 	      cycles=["normal", "toggle"], duration=62.0))
 _add(Scenario("stick-toggle", "the crowd runs the stick to the end of its stroke next to a stick-cylinder toggle",
-	      cycles="stick-toggle", duration=40.0))
+	      cycles="stick-toggle", duration=40.0, fronts=_notes("stick-toggle")))
 _add(Scenario("pin-error", "normal cycles on a machine whose pins differ from the config by up to 5 mm",
 	      pin_error=0.005))
-_add(Scenario("toggle-pin-error", "toggle cycles with the 5 mm pin-error truth model",
+_add(Scenario("toggle-pin-error", "the cycles of `toggle` with the 5 mm pin-error truth model",
 	      cycles="toggle", pin_error=0.005, duration=35.0))
 for _k, _f in _SINGLE.items():
 	_add(Scenario(_k, f"normal cycles with {_k} faults: " +
@@ -77,7 +123,7 @@ for _k, _f in _SINGLE.items():
 		      faults=_f, duration=30.0))
 _add(Scenario("fast-dump", "normal cycles whose dump drives the bucket cylinder at up to "
 	      "1.8 m/s, above the default [sensors] max_speed (real motion, not glitches)",
-	      cycles="fast-dump", duration=30.0))
+	      cycles="fast-dump", duration=30.0, fronts=_notes("fast-dump")))
 _add(Scenario("silent", "normal cycles; each sensor in turn falls silent for 0.2 s while the arm moves "
 	      "(boom at 20 %, stick at 50 %, bucket at 80 % of the run)",
 	      faults=[("dropout", "boom", 0.20, 0.2, None), ("dropout", "stick", 0.50, 0.2, None),
@@ -87,7 +133,7 @@ _add(Scenario("foreign", "normal cycles with foreign traffic at 60 % of a 500 kb
 _add(Scenario("faults", "every sensor fault of the model in one run, and 20 % foreign traffic",
 	      faults=[f for fs in _SINGLE.values() for f in fs], foreign_load=0.2, duration=40.0))
 _add(Scenario("swing", "normal cycles with the optional swing sensor", swing=True))
-_add(Scenario("hour", "one hour of mixed cycles (70 % normal, 20 % bucket toggle, 10 % stick toggle), "
+_add(Scenario("hour", "one hour of mixed cycles (70 % normal, 20 % of `toggle`, 10 % of `stick-toggle`), "
 	      "5 mm pin error, swing, 10 % foreign traffic, and every fault once per ~6 minutes",
 	      mix={"normal": 0.7, "toggle": 0.2, "stick-toggle": 0.1}, pin_error=0.005,
 	      foreign_load=0.1, swing=True, duration=3600.0,
