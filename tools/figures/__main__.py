@@ -10,43 +10,10 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 from bucketsim import ini
 
 from . import approaches, experiments, honesty, runner, table
-
-
-def _trace_job(env, scenario, seed, duration, config=None, machine=None):
-	return runner.make_trace(env, scenario, seed, duration, config, machine)
-
-
-def _sub_job(env, src, scenario, seed, duration, rate):
-	return runner.make_subsampled(env, src, scenario, seed, duration, rate)
-
-
-def _run_job(env, trace, opts, rate, config, series):
-	return runner.run(env, trace, opts, rate, config, series)
-
-
-def _member_job(env, machine, config, place, seed, sigma_t):
-	return approaches.member_job(env, machine, config, place, seed, sigma_t)
-
-
-class Jobs:
-	"""A process pool with a dictionary of futures by key."""
-
-	def __init__(self, n):
-		self.pool = ProcessPoolExecutor(n)
-
-	def map(self, fn, jobs):
-		fut = {k: self.pool.submit(fn, *a) for k, a in jobs.items()}
-		try:
-			return {k: f.result() for k, f in fut.items()}
-		except BaseException:
-			# One failed run fails the lot: do not wait for the rest.
-			self.pool.shutdown(wait=False, cancel_futures=True)
-			raise
 
 
 def main(argv=None):
@@ -64,7 +31,7 @@ def main(argv=None):
 	env = runner.Env(a.work, a.bucketd, a.config)
 	plan = experiments.Plan(a.quick)
 	os.makedirs(a.out, exist_ok=True)
-	jobs = Jobs(max(1, a.jobs))
+	jobs = runner.Jobs(a.jobs)
 
 	# 1. Traces: every scenario on both seed sets (the tuning sweeps need
 	# only the toggle and normal ones).
@@ -78,7 +45,7 @@ def main(argv=None):
 	for sc, _ in experiments.BACKHOE_SCENARIOS:
 		for s in plan.eval_seeds:
 			tj[("backhoe", sc, s)] = (env, sc, s, plan.dur(sc, "backhoe"), runner.BACKHOE_CONFIG, "backhoe")
-	traces = jobs.map(_trace_job, tj)
+	traces = jobs.map(runner.make_trace, tj)
 	sj = {}
 	for sc in ("toggle", "normal"):
 		for s in plan.eval_seeds:
@@ -89,7 +56,7 @@ def main(argv=None):
 	for s in plan.tune_seeds:
 		sj[("toggle", s, experiments.ST_RATE)] = (env, traces[("toggle", s)], "toggle", s,
 							plan.dur("toggle"), experiments.ST_RATE)
-	sub = jobs.map(_sub_job, sj)
+	sub = jobs.map(runner.make_subsampled, sj)
 	for sc in ("toggle", "normal"):
 		for s in plan.eval_seeds:
 			sub[(sc, s, 200)] = traces[(sc, s)]
@@ -139,24 +106,18 @@ def main(argv=None):
 				tr = traces[("toggle", s)] if r == 200 else sub[("toggle", s, r)]
 				rj[("sw", s, w, r)] = (env, tr, {"algorithm": "robust", "output": "undistorted"}, float(r),
 						       cfg_w, False)
-	# The presets TipSigma is judged on that the table does not run.
-	for sc in honesty.PRESETS:
-		if sc not in dict(experiments.SCENARIOS):
-			for s in plan.eval_seeds:
-				tr = runner.make_trace(env, sc, s, plan.dur(sc))
-				rj[("honesty", sc, s)] = (env, tr, dict(experiments.METHODS[2][2]), 200.0, None, False)
 	# The series of Figs. 4 and 5: the first evaluation seed's toggle trace.
 	s0 = plan.eval_seeds[0]
 	for key, _, opts in experiments.METHODS:
 		rj[("series", key)] = (env, traces[("toggle", s0)], opts, 200.0, None, True)
-	res = jobs.map(_run_job, rj)
+	res = jobs.map(runner.run, rj)
+	# The presets TipSigma is judged on that the table does not run.
+	res.update(jobs.map(honesty.preset_job, honesty.preset_runs(env, plan.eval_seeds, plan.dur,
+								    dict(experiments.SCENARIOS))))
 	print(f"figures: {len(res)} bucketd runs ({time.time() - t0:.0f} s)", file=sys.stderr)
 
 	# 2b. The randomized evaluation family (approaches.py).
-	fplan = approaches.members(env, plan.quick)
-	sig_t = {cfg: ini.read(cfg).number("tracker", "sigma_threshold", 0.15) for cfg, _ in fplan.values()}
-	fres = jobs.map(_member_job, {mk: (env, mk[0], cfg, mk[1], mk[2], sig_t[cfg])
-				      for mk, (cfg, _) in fplan.items()})
+	fplan, sig_t, fres = approaches.run_family(jobs, env, plan.quick)
 	frows = approaches.summary(fres, fplan)
 	fmd = approaches.markdown(frows)
 	with open(os.path.join(a.out, "family.md"), "w", encoding="utf-8") as f:
@@ -167,11 +128,8 @@ def main(argv=None):
 
 	# 2c. How sure: TipSigma against the errors of the undistorted output
 	# on the family and the presets (honesty.py).
-	hruns = {"/".join(map(str, mk)): fres[mk]["runs"]["undistorted"] for mk in fplan}
-	for sc in honesty.PRESETS:
-		for s in plan.eval_seeds:
-			hruns[f"{sc}/{s}"] = res[("table", sc, s, "undistorted")] if sc in dict(experiments.SCENARIOS) \
-				else res[("honesty", sc, s)]
+	hruns = honesty.judged(fres, fplan, lambda sc, s: res[("table", sc, s, honesty.UNDISTORTED[0])]
+			       if sc in dict(experiments.SCENARIOS) else res[("honesty", sc, s)], plan.eval_seeds)
 	hpool = honesty.pool(hruns, ini.read(env.config).number("tracker", "tip_sigma_limit", 0.010))
 	hmd = honesty.markdown(hpool)
 	with open(os.path.join(a.out, "honesty.md"), "w", encoding="utf-8") as f:

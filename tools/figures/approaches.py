@@ -13,7 +13,7 @@ import json
 
 import numpy as np
 
-from bucketsim import family, geometry
+from bucketsim import family, geometry, ini
 
 from . import experiments, runner
 
@@ -63,14 +63,29 @@ def members(env, quick, seed0=FAMILY_EVAL_SEED0):
 	return plan
 
 
-def member_job(env, machine, cfg, place, seed, sigma_t):
-	"""One member: its trace, and every method's run of it."""
+def member_job(env, machine, cfg, place, seed, sigma_t, methods=None):
+	"""One member: its trace, and the run of each method of
+	experiments.METHODS (those keyed in `methods`, default all)."""
 	tr = runner.make_family_trace(env, machine, cfg, place, seed)
 	out = {}
 	for key, _, opts in experiments.METHODS:
-		r = runner.run(env, tr, opts, 200.0, cfg, False, sigma_t)
-		out[key] = {k: r.get(k) for k in KEEP}
+		if methods is None or key in methods:
+			r = runner.run(env, tr, opts, 200.0, cfg, False, sigma_t)
+			out[key] = {k: r.get(k) for k in KEEP}
 	return {"trace": tr, "config": cfg, "runs": out}
+
+
+def run_family(jobs, env, quick, seed0=FAMILY_EVAL_SEED0, per_place=None, methods=None):
+	"""Generate and run the family once: (plan, {config: its
+	sigma_threshold}, {member key: member_job()}). per_place keeps the
+	first that many members of each place; methods as member_job()'s."""
+	plan = members(env, quick, seed0)
+	if per_place is not None:
+		plan = {mk: v for mk, v in plan.items() if mk[2] - seed0 < per_place}
+	sig_t = {cfg: ini.read(cfg).number("tracker", "sigma_threshold", 0.15) for cfg, _ in plan.values()}
+	res = jobs.map(member_job, {mk: (env, mk[0], cfg, mk[1], mk[2], sig_t[cfg], methods)
+				    for mk, (cfg, _) in plan.items()})
+	return plan, sig_t, res
 
 
 def meets(r):

@@ -12,13 +12,14 @@ observed in each bin.
 python -m figures.honesty [--members N] [--work DIR] [--out FILE] [--doc FILE]
 runs the undistorted output on the evaluation family (N members per
 place, default approaches.MEMBERS) and the presets on the evaluation
-seeds by itself; `make figures` builds the same table from its own runs.
+seeds by itself, and adds each bucket-toggle member's maximum over its
+two-point bound; `make figures` builds the same table from the family
+and table runs it makes anyway (approaches.run_family(), judged()).
 """
 
 import argparse
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -30,8 +31,6 @@ NORMAL_MEDIAN_MAX_M = 0.002
 PLAIN_LIMITS = 3.0
 # The presets judged besides the family.
 PRESETS = ("normal", "toggle", "stick-toggle", "fast-dump", "dropout")
-KEYS = ("n", "max", "sigma_n_over", "sigma_median", "max_plain", "distorted_s", "duration_s",
-	"bin_n", "bin_over", "bin_sse", "bin_max")
 
 
 def pool(runs, limit):
@@ -89,13 +88,32 @@ def markdown(p):
 	return "\n".join(out) + "\n"
 
 
-def _member(env, machine, cfg, place, seed, sigma_t):
-	tr = runner.make_family_trace(env, machine, cfg, place, seed)
-	r = runner.run(env, tr, dict(experiments.METHODS[2][2]), 200.0, cfg, False, sigma_t)
-	out = {k: r[k] for k in KEYS}
-	if place.startswith("bucket-toggle"):
-		out["bound"] = _bound(cfg, tr)
-	return out
+# The undistorted output: the one whose TipSigma is judged.
+UNDISTORTED = experiments.METHODS[2]
+
+
+def preset_job(env, sc, seed, duration):
+	"""A preset's trace and its undistorted run."""
+	return runner.run(env, runner.make_trace(env, sc, seed, duration), dict(UNDISTORTED[2]))
+
+
+def preset_runs(env, seeds, dur, have=()):
+	"""{("honesty", preset, seed): preset_job() arguments} of the presets
+	judged here that are not among `have` (scenarios run elsewhere with
+	the undistorted output on the same seeds); dur(preset) is the
+	length of its trace (None: the preset's own)."""
+	return {("honesty", sc, s): (env, sc, s, dur(sc)) for sc in PRESETS if sc not in have for s in seeds}
+
+
+def judged(fres, fplan, preset_run, seeds):
+	"""{name: run} of the runs TipSigma is judged on: each family
+	member's undistorted run (approaches.run_family()) and each preset's
+	on each seed, preset_run(preset, seed)."""
+	runs = {"/".join(map(str, mk)): fres[mk]["runs"][UNDISTORTED[0]] for mk in fplan}
+	for sc in PRESETS:
+		for s in seeds:
+			runs[f"{sc}/{s}"] = preset_run(sc, s)
+	return runs
 
 
 def _bound(cfg, tr):
@@ -127,12 +145,6 @@ def bound_ratios(runs):
 	return "\n".join(out) + "\n"
 
 
-def _preset(env, sc, seed):
-	tr = runner.make_trace(env, sc, seed, None)
-	r = runner.run(env, tr, dict(experiments.METHODS[2][2]), 200.0, None, False, 0.15)
-	return {k: r[k] for k in KEYS}
-
-
 def main(argv=None):
 	from bucketsim import ini
 	ap = argparse.ArgumentParser(prog="figures.honesty")
@@ -146,19 +158,16 @@ def main(argv=None):
 	ap.add_argument("--doc", help="markdown file whose honesty block to refresh")
 	a = ap.parse_args(argv)
 	env = runner.Env(a.work)
-	plan = approaches.members(env, False, a.seed0)
-	if a.members is not None:
-		plan = {mk: v for mk, v in plan.items() if mk[2] - a.seed0 < a.members}
-	sig_t = {cfg: ini.read(cfg).number("tracker", "sigma_threshold", 0.15) for cfg, _ in plan.values()}
 	seeds = experiments.EVAL_SEEDS if a.seed0 == approaches.FAMILY_EVAL_SEED0 else experiments.TUNE_SEEDS
 	seeds = seeds[:a.preset_seeds] if a.preset_seeds is not None else seeds
-	with ProcessPoolExecutor(max(1, a.jobs)) as ex:
-		fut = {"/".join(map(str, mk)): ex.submit(_member, env, mk[0], cfg, mk[1], mk[2], sig_t[cfg])
-		       for mk, (cfg, _) in plan.items()}
-		for sc in PRESETS:
-			for s in seeds:
-				fut[f"{sc}/{s}"] = ex.submit(_preset, env, sc, s)
-		runs = {k: f.result() for k, f in fut.items()}
+	jobs = runner.Jobs(a.jobs)
+	fplan, _, fres = approaches.run_family(jobs, env, False, a.seed0, a.members, (UNDISTORTED[0],))
+	pres = jobs.map(preset_job, preset_runs(env, seeds, lambda sc: None))
+	runs = judged(fres, fplan, lambda sc, s: pres[("honesty", sc, s)], seeds)
+	toggles = {"/".join(map(str, mk)): (fres[mk]["config"], fres[mk]["trace"])
+		   for mk in fplan if mk[1].startswith("bucket-toggle")}
+	for name, b in jobs.map(_bound, toggles).items():
+		runs[name] = dict(runs[name], bound=b)
 	limit = ini.read(env.config).number("tracker", "tip_sigma_limit", 0.010)
 	p = pool(runs, limit)
 	md = markdown(p)

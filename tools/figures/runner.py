@@ -9,6 +9,7 @@ so a reader can replay any one of them by hand.
 
 import os
 import subprocess
+from concurrent.futures import ProcessPoolExecutor
 
 from bucketsim import ini
 
@@ -20,6 +21,23 @@ DEFAULT_CONFIG = os.path.join(ROOT, "etc", "reference-machine.ini")
 # The second front the figures evaluate: the reference backhoe.
 BACKHOE_CONFIG = os.path.join(ROOT, "etc", "reference-backhoe.ini")
 DEFAULT_DBC = os.path.join(ROOT, "dbc", "bucketd.dbc")
+
+
+class Jobs:
+	"""A process pool with a dictionary of futures by key."""
+
+	def __init__(self, n):
+		self.pool = ProcessPoolExecutor(max(1, n))
+
+	def map(self, fn, jobs):
+		"""{key: fn(*args)} for jobs {key: args}, run in the pool."""
+		fut = {k: self.pool.submit(fn, *a) for k, a in jobs.items()}
+		try:
+			return {k: f.result() for k, f in fut.items()}
+		except BaseException:
+			# One failed run fails the lot: do not wait for the rest.
+			self.pool.shutdown(wait=False, cancel_futures=True)
+			raise
 
 
 class Env:
