@@ -522,3 +522,28 @@ def test_scenario_presets_as_documented():
 		elif name == "normal" or kinds & (set(scenarios.FRONT_NOTES) - {"normal"}):
 			# Its cycles differ per front: it refers to the preset that says how.
 			assert re.search(r"`[a-z-]+`", sc.doc), f"{name}: no word of what it does per front"
+
+
+def drawn_pins(text, marker, width=46):
+	"""{pin: (column, line)} of the single letters in the left `width`
+	columns of the first code block after `marker`."""
+	block = text[text.index(marker):].split("```")[1].splitlines()
+	out = {}
+	for n, line in enumerate(block):
+		for m in re.finditer(r"(?<![A-Za-z])[a-z](?![A-Za-z])", line[:width]):
+			out[m.group(0)] = (m.start(), n)
+	return out
+
+
+def test_backhoe_drawing_to_scale():
+	"""docs/model.md draws the backhoe's loops to scale (4 columns and 2
+	lines a metre) from etc/reference-backhoe.ini: every pin, where its
+	coordinates put it, to a character."""
+	from bucketsim.geometry import load_machine
+	m = load_machine(str(ROOT / "etc" / "reference-backhoe.ini"))
+	got = drawn_pins((ROOT / "docs" / "model.md").read_text(), "The backhoe's four loops, drawn to scale")
+	assert set(got) == set(m.pins), sorted(got)
+	ca, la = got["a"]
+	for p, (x, y) in m.pins.items():
+		col, line = got[p]
+		assert abs(col - ca - 4 * x) <= 1 and abs(line - la + 2 * y) <= 1, (p, got[p], (x, y))

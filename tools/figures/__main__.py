@@ -118,6 +118,7 @@ def main(argv=None):
 
 	# 2b. The randomized evaluation family (approaches.py).
 	fplan, sig_t, fres = approaches.run_family(jobs, env, plan.quick)
+	jobs.close()
 	frows = approaches.summary(fres, fplan)
 	fmd = approaches.markdown(frows)
 	with open(os.path.join(a.out, "family.md"), "w", encoding="utf-8") as f:

@@ -160,14 +160,14 @@ def main(argv=None):
 	env = runner.Env(a.work)
 	seeds = experiments.EVAL_SEEDS if a.seed0 == approaches.FAMILY_EVAL_SEED0 else experiments.TUNE_SEEDS
 	seeds = seeds[:a.preset_seeds] if a.preset_seeds is not None else seeds
-	jobs = runner.Jobs(a.jobs)
-	fplan, _, fres = approaches.run_family(jobs, env, False, a.seed0, a.members, (UNDISTORTED[0],))
-	pres = jobs.map(preset_job, preset_runs(env, seeds, lambda sc: None))
-	runs = judged(fres, fplan, lambda sc, s: pres[("honesty", sc, s)], seeds)
-	toggles = {"/".join(map(str, mk)): (fres[mk]["config"], fres[mk]["trace"])
-		   for mk in fplan if mk[1].startswith("bucket-toggle")}
-	for name, b in jobs.map(_bound, toggles).items():
-		runs[name] = dict(runs[name], bound=b)
+	with runner.Jobs(a.jobs) as jobs:
+		fplan, _, fres = approaches.run_family(jobs, env, False, a.seed0, a.members, (UNDISTORTED[0],))
+		pres = jobs.map(preset_job, preset_runs(env, seeds, lambda sc: None))
+		runs = judged(fres, fplan, lambda sc, s: pres[("honesty", sc, s)], seeds)
+		toggles = {"/".join(map(str, mk)): (fres[mk]["config"], fres[mk]["trace"])
+			   for mk in fplan if mk[1].startswith("bucket-toggle")}
+		for name, b in jobs.map(_bound, toggles).items():
+			runs[name] = dict(runs[name], bound=b)
 	limit = ini.read(env.config).number("tracker", "tip_sigma_limit", 0.010)
 	p = pool(runs, limit)
 	md = markdown(p)

@@ -29,6 +29,15 @@ class Jobs:
 	def __init__(self, n):
 		self.pool = ProcessPoolExecutor(max(1, n))
 
+	def close(self):
+		self.pool.shutdown()
+
+	def __enter__(self):
+		return self
+
+	def __exit__(self, *exc):
+		self.pool.shutdown(wait=exc[0] is None, cancel_futures=exc[0] is not None)
+
 	def map(self, fn, jobs):
 		"""{key: fn(*args)} for jobs {key: args}, run in the pool."""
 		fut = {k: self.pool.submit(fn, *a) for k, a in jobs.items()}
