@@ -242,28 +242,62 @@ def dbc():
 # (ticks_from_counters, replay=): well past the lateness bucketd still
 # sends at (it drops the outputs of a tick served a second late).
 LATE_SEARCH_S = 2.0
+# The rolling counter names a tick modulo this: a segment whose every
+# frame came this many ticks after its tick or more is beyond what the
+# counter and causality can place; only the replay's content can.
+COUNTER_REACH_TICKS = 16
 
 
 def _replay_shift(ks, frames, replay, most):
-	"""The m in 0..most for which the frames put on ticks ks - 16 m
-	equal the replay's frames of those ticks most often, looking at up
-	to 64 frames spread over the segment. The causal anchor (m = 0)
-	stands unless another matches more of them and more than half: a
-	segment the replay does not cover at m = 0 (after the last input, where
-	bucketd sends the same invalid frames tick after tick) or that
-	matches throughout is not moved."""
+	"""(m, confirmed): the m in 0..most for which the frames put on ticks
+	ks - 16 m equal the replay's frames of those ticks most often,
+	looking at up to 64 frames spread over the segment. The causal anchor
+	(m = 0) stands unless another matches more of them and more than
+	half: a segment the replay does not cover at m = 0 (after the last
+	input, where bucketd sends the same invalid frames tick after tick)
+	or that matches throughout is not moved. confirmed: the replay does
+	not cover the segment, or more than half of its frames are the
+	replay's at the m chosen; else no placement tried is borne out by
+	the content, and the segment may lie 16 ticks (or a multiple) off."""
 	pick = np.unique(np.linspace(0, len(ks) - 1, min(len(ks), 64)).astype(int))
 
 	def score(m):
 		return sum(frames[i] in replay.get(int(ks[i]) - 16 * m, ()) for i in pick)
 	best, best_m = score(0), 0
 	if best == len(pick) or not any(int(ks[i]) in replay for i in pick):
-		return 0
+		return 0, True
 	for m in range(1, most + 1):
 		s = score(m)
 		if s > best and 2 * s > len(pick):
 			best, best_m = s, m
-	return best_m
+	covered = sum(int(ks[i]) - 16 * best_m in replay for i in pick)
+	return best_m, 2 * best > covered
+
+
+def place_outputs(arr, ctr, rate_hz, gap_s=SEGMENT_GAP_S, frames=None, replay=None):
+	"""(tick index of each output frame, whether its placement is known):
+	ticks_from_counters()'s ticks, and False for the frames of a segment
+	the replay covers but does not confirm at any placement tried
+	(_replay_shift()): the recorder could not place them. Without a
+	replay every placement counts as known."""
+	arr = np.asarray(arr, float)
+	ctr = np.asarray(ctr, np.int64)
+	k = np.zeros(len(arr), np.int64)
+	placed = np.ones(len(arr), bool)
+	if len(arr) == 0:
+		return k, placed
+	k_arr = np.floor(arr * rate_hz + 1e-6).astype(np.int64)
+	cut = np.flatnonzero(np.diff(arr) > gap_s) + 1
+	for seg in np.split(np.arange(len(arr)), cut):
+		u = np.concatenate([[0], np.cumsum((np.diff(ctr[seg])) % 16)])
+		bound = int(np.min(k_arr[seg] - u))
+		first = bound - ((bound - int(ctr[seg[0]])) % 16)
+		k[seg] = first + u
+		if replay:
+			most = int(np.ceil(LATE_SEARCH_S * rate_hz / 16))
+			m, placed[seg] = _replay_shift(k[seg], [frames[i] for i in seg], replay, most)
+			k[seg] -= 16 * m
+	return k, placed
 
 
 def ticks_from_counters(arr, ctr, rate_hz, gap_s=SEGMENT_GAP_S, frames=None, replay=None):
@@ -290,23 +324,40 @@ def ticks_from_counters(arr, ctr, rate_hz, gap_s=SEGMENT_GAP_S, frames=None, rep
 	the same ticks: bucketd computes a tick's outputs from the samples
 	stamped by then, live as in replay, so the content names the tick
 	that the counter can only name modulo 16. Only earlier ticks are
-	tried (a frame never precedes its tick), up to LATE_SEARCH_S."""
-	arr = np.asarray(arr, float)
-	ctr = np.asarray(ctr, np.int64)
-	k = np.zeros(len(arr), np.int64)
-	if len(arr) == 0:
-		return k
-	k_arr = np.floor(arr * rate_hz + 1e-6).astype(np.int64)
-	cut = np.flatnonzero(np.diff(arr) > gap_s) + 1
-	for seg in np.split(np.arange(len(arr)), cut):
-		u = np.concatenate([[0], np.cumsum((np.diff(ctr[seg])) % 16)])
-		bound = int(np.min(k_arr[seg] - u))
-		first = bound - ((bound - int(ctr[seg[0]])) % 16)
-		k[seg] = first + u
-		if replay:
-			most = int(np.ceil(LATE_SEARCH_S * rate_hz / 16))
-			k[seg] -= 16 * _replay_shift(k[seg], [frames[i] for i in seg], replay, most)
-	return k
+	tried (a frame never precedes its tick), up to LATE_SEARCH_S.
+	place_outputs() says which segments the content did not confirm."""
+	return place_outputs(arr, ctr, rate_hz, gap_s, frames, replay)[0]
+
+
+def beyond_reach(stats):
+	"""Whether bucketd's own counts (LiveRun.daemon_stats()) show a stall
+	the counters cannot span: COUNTER_REACH_TICKS or more ticks run at
+	one wake-up (its first tick's outputs went out that late), or its
+	tick grid restarted (a stall past its catch-up limit)."""
+	return stats.get("most_ticks_at_once", 0) >= COUNTER_REACH_TICKS or stats.get("grid_restarts", 0) > 0
+
+
+def replay_verdict(replayed, placed, keep, stats, per_late):
+	"""Live against the replay of the recorded inputs on the rows `keep`
+	selects. A row differs where its frame is not the replay's frame of
+	its tick (replayed == 0). Differing rows of segments the recorder
+	could not place (placed == 0, place_outputs()) are excused only when
+	beyond_reach(stats); every other differing row needs a late frame
+	that bucketd counted, at most per_late rows each, else AssertionError.
+	Returns (keep less every differing row, rows differing, rows excused
+	as unplaced)."""
+	keep = np.asarray(keep, bool)
+	differ = keep & (np.asarray(replayed) == 0)
+	excused = differ & (np.asarray(placed) == 0) if beyond_reach(stats) else np.zeros(len(keep), bool)
+	lost = int((differ & ~excused).sum())
+	late = stats.get("late_frames", 0)
+	assert lost <= per_late * late, \
+		f"outputs differ from the replay of the recorded inputs at {lost} ticks, " \
+		f"more than {per_late} per late frame bucketd counted ({late})" + \
+		(f"; {int((differ & (np.asarray(placed) == 0)).sum())} of them in segments the recorder could "
+		 f"not place, but bucketd never ran {COUNTER_REACH_TICKS} ticks at once"
+		 if np.any(differ & (np.asarray(placed) == 0)) and not excused.any() else "")
+	return keep & ~differ, int(differ.sum()), int(excused.sum())
 
 
 def is_output(db_outputs, m):
@@ -568,8 +619,9 @@ class LiveRun:
 				     if len(data) == msg.length else None))
 		ctr = np.array([int(r["Counter"]) if r is not None else -1 for _, _, r in rows], np.int64)
 		arr = np.array([m.timestamp for m in out])
-		k = ticks_from_counters(arr, ctr, rate_hz, frames=[(m.arbitration_id, bytes(m.data)) for m in out],
-					replay=self.replay_outputs(rate_hz))
+		k, placed = place_outputs(arr, ctr, rate_hz, frames=[(m.arbitration_id, bytes(m.data)) for m in out],
+					  replay=self.replay_outputs(rate_hz))
+		self.out_placed = placed
 		ticks = np.floor(k * 1e6 / rate_hz) / 1e6
 		self.latency_ticks = np.floor(arr * rate_hz + 1e-6).astype(np.int64) - k
 		self.out_ticks = ticks
@@ -642,6 +694,9 @@ class LiveRun:
 			# which samples the tick had is not in the recording.
 			rk = replay.get(int(k[n]))
 			row["replayed"] = np.nan if rk is None else float((m.arbitration_id, data) in rk)
+			# 0 where the replay bore out no placement of the frame's
+			# segment (place_outputs()): its tick is not known.
+			row["placed"] = float(placed[n])
 			if msg.name in ("BucketTip", "BucketAngles"):
 				row.update({f: float(v[n]) for f, v in ref.items()})
 			o.rows[msg.name].append(row)
@@ -717,6 +772,7 @@ class LiveRun:
 						 "p99": float(np.percentile(olat, 99)), "max": int(np.max(olat))},
 			"bucketd": self.daemon_stats(), "player": getattr(self, "player_log", ""),
 			"samples_held_back": getattr(self, "held_back", 0),
+			"outputs_unplaced": int(np.sum(~getattr(self, "out_placed", np.ones(0, bool)))),
 			"exit_code": self.exit_code,
 			"stop_seconds": self.stop_seconds, "timings_s": getattr(self, "timings", {})}
 		if getattr(self, "o", None) is not None and getattr(self, "truth", None) is not None:
@@ -727,7 +783,8 @@ class LiveRun:
 		      f"p50 {info['player_late_ms']['p50']:.2f} ms p99 {info['player_late_ms']['p99']:.2f} ms "
 		      f"max {info['player_late_ms']['max']:.1f} ms, behind by {self.behind_s:.2f} s at the end; recorded {len(ins)} inputs, {len(outs)} outputs "
 		      f"(latency p50 {info['output_latency_ticks']['p50']:.0f} p99 {info['output_latency_ticks']['p99']:.0f} "
-		      f"max {info['output_latency_ticks']['max']} ticks); {info['samples_held_back']} samples delivered after their tick's outputs; bucketd {info['bucketd']}; exit {self.exit_code}, "
+		      f"max {info['output_latency_ticks']['max']} ticks); {info['samples_held_back']} samples delivered after their tick's outputs; "
+		      f"{info['outputs_unplaced']} outputs in segments the replay could not place; bucketd {info['bucketd']}; exit {self.exit_code}, "
 		      f"timings {info['timings_s']}", file=sys.__stderr__, flush=True)
 		if "honesty" in info:
 			h = info["honesty"]
@@ -783,14 +840,14 @@ def sample_tip_errors(run):
 	tip = run.o.table("BucketTip")
 	t = tip["t"]
 	if len(t) == 0:
-		return {k: t for k in ("t", "err", "x", "y", "valid", "distorted", "age", "replayed", "sigma_true",
-				       "tip_sigma")}
+		return {k: t for k in ("t", "err", "x", "y", "valid", "distorted", "age", "replayed", "placed",
+				       "sigma_true", "tip_sigma")}
 	tr = run.truth
 	sel = (t >= tr["time"][0]) & (t <= tr["time"][-1]) & (tip["Valid"] == 1) & np.isfinite(tip["ref_x"])
 	return {"t": t[sel], "err": np.hypot(tip["TipX"][sel] - tip["ref_x"][sel], tip["TipY"][sel] - tip["ref_y"][sel]),
 		"x": tip["TipX"][sel], "y": tip["TipY"][sel],
 		"valid": tip["Valid"][sel], "distorted": tip["Distorted"][sel], "age": tip["age"][sel],
-		"replayed": tip["replayed"][sel],
+		"replayed": tip["replayed"][sel], "placed": tip["placed"][sel],
 		"sigma_true": np.interp(t[sel], tr["time"], tr["sigma"]),
 		"tip_sigma": tip["TipSigma"][sel] if "TipSigma" in tip else np.full(int(sel.sum()), np.inf)}
 
