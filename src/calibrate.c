@@ -493,6 +493,16 @@ int calib_fit(const struct bkd_cal_problem *pb, struct bkd_cal_result *res,
 	return 0;
 }
 
+void calib_grid_stroke(const double lo[BKD_CYL_COUNT], const double hi[BKD_CYL_COUNT], int n,
+		       int g, double margin, double stroke[BKD_CYL_COUNT])
+{
+	const int idx[BKD_CYL_COUNT] = { g % n, (g / n) % n, g / (n * n) };
+
+	for (int c = 0; c < BKD_CYL_COUNT; c++)
+		stroke[c] = n == 1 ? 0.5 * (lo[c] + hi[c]) :
+			    lo[c] + (hi[c] - lo[c]) * (margin + (1.0 - 2.0 * margin) * idx[c] / (n - 1));
+}
+
 int calib_predict(const struct bkd_cal_result *res, const double lo[BKD_CYL_COUNT],
 		  const double hi[BKD_CYL_COUNT], int n, double *rms, double *max,
 		  int *used)
@@ -508,11 +518,7 @@ int calib_predict(const struct bkd_cal_result *res, const double lo[BKD_CYL_COUN
 		n = GRID_MAX;
 	ng = n * n * n;
 	for (int g = 0; g < ng; g++) {
-		int idx[3] = { g % n, (g / n) % n, g / (n * n) };
-
-		for (int c = 0; c < BKD_CYL_COUNT; c++)
-			stroke[g][c] = n == 1 ? 0.5 * (lo[c] + hi[c]) :
-				       lo[c] + (hi[c] - lo[c]) * idx[c] / (n - 1);
+		calib_grid_stroke(lo, hi, n, g, 0.0, stroke[g]);
 		ok[g] = true;
 	}
 	memcpy(p, res->par, sizeof(p));

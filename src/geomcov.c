@@ -92,12 +92,7 @@ int geomcov_of(const struct bkd_config *cfg, const double cov[BKD_CAL_NPAR * BKD
 		n = BKD_GEOMCOV_GRID_MAX;
 	ng = n * n * n;
 	for (int g = 0; g < ng; g++) {
-		int idx[3] = { g % n, (g / n) % n, g / (n * n) };
-
-		for (int c = 0; c < BKD_CYL_COUNT; c++)
-			stroke[g][c] = n == 1 ? 0.5 * (lo[c] + hi[c]) :
-				       lo[c] + (hi[c] - lo[c]) * (MARGIN + (1.0 - 2.0 * MARGIN) *
-								  idx[c] / (n - 1));
+		calib_grid_stroke(lo, hi, n, g, MARGIN, stroke[g]);
 		ok[g] = true;
 	}
 	if (term_jacobian(cfg, stroke, ng, ok, d) != 0)

@@ -120,6 +120,14 @@ int calib_fit(const struct bkd_cal_problem *pb, struct bkd_cal_result *res,
 	      char *err, size_t errlen);
 
 /*
+ * Point g (0 .. n^3 - 1) of an n^3 grid of strokes over the box lo..hi
+ * (per cylinder), its sides from margin of the box's width inside each
+ * face (0: the faces themselves); n = 1 is the box's centre. Into stroke.
+ */
+void calib_grid_stroke(const double lo[BKD_CYL_COUNT], const double hi[BKD_CYL_COUNT], int n,
+		       int g, double margin, double stroke[BKD_CYL_COUNT]);
+
+/*
  * The standard deviation of the tip (radial, m) that the fitted
  * parameters' covariance gives on a grid of n^3 strokes over the box
  * lo..hi (per cylinder): its RMS and maximum over the grid points that
