@@ -198,30 +198,6 @@ static uint8_t stale_at(const struct bkd_engine *e, uint64_t t, bool *expired, b
 	return stale;
 }
 
-/*
- * The cylinders' lengths at one instant, into len. The sensors sample at
- * their own phases, up to a period apart, and on a fast pass the lengths
- * of different instants put the tip several millimetres off any pose the
- * machine took. So each stroke is brought along its trend to the median
- * of the three sample times (the instant the outputs describe), by at
- * most the sensor's own period (a late sensor is Stale, not guessed).
- */
-static void aligned_lengths(const struct bkd_engine *e, double len[BKD_CYL_COUNT])
-{
-	uint64_t t0 = e->cyl[0].t_us, t1 = e->cyl[1].t_us, t2 = e->cyl[2].t_us, tm;
-
-	/* the median of the three */
-	tm = t0 > t1 ? (t1 > t2 ? t1 : (t0 > t2 ? t2 : t0)) : (t0 > t2 ? t0 : (t1 > t2 ? t2 : t1));
-	for (int c = 0; c < BKD_CYL_COUNT; c++) {
-		const struct bkd_sample *s = &e->cyl[c];
-		uint64_t ahead = tm - s->t_us, behind = s->t_us - tm;
-		double dt = tm >= s->t_us ? (double)(ahead < s->period_us ? ahead : s->period_us)
-					  : -(double)(behind < s->period_us ? behind : s->period_us);
-
-		len[c] = e->cfg.retracted[c] + s->value + s->trend * dt * 1e-6;
-	}
-}
-
 /* One tracker step into est, or, when the inputs have expired, none: the
  * tracker then forgets its state and re-seeds by exact assembly when data
  * return instead of stepping from a pose the machine has long left.
@@ -239,7 +215,8 @@ static void track(struct bkd_engine *e, bool expired, bool need_sigma, struct bk
 		return;
 	}
 	e->invalid = false;
-	aligned_lengths(e, len);
+	for (int c = 0; c < BKD_CYL_COUNT; c++)
+		len[c] = e->cfg.retracted[c] + e->cyl[c].value;
 	tracker_need_sigma(&e->tracker, need_sigma);
 	tracker_step(&e->tracker, len, est);
 	if (est->flags & BKD_EST_RESEEDED) {

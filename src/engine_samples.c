@@ -205,11 +205,6 @@ static void hist_push(struct bkd_stroke_hist *h, uint64_t t, double v)
 		h->n++;
 }
 
-/* The weight of the newest rate in a cylinder's trend: an average over
- * about 1 / TREND_GAIN samples, quiet enough that bringing a sample up to
- * a period forward adds a fraction of its noise. */
-#define TREND_GAIN 0.25
-
 static void store(struct bkd_engine *e, struct bkd_sample *s, uint64_t t, double v)
 {
 	struct bkd_stroke_hist *h = hist_of(e, s);
@@ -229,11 +224,8 @@ static void store(struct bkd_engine *e, struct bkd_sample *s, uint64_t t, double
 		h->n--;
 		h->head = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
 	}
-	if (h) {
+	if (h)
 		hist_push(h, t, v);
-		s->trend = s->seen && t > s->t_us && t - s->t_us <= e->stale_us ?
-			s->trend + TREND_GAIN * ((v - s->value) / gap_s(t, s->t_us) - s->trend) : 0.0;
-	}
 	s->seen = true;
 	s->t_us = t;
 	s->value = v;

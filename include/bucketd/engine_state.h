@@ -34,10 +34,6 @@ struct bkd_sample {
 	double value;       /* stroke (m) or swing angle (rad) */
 	double rate;        /* per s: the speed of a confirmed fast motion the
 			     * speed rule extrapolates along, 0 otherwise */
-	double trend;       /* per s: an exponential average of the rates
-			     * between its stored samples, to bring a
-			     * cylinder's sample to the common sample time
-			     * (engine.c, aligned_lengths()) */
 	bool fault;         /* SensorStatus != 0 since the last accepted sample */
 	bool out_of_range;  /* its latest frame was refused as out of range, ... */
 	bool bad_frame;     /* ... or for its length: both until one is accepted */
