@@ -58,9 +58,10 @@ tree() { (cd "$1" && find . -type f -printf '%m %P\n' | sort); }
 # ---------------------------------------------------------------- 0. bucketd.conf
 CONF=$BUILD/bucketd.conf
 check "make $CONF" mk "$CONF"
-n=$(wc -l <etc/reference-machine.ini)
-check "$CONF ends with etc/reference-machine.ini, calibrated = yes turned to no" \
-	cmp -s <(sed 's/^calibrated = yes$/calibrated = no/' etc/reference-machine.ini) <(tail -n "$n" "$CONF")
+n=$(( $(wc -l <etc/reference-machine.ini) + 1 ))
+check "$CONF ends with etc/reference-machine.ini, calibrated = yes turned to no and the pins' tolerance stated" \
+	cmp -s <(sed 's/^calibrated = yes$/calibrated = no\npin_tolerance = 0.005/' etc/reference-machine.ini) <(tail -n "$n" "$CONF")
+check "$CONF states pin_tolerance = 0.005" grep -qx 'pin_tolerance = 0.005' "$CONF"
 check "$CONF says calibrated = no" grep -qx 'calibrated = no' "$CONF"
 check "$CONF has a header: the uncalibrated reference machine, Valid=0" \
 	grep -q '^; .*UNCALIBRATED reference machine' <(head -n "$(( $(wc -l <"$CONF") - n ))" "$CONF")
