@@ -105,6 +105,8 @@ static const struct key keys[] = {
 	  { 1.0, BKD_NEWTON_ITER_MAX, false }, NULL, NULL },
 	{ SEC_TRACKER, "algorithm", K_ENUM, OFF(algorithm), false, ANY, NULL, bkd_algorithm_names },
 	{ SEC_TRACKER, "output", K_ENUM, OFF(output), false, ANY, NULL, bkd_output_mode_names },
+	{ SEC_TRACKER, "sample_instant", K_ENUM, OFF(sample_instant), false, ANY, NULL,
+	  bkd_sample_instant_names },
 	{ SEC_TRACKER, "residual_limit", K_REAL, OFF(residual_limit), false,
 	  { 0.0, RESIDUAL_LIMIT_MAX, true }, "m", NULL },
 	{ SEC_TRACKER, "smoothing_window", K_REAL, OFF(smoothing_window), false,

@@ -44,6 +44,7 @@ void config_defaults(struct bkd_config *cfg)
 	cfg->newton_iterations = 1;
 	cfg->algorithm = BKD_ALG_ROBUST;
 	cfg->output = BKD_OUTPUT_UNDISTORTED;
+	cfg->sample_instant = BKD_INSTANT_NEWEST;
 	cfg->residual_limit = 0.05;
 	cfg->smoothing_window = 0.08;
 	cfg->length_noise = 3e-4;

@@ -2,9 +2,9 @@
 /*
  * config_names.c - the string table of each enum of config.h (strtable.h):
  * the pins, the cylinders, the [inputs] inputs, the DBC match modes, the
- * algorithms and the output modes. The key table (config.c) takes the
- * values of its enum keys from them, and every message and log line names
- * pins and cylinders through them.
+ * algorithms, the output modes and the sample instants. The key table
+ * (config.c) takes the values of its enum keys from them, and every
+ * message and log line names pins and cylinders through them.
  */
 #include "bucketd/config.h"
 
@@ -27,6 +27,10 @@ static const char *const output_mode_table[] = {
 	[BKD_OUTPUT_DEFORMED] = "deformed",
 	[BKD_OUTPUT_UNDISTORTED] = "undistorted",
 };
+static const char *const sample_instant_table[] = {
+	[BKD_INSTANT_NEWEST] = "newest",
+	[BKD_INSTANT_MEDIAN] = "median",
+};
 
 BKD_DEFINE_STRING_TABLE(bkd_pin, enum bkd_pin, pin_table)
 BKD_DEFINE_STRING_TABLE(bkd_cyl, enum bkd_cyl, cyl_table)
@@ -38,3 +42,4 @@ BKD_DEFINE_STRING_TABLE(bkd_algorithm, enum bkd_algorithm, algorithm_table)
 _Static_assert((int)BKD_INPUT_BOOM == (int)BKD_CYL_BOOM && (int)BKD_INPUT_STICK == (int)BKD_CYL_STICK &&
 	       (int)BKD_INPUT_BUCKET == (int)BKD_CYL_BUCKET, "inputs start with the cylinders");
 BKD_DEFINE_STRING_TABLE(bkd_output_mode, enum bkd_output_mode, output_mode_table)
+BKD_DEFINE_STRING_TABLE(bkd_sample_instant, enum bkd_sample_instant, sample_instant_table)

@@ -215,8 +215,7 @@ static void track(struct bkd_engine *e, bool expired, bool need_sigma, struct bk
 		return;
 	}
 	e->invalid = false;
-	for (int c = 0; c < BKD_CYL_COUNT; c++)
-		len[c] = e->cfg.retracted[c] + e->cyl[c].value;
+	engine_lengths(e, len);
 	tracker_need_sigma(&e->tracker, need_sigma);
 	tracker_step(&e->tracker, len, est);
 	if (est->flags & BKD_EST_RESEEDED) {
@@ -264,7 +263,7 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	struct bkd_estimate est;
 	struct j1939_ac_note note;
 	struct bkd_frame nmt[BKD_INPUT_COUNT];
-	bool all_seen, expired, valid, tracked, may;
+	bool all_seen, expired, valid, tracked, may, out_due;
 	uint8_t stale, sa;
 	size_t n, own, n_nmt;
 
@@ -285,6 +284,9 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	n_nmt = canopen_tick(e, t, nmt);
 	stale = stale_at(e, t, &expired, &all_seen);
 	e->stale_mask = stale;
+	out_due = may && all_seen && k % e->output_every == 0;
+	if (out_due || e->cfg.sample_instant == BKD_INSTANT_MEDIAN)
+		engine_fit_strokes(e);
 	track(e, expired, k % e->status_every == 0, &est);
 	tracked = !expired && (est.flags & BKD_EST_VALID);
 	/* An uncalibrated configuration tracks as usual but never vouches
@@ -295,7 +297,7 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	e->last = est;
 
 	own = n;
-	if (may && all_seen && k % e->output_every == 0) {
+	if (out_due) {
 		struct bkd_out_bits bits = {
 			.valid = valid,
 			.distorted = valid && ((est.flags & BKD_EST_DISTORTED) ||

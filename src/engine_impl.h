@@ -105,6 +105,14 @@ void engine_forget_sample(struct bkd_sample *s);
  * the samples do not cover its span. */
 int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us);
 
+/* This tick's stroke-rate fits into e->fit, once per tick that needs them
+ * (the lengths at the median instant, BucketRates). */
+void engine_fit_strokes(struct bkd_engine *e);
+
+/* The three cylinders' pin-to-pin lengths for the tracker at this tick, as
+ * [tracker] sample_instant says; with median, from e->fit of this tick. */
+void engine_lengths(const struct bkd_engine *e, double len[BKD_CYL_COUNT]);
+
 /* ------------------------------------------------------------ output encoding (engine_output.c) */
 
 /* The position frames of tick time t from est, whose bits they carry:

@@ -85,10 +85,9 @@ static void put_rates(const struct bkd_engine *e, uint64_t t, const struct bkd_e
 	bool ok = bits->valid;
 
 	for (int c = 0; c < BKD_CYL_COUNT && ok; c++) {
-		uint64_t centre = t;
-
-		ok = engine_stroke_rate(e, c, &dlen[c], &centre) == 0;
-		age += gap_s(t, centre) / BKD_CYL_COUNT;
+		ok = e->fit[c].ok;
+		dlen[c] = e->fit[c].rate;
+		age += gap_s(t, e->fit[c].centre_us) / BKD_CYL_COUNT;
 	}
 	ok = ok && tracker_rates(&e->tracker, dlen, rate) == 0;
 	r.bits.valid = ok;

@@ -154,6 +154,61 @@ int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t
 	return 0;
 }
 
+void engine_fit_strokes(struct bkd_engine *e)
+{
+	for (int c = 0; c < BKD_CYL_COUNT; c++) {
+		struct bkd_stroke_fit *f = &e->fit[c];
+
+		f->ok = engine_stroke_rate(e, c, &f->rate, &f->centre_us) == 0;
+	}
+}
+
+/* The median of three times. */
+static uint64_t median3(uint64_t a, uint64_t b, uint64_t c)
+{
+	if (a > b) {
+		uint64_t x = a;
+
+		a = b;
+		b = x;
+	}
+	return c <= a ? a : (c >= b ? b : c);
+}
+
+/*
+ * With sample_instant = median, each stroke is brought to the median of
+ * the three newest sample times along its fitted rate (the least-squares
+ * slope over the last smoothing_window, engine_stroke_rate()): the
+ * sensors sample at their own phases, up to a period apart, and on a
+ * fast pass the lengths of three instants put the tip millimetres off any
+ * pose the machine took. The slope of many samples, not the step between
+ * the last two: receive stamps that jitter make the rate between two
+ * close samples their noise over a fraction of a period. By at most the
+ * sensor's own period, and not at all without a fit (a start, a dropout):
+ * a sample later than that is Stale, not guessed.
+ */
+void engine_lengths(const struct bkd_engine *e, double len[BKD_CYL_COUNT])
+{
+	const struct bkd_sample *s = e->cyl;
+	uint64_t tm;
+
+	for (int c = 0; c < BKD_CYL_COUNT; c++)
+		len[c] = e->cfg.retracted[c] + s[c].value;
+	if (e->cfg.sample_instant != BKD_INSTANT_MEDIAN)
+		return;
+	tm = median3(s[0].t_us, s[1].t_us, s[2].t_us);
+	for (int c = 0; c < BKD_CYL_COUNT; c++) {
+		uint64_t g = s[c].t_us;
+		double dt = tm >= g ? (double)(tm - g) : -(double)(g - tm);
+		double cap = (double)s[c].period_us;
+
+		if (!e->fit[c].ok)
+			continue;
+		dt = dt > cap ? cap : (dt < -cap ? -cap : dt);
+		len[c] += e->fit[c].rate * dt * 1e-6;
+	}
+}
+
 /* The speed rule of one input: its speed limit, and a turn (0 for none) it
  * compares modulo. */
 struct motion_limit {

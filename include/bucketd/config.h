@@ -71,6 +71,12 @@ enum bkd_output_mode {
 	BKD_OUTPUT_UNDISTORTED = 1 /* re-solved on the true geometry (default) */
 };
 
+/* The instant the cylinders' lengths of a tick describe. */
+enum bkd_sample_instant {
+	BKD_INSTANT_NEWEST = 0, /* each cylinder's newest sample as sampled (default) */
+	BKD_INSTANT_MEDIAN = 1  /* each stroke brought to the median of the three sample times */
+};
+
 /* Name <-> value of each enum above (strtable.h): the key values of the
  * file and the command line, the pin letters ("a".."t") and the cylinder
  * names ("boom", "stick", "bucket") of every message and log line. */
@@ -80,6 +86,7 @@ BKD_DECLARE_STRING_TABLE(bkd_input, enum bkd_input);
 BKD_DECLARE_STRING_TABLE(bkd_dbc_match, enum bkd_dbc_match);
 BKD_DECLARE_STRING_TABLE(bkd_algorithm, enum bkd_algorithm);
 BKD_DECLARE_STRING_TABLE(bkd_output_mode, enum bkd_output_mode);
+BKD_DECLARE_STRING_TABLE(bkd_sample_instant, enum bkd_sample_instant);
 
 #define BKD_NAME_MAX 64
 #define BKD_ERR_MAX 1024
@@ -203,6 +210,7 @@ struct bkd_config {
 	int newton_iterations;     /* Newton steps per sample, >= 1 */
 	enum bkd_algorithm algorithm;       /* key "algorithm": newton | robust */
 	enum bkd_output_mode output;        /* key "output": deformed | undistorted */
+	enum bkd_sample_instant sample_instant; /* key "sample_instant": newest | median */
 	double residual_limit;     /* |C| above which tracking is lost and re-seeded, m */
 	double smoothing_window;   /* s, span of the undistorted stage's smoother; 0 = none */
 	double length_noise;       /* m, one sigma of a measured cylinder length */

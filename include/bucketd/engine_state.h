@@ -55,6 +55,14 @@ struct bkd_sample {
 	uint64_t period_us;
 };
 
+/* A cylinder's stroke rate as one tick fitted it (engine_fit_strokes()),
+ * for the lengths at one instant and for BucketRates. */
+struct bkd_stroke_fit {
+	bool ok;            /* its samples covered the fit's span */
+	double rate;        /* m/s */
+	uint64_t centre_us; /* the instant the rate belongs to */
+};
+
 /* The recent accepted samples of one cylinder, newest at head - 1, for
  * its stroke rate (a straight line over the last smoothing_window). */
 struct bkd_stroke_hist {
@@ -92,6 +100,7 @@ struct bkd_engine {
 	struct bkd_sample cyl[BKD_CYL_COUNT];
 	struct bkd_stroke_hist hist[BKD_CYL_COUNT];
 	uint64_t rate_window_us;     /* smoothing_window: span of the stroke-rate fits */
+	struct bkd_stroke_fit fit[BKD_CYL_COUNT]; /* this tick's fits (engine_fit_strokes()) */
 	struct bkd_sample swing;
 	struct bkd_sample tilt[2];   /* [inputs] pitch, roll (rad) */
 

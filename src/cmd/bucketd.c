@@ -75,10 +75,10 @@ static void print_summary(FILE *f, const struct bkd_config *c, const char *sourc
 			bkd_cyl_to_string((enum bkd_cyl)i),
 			c->retracted[i], c->stroke[i]);
 	fprintf(f, "tracker:       %s, %g Hz, sigma_threshold %g, alpha %g, beta %g, "
-		   "%d Newton step(s), output %s, residual_limit %g m\n",
+		   "%d Newton step(s), output %s, residual_limit %g m, sample_instant %s\n",
 		bkd_algorithm_to_string(c->algorithm), c->rate_hz, c->sigma_threshold, c->alpha,
 		c->beta, c->newton_iterations, bkd_output_mode_to_string(c->output),
-		c->residual_limit);
+		c->residual_limit, bkd_sample_instant_to_string(c->sample_instant));
 	fprintf(f, "sensors:       stale after %g s, invalid after %g s, max speed %g m/s\n",
 		c->stale_after_s, c->invalid_after_s, c->max_speed_mps);
 	fprintf(f, "bus:           source address 0x%02X, outputs %g Hz, status %g Hz, "

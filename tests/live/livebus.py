@@ -775,10 +775,16 @@ class LiveRun:
 		with the truth at the tick time instead would charge bucketd for
 		the age of its inputs. Returns arrays ref_x, ref_y and
 		ref_{boom,stick,bucket}_angle (NaN before a cylinder's first
-		sample). The machine is this run's configuration (its front)."""
+		sample). The machine is this run's configuration (its front).
+		Where the configuration says [tracker] sample_instant = median,
+		bucketd brings the three to the median of their sample times, and
+		so does this: each length is the truth's at that one instant."""
 		m, g = truth_geometry(self.config_path(), self.meta.get("pins_truth"))
 		tr = self.truth
 		cyl = ("boom", "stick", "bucket")
+		if m.tracker.get("sample_instant", "newest") == "median":
+			tm = np.median(np.stack([when[c] for c in cyl]), axis=0)
+			when = {c: tm for c in cyl}
 		L = np.stack([np.interp(np.nan_to_num(when[c], nan=tr["time"][0]), tr["time"], tr[f"{c}_stroke"])
 			      for c in cyl], -1) + m.retracted
 		boom, stick, bucket = g.solve(L)

@@ -852,6 +852,64 @@ static void test_rates_follow_strokes(void **state)
 	free(r);
 }
 
+/* Every cylinder at its own steady stroke rate, sampled at time offsets
+ * off[c] after each 5 ms grid step (from 1 ms after a tick), for n
+ * samples, with [tracker] sample_instant = instant; then the last
+ * BucketAngles. */
+static struct bkd_decoded steady_run(const uint64_t off[BKD_CYL_COUNT], int n,
+				     enum bkd_sample_instant instant)
+{
+	static const double speed[BKD_CYL_COUNT] = { 0.2, -0.25, 0.3 }; /* m/s */
+	struct rig *r = rig_new();
+	struct bkd_decoded a;
+	uint64_t t = T0 + 1 * MS;
+
+	r->cfg.sample_instant = instant;
+	rig_init_cfg(r, T0);
+	for (int i = 0; i < n; i++, t += 5 * MS)
+		for (int c = 0; c < BKD_CYL_COUNT; c++) {
+			double at = (double)i * 5e-3 + (double)off[c] * 1e-6;
+
+			feed(r, c, t + off[c], r->pin_stroke[c] + speed[c] * at - 0.1 * (c == 2), 0);
+		}
+	run_before(r, t);
+	a = last_msg(&r->cap, BKD_MSG_BUCKET_ANGLES, NULL);
+	assert_true(a.u.angles.bits.valid);
+	free(r);
+	return a;
+}
+
+/* Sensors sampling at their own phases (0, 1.5 and 3.5 ms into each
+ * period): with sample_instant = median the tracker gets their lengths
+ * at one instant, the median sample time, so its angles are those of all
+ * three sampled then; with newest (the default) they are the lengths as
+ * sampled, 1.5 to 2 ms of motion off that pose. */
+static void test_lengths_at_one_instant(void **state)
+{
+	static const uint64_t phased[BKD_CYL_COUNT] = { 0, 1500, 3500 };
+	static const uint64_t at_median[BKD_CYL_COUNT] = { 1500, 1500, 1500 };
+	struct bkd_decoded a = steady_run(phased, 100, BKD_INSTANT_MEDIAN);
+	struct bkd_decoded raw = steady_run(phased, 100, BKD_INSTANT_NEWEST);
+	struct bkd_decoded b = steady_run(at_median, 100, BKD_INSTANT_NEWEST);
+	struct bkd_decoded b0 = steady_run(at_median, 99, BKD_INSTANT_NEWEST);
+	double worst_raw = 0.0;
+
+	(void)state;
+	for (int i = 0; i < 3; i++) {
+		/* the angle's motion over the 2 ms the bucket sensor is off */
+		double off = fabs(angle_of(&b, i) - angle_of(&b0, i)) * 2.0 / 5.0;
+
+		assert_true(off > 1e-4);
+		if (!(fabs(angle_of(&a, i) - angle_of(&b, i)) < 0.05 * off))
+			fail_msg("angle %d: %.3g rad from the pose at the median time (2 ms of motion: %.3g)", i,
+				 fabs(angle_of(&a, i) - angle_of(&b, i)), off);
+		if (fabs(angle_of(&raw, i) - angle_of(&b, i)) / off > worst_raw)
+			worst_raw = fabs(angle_of(&raw, i) - angle_of(&b, i)) / off;
+	}
+	/* as sampled, some angle is a good part of that motion off */
+	assert_true(worst_raw > 0.3);
+}
+
 /*
  * BucketRates' fit window, counted in samples: all three cylinders every
  * 5 ms from 1 ms after a tick. The tick after frame i fits the frames of
@@ -1879,6 +1937,7 @@ int main(void)
 		cmocka_unit_test(test_just_past_the_limit),
 		cmocka_unit_test(test_glitch_in_fast_motion),
 		cmocka_unit_test(test_rates_follow_strokes),
+		cmocka_unit_test(test_lengths_at_one_instant),
 		cmocka_unit_test(test_rates_age_and_span),
 		cmocka_unit_test(test_sensor_fault_flags_at_once),
 		cmocka_unit_test(test_swing_range_and_speed),
