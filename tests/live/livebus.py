@@ -440,6 +440,14 @@ def truth_geometry(config, pins_truth):
 	return _TRUTH[key]
 
 
+def at_median_stamp(when, stamp, period, cyl):
+	"""Each cylinder's trace time moved as bucketd moves its stroke under
+	sample_instant = median: by the median of the receive stamps less its
+	own, at most one sensor period either way."""
+	tm = np.median(np.stack([stamp[c] for c in cyl]), axis=0)
+	return {c: when[c] + np.clip(tm - stamp[c], -period[c], period[c]) for c in cyl}
+
+
 class LiveRun:
 	"""One bucketd process and one played trace."""
 
@@ -702,7 +710,7 @@ class LiveRun:
 		tick_pos = opos[np.flatnonzero(first)][np.cumsum(first) - 1] if len(k) else opos
 		db = dbc()
 		age = np.zeros(len(ticks))
-		when = {}
+		when, stamp, period = {}, {}, {}
 		self.held_back = 0
 		ids = np.array([m.arbitration_id if m.is_extended_id else -1 for m, _ in pairs], np.int64)
 		# A trace in a foreign sensor format (tracegen --inputs): each
@@ -716,7 +724,7 @@ class LiveRun:
 			skt, stt, spos = kt[sel], tt[sel], ipos[sel]
 			if len(skt) == 0:
 				age[:] = np.inf
-				when[c] = np.full(len(ticks), np.nan)
+				when[c] = stamp[c] = np.full(len(ticks), np.nan)
 				continue
 			j = np.searchsorted(skt, ticks + 1e-7, side="right") - 1
 			bad = (j >= 0) & (spos[np.maximum(j, 0)] > tick_pos)
@@ -727,12 +735,15 @@ class LiveRun:
 			ok = j >= 0
 			age = np.maximum(age, np.where(ok, ticks - skt[np.maximum(j, 0)], np.inf))
 			when[c] = np.where(ok, stt[np.maximum(j, 0)], np.nan)
+			stamp[c] = np.where(ok, skt[np.maximum(j, 0)], np.nan)
+			period[c] = float(np.median(np.diff(stt))) if len(stt) > 1 else 0.0
 		# The truth at the samples, once per tick that sent a BucketTip or
 		# BucketAngles frame (the assembly solve is the slow part).
 		need = np.array([r is not None and msg.name in ("BucketTip", "BucketAngles") for msg, _, r in rows], bool)
 		uk, inv = np.unique(k[need], return_inverse=True)
 		first = np.flatnonzero(need)[np.unique(inv, return_index=True)[1]]
-		ref_u = self.reference_at({c: w[first] for c, w in when.items()})
+		ref_u = self.reference_at({c: w[first] for c, w in when.items()},
+					  {c: w[first] for c, w in stamp.items()}, period)
 		ref = {f: np.full(len(k), np.nan) for f in ref_u}
 		for f, v in ref_u.items():
 			ref[f][need] = v[inv]
@@ -765,7 +776,7 @@ class LiveRun:
 			o.times[msg.name].append(t)
 		return o
 
-	def reference_at(self, when):
+	def reference_at(self, when, stamp=None, period=None):
 		"""The truth at the samples a tick used: each cylinder's true
 		(noise-free) length at the trace time of its newest delivered
 		sample, assembled exactly on the truth machine (the trace's
@@ -777,14 +788,18 @@ class LiveRun:
 		ref_{boom,stick,bucket}_angle (NaN before a cylinder's first
 		sample). The machine is this run's configuration (its front).
 		Where the configuration says [tracker] sample_instant = median,
-		bucketd brings the three to the median of their sample times, and
-		so does this: each length is the truth's at that one instant."""
+		bucketd brings each stroke to the median of the samples' receive
+		stamps (stamp, as `when`), by at most its sensor's period (period:
+		{cylinder: s}); so does
+		this, each length the truth's that much after its sample's trace
+		time: an exact tracker given those samples and stamps. Replay
+		judges that mode against the machine's pose at the median sample
+		time (tools/figures), where stamps are the sample times."""
 		m, g = truth_geometry(self.config_path(), self.meta.get("pins_truth"))
 		tr = self.truth
 		cyl = ("boom", "stick", "bucket")
 		if m.tracker.get("sample_instant", "newest") == "median":
-			tm = np.median(np.stack([when[c] for c in cyl]), axis=0)
-			when = {c: tm for c in cyl}
+			when = at_median_stamp(when, stamp, period, cyl)
 		L = np.stack([np.interp(np.nan_to_num(when[c], nan=tr["time"][0]), tr["time"], tr[f"{c}_stroke"])
 			      for c in cyl], -1) + m.retracted
 		boom, stick, bucket = g.solve(L)

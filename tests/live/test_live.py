@@ -40,14 +40,14 @@ from bucketsim.geometry import Geometry, load_machine
 # measured 3.2 mm RMS and 47.6 mm max through the toggle, inside both).
 NORMAL_RMS, NORMAL_MAX = 0.005, 0.015
 # Backhoe normal cycles (etc/reference-backhoe.ini, sample_instant =
-# median: judged against the truth at the median sample time): this
-# suite's trace (seed 113) and ten other seeds of it (9601-9610), replayed
-# with 2 ms of emulated delivery jitter (tests/py/test_sim_live.py's
-# emulation, where the stamps' jitter times the shift to that instant)
-# and judged as here, reach 2.20 mm RMS and 13.2 mm max, angle errors
-# 0.97 / 1.69 / 2.60 mrad at worst; the limits are that plus 30 %.
-BACKHOE_RMS, BACKHOE_MAX = 0.0029, 0.0171
-BACKHOE_ANGLE_MAX = {"boom_angle": 0.00126, "stick_angle": 0.0022, "bucket_angle": 0.00338}  # rad
+# median: judged against an exact tracker given the same samples and
+# receive stamps, livebus.reference_at()): this suite's trace (seed 113)
+# and ten other seeds of it (9601-9610), replayed with 2 ms of emulated
+# delivery jitter (tests/py/test_sim_live.py's emulation) and judged as
+# here, reach 1.82 mm RMS and 8.8 mm max, angle errors 0.54 / 1.28 /
+# 2.64 mrad at worst; the limits are that plus 30 %.
+BACKHOE_RMS, BACKHOE_MAX = 0.0024, 0.0114
+BACKHOE_ANGLE_MAX = {"boom_angle": 0.0007, "stick_angle": 0.00166, "bucket_angle": 0.00343}  # rad
 TOGGLE_RMS, TOGGLE_MAX = 0.0044, 0.065
 PIN_MARGIN_RMS, PIN_MARGIN_MAX = NORMAL_RMS, NORMAL_MAX
 ANGLE_MAX = {"boom_angle": 0.002, "stick_angle": 0.002, "bucket_angle": 0.005}  # rad
