@@ -201,10 +201,13 @@ static uint8_t stale_at(const struct bkd_engine *e, uint64_t t, bool *expired, b
 /* One tracker step into est, or, when the inputs have expired, none: the
  * tracker then forgets its state and re-seeds by exact assembly when data
  * return instead of stepping from a pose the machine has long left.
- * need_sigma: this tick reports sigma (TrackerStatus). */
-static void track(struct bkd_engine *e, bool expired, bool need_sigma, struct bkd_estimate *est)
+ * need_sigma: this tick reports sigma (TrackerStatus); sr: the stroke
+ * rates of a tick that sends the positions (NULL on others), for the
+ * lengths' variances (engine_length_var()). */
+static void track(struct bkd_engine *e, bool expired, bool need_sigma,
+		  const struct bkd_stroke_rates *sr, struct bkd_estimate *est)
 {
-	double len[BKD_CYL_COUNT];
+	double len[BKD_CYL_COUNT], var[BKD_CYL_COUNT];
 
 	memset(est, 0, sizeof(*est));
 	if (expired) {
@@ -217,7 +220,9 @@ static void track(struct bkd_engine *e, bool expired, bool need_sigma, struct bk
 	e->invalid = false;
 	for (int c = 0; c < BKD_CYL_COUNT; c++)
 		len[c] = e->cfg.retracted[c] + e->cyl[c].value;
+	engine_length_var(e, sr, var);
 	tracker_need_sigma(&e->tracker, need_sigma);
+	tracker_length_var(&e->tracker, var);
 	tracker_step(&e->tracker, len, est);
 	if (est->flags & BKD_EST_RESEEDED) {
 		e->counters.reseeds++;
@@ -262,9 +267,10 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	const uint64_t t = engine_tick_time(e, k);
 	const uint8_t counter = (uint8_t)(k & BKD_COUNTER_MASK);
 	struct bkd_estimate est;
+	struct bkd_stroke_rates sr;
 	struct j1939_ac_note note;
 	struct bkd_frame nmt[BKD_INPUT_COUNT];
-	bool all_seen, expired, valid, tracked, may;
+	bool all_seen, expired, valid, tracked, may, put;
 	uint8_t stale, sa;
 	size_t n, own, n_nmt;
 
@@ -285,7 +291,10 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	n_nmt = canopen_tick(e, t, nmt);
 	stale = stale_at(e, t, &expired, &all_seen);
 	e->stale_mask = stale;
-	track(e, expired, k % e->status_every == 0, &est);
+	put = may && all_seen && k % e->output_every == 0;
+	if (put)
+		engine_stroke_rates(e, t, &sr);
+	track(e, expired, k % e->status_every == 0, put ? &sr : NULL, &est);
 	tracked = !expired && (est.flags & BKD_EST_VALID);
 	/* An uncalibrated configuration tracks as usual but never vouches
 	 * for its positions. */
@@ -295,7 +304,7 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	e->last = est;
 
 	own = n;
-	if (may && all_seen && k % e->output_every == 0) {
+	if (put) {
 		struct bkd_out_bits bits = {
 			.valid = valid,
 			.distorted = valid && ((est.flags & BKD_EST_DISTORTED) ||
@@ -304,7 +313,7 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 			.counter = counter,
 		};
 
-		n += engine_put_positions(e, t, &est, &bits, sa, &out[n]);
+		n += engine_put_positions(e, t, &est, &sr, &bits, sa, &out[n]);
 	}
 	if (k % e->status_every == 0) {
 		if (may)

@@ -3,11 +3,11 @@
  * engine_impl.h - what the engine's modules share, private to them.
  * engine.c (init, the tick grid, a frame's dispatch, the tick, queries)
  * calls engine_samples.c (the sample rules: a sensor's frame into its
- * sample, the speed rule, the sensors' periods, the stroke rates),
- * engine_j1939.c with src/engine_j1939.h (the address claim, the
- * diagnostics, their notes and trouble codes) and engine_output.c (a
- * tick's estimate into the output frames; it reads the stroke rates of
- * engine_samples.c); none of them calls engine.c. They judge a sample's
+ * sample, the speed rule, the sensors' periods, the stroke rates, the
+ * lengths' variances for TipSigma), engine_j1939.c with
+ * src/engine_j1939.h (the address claim, the diagnostics, their notes and
+ * trouble codes) and engine_output.c (a tick's estimate and stroke rates
+ * into the output frames); none of them calls engine.c. They judge a sample's
  * age by the staleness rules below, which are inline, as the small
  * helpers after them: they run for every frame and tick.
  */
@@ -101,17 +101,34 @@ bool engine_on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf);
 /* After a clock step: what of a sample was measured against the old clock. */
 void engine_forget_sample(struct bkd_sample *s);
 
-/* Cylinder c's stroke rate (m/s) and the instant it belongs to; -1 while
- * the samples do not cover its span. */
-int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us);
+/* The cylinders' stroke rates at a tick, fitted once for BucketRates and
+ * TipSigma: ok[c] when rate[c] (m/s) and centre[c] (the instant it
+ * belongs to) hold one; not while the samples do not cover the fit's
+ * span (engine_samples.c, engine_stroke_rate()). */
+struct bkd_stroke_rates {
+	bool ok[BKD_CYL_COUNT];
+	double rate[BKD_CYL_COUNT];
+	uint64_t centre[BKD_CYL_COUNT];
+};
+
+void engine_stroke_rates(const struct bkd_engine *e, uint64_t t, struct bkd_stroke_rates *sr);
+
+/* The variances (m^2) of the lengths the tracker steps on this tick, for
+ * TipSigma (tracker_length_var()): each sensor's measured noise, and,
+ * with the stroke rates sr (NULL: none, and no sample's offset counted),
+ * engine_offset_var()'s term. */
+void engine_length_var(struct bkd_engine *e, const struct bkd_stroke_rates *sr,
+		       double var[BKD_CYL_COUNT]);
 
 /* ------------------------------------------------------------ output encoding (engine_output.c) */
 
-/* The position frames of tick time t from est, whose bits they carry:
- * BucketAngles, BucketRates, BucketTip, and BucketTip3D while the swing
- * sample is fresh, into out (at most 4); the count written. */
+/* The position frames of tick time t from est, whose bits they carry,
+ * and the tick's stroke rates sr: BucketAngles, BucketRates, BucketTip,
+ * and BucketTip3D while the swing sample is fresh, into out (at most 4);
+ * the count written. */
 size_t engine_put_positions(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
-			    const struct bkd_out_bits *bits, uint8_t sa, struct bkd_frame *out);
+			    const struct bkd_stroke_rates *sr, const struct bkd_out_bits *bits,
+			    uint8_t sa, struct bkd_frame *out);
 
 /* TrackerStatus, TrackerCounters and BusHealth into out[0..3); 3. */
 size_t engine_put_status(struct bkd_engine *e, const struct bkd_estimate *est, bool valid,

@@ -78,19 +78,18 @@ static void put_tip3d(const struct bkd_engine *e, uint64_t t, const struct bkd_e
  * stroke rates, valid with the positions; Distorted while the reference
  * is deformed (its Jacobian is not the machine's). */
 static void put_rates(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
-		      const struct bkd_out_bits *bits, uint8_t sa, struct bkd_frame *f)
+		      const struct bkd_stroke_rates *sr, const struct bkd_out_bits *bits, uint8_t sa,
+		      struct bkd_frame *f)
 {
 	struct bkd_rates_msg r = { .bits = *bits };
-	double dlen[BKD_CYL_COUNT], rate[3], age = 0.0;
+	double rate[3], age = 0.0;
 	bool ok = bits->valid;
 
 	for (int c = 0; c < BKD_CYL_COUNT && ok; c++) {
-		uint64_t centre = t;
-
-		ok = engine_stroke_rate(e, c, &dlen[c], &centre) == 0;
-		age += gap_s(t, centre) / BKD_CYL_COUNT;
+		ok = sr->ok[c];
+		age += gap_s(t, sr->centre[c]) / BKD_CYL_COUNT;
 	}
-	ok = ok && tracker_rates(&e->tracker, dlen, rate) == 0;
+	ok = ok && tracker_rates(&e->tracker, sr->rate, rate) == 0;
 	r.bits.valid = ok;
 	r.bits.distorted = ok && (bits->distorted || est->deformation > 0.0);
 	if (ok) {
@@ -103,14 +102,15 @@ static void put_rates(const struct bkd_engine *e, uint64_t t, const struct bkd_e
 }
 
 size_t engine_put_positions(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
-			    const struct bkd_out_bits *bits, uint8_t sa, struct bkd_frame *out)
+			    const struct bkd_stroke_rates *sr, const struct bkd_out_bits *bits,
+			    uint8_t sa, struct bkd_frame *out)
 {
 	struct bkd_angles_msg a = { est->boom_angle, est->stick_angle, est->bucket_angle, *bits };
 	struct bkd_tip_msg tip = { est->tip_x, est->tip_y, *bits, est->tip_sigma };
 	size_t n = 0;
 
 	frames_encode_angles(&a, sa, &out[n++]);
-	put_rates(e, t, est, bits, sa, &out[n++]);
+	put_rates(e, t, est, sr, bits, sa, &out[n++]);
 	frames_encode_tip(&tip, sa, &out[n++]);
 
 	/* The 3-D tip only while a swing sample is fresh: an old swing angle

@@ -6,7 +6,8 @@
  * end-stop band, the speed rule that holds a jump until the next frame
  * tells motion from a glitch) into the newest sample of its input; the
  * sensors' periods from their arrivals; the stroke history and the
- * stroke rate of BucketRates.
+ * stroke rate of BucketRates; the sensors' measured noise and the
+ * variances of the lengths TipSigma takes (engine_length_var()).
  *
  * Pure, as the engine: every decision depends only on the frames' time
  * stamps (docs/architecture.md, "Time and determinism").
@@ -111,7 +112,7 @@ static bool take_run(const struct bkd_stroke_hist *h, int from, int count, uint6
  * samples lie in that span or they do not cover it (at start, after a
  * dropout or a clock step).
  */
-int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us)
+static int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us)
 {
 	const struct bkd_stroke_hist *h = &e->hist[c];
 	const int newest = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
@@ -152,6 +153,115 @@ int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t
 	*rate = sxy / sxx;
 	*centre_us = t0 - (uint64_t)llround(-mx * 1e6);
 	return 0;
+}
+
+void engine_stroke_rates(const struct bkd_engine *e, uint64_t t, struct bkd_stroke_rates *sr)
+{
+	for (int c = 0; c < BKD_CYL_COUNT; c++) {
+		sr->centre[c] = t;
+		sr->ok[c] = engine_stroke_rate(e, c, &sr->rate[c], &sr->centre[c]) == 0;
+	}
+}
+
+/* The sensor noise's measure: an exponential mean of this many second
+ * differences (about 1.3 s at 200 Hz), and the fewest before it is
+ * believed over [tracker] length_noise. */
+#define NOISE_SPAN 256
+#define NOISE_MIN_N 32
+
+/* The sensors' phases: how many of the offsets engine_offset_var() sees
+ * make their mean. */
+#define PHASE_SPAN 16
+
+static uint64_t median3(uint64_t a, uint64_t b, uint64_t c)
+{
+	if (a > b) {
+		uint64_t x = a;
+
+		a = b;
+		b = x;
+	}
+	return c <= a ? a : c >= b ? b : c;
+}
+
+/*
+ * A sample at t of value v after the newest two of h: when the three are
+ * evenly spaced (to an eighth), the square of their second difference
+ * over 6 (its variance for independent noise of variance s^2 is 6 s^2;
+ * a stroke accelerating at 1 m/s^2 adds 0.025 mm at 200 Hz, a tenth of
+ * the noise) joins the noise's measure. Slower sensors, whose strokes'
+ * own second differences are larger, measure more than their noise, and
+ * length_noise caps it (engine_length_var()).
+ */
+static void noise_update(struct bkd_stroke_hist *h, uint64_t t, double v)
+{
+	const int i1 = (h->head ? h->head : BKD_TRACKER_HIST) - 1;
+	const int i0 = (i1 ? i1 : BKD_TRACKER_HIST) - 1;
+	uint64_t d1, d0;
+	double d2;
+
+	/* the history's times increase (store() pushes only a later one) */
+	if (h->n < 2)
+		return;
+	d1 = t - h->t_us[i1];
+	d0 = h->t_us[i1] - h->t_us[i0];
+	if (apart(d1, d0) * 8 > d1)
+		return;
+	d2 = v - 2.0 * h->v[i1] + h->v[i0];
+	if (h->noise_n < NOISE_SPAN)
+		h->noise_n++;
+	h->noise_var += (d2 * d2 / 6.0 - h->noise_var) / h->noise_n;
+}
+
+/*
+ * The sample offset in time: the variance (m^2) of the stroke cylinder
+ * c's sample misses by lying off the outputs' reference time ref (the
+ * median of the three samples' times), its fitted stroke rate (ok: one
+ * was fitted) times that offset. The strokes are used as sampled, so the
+ * whole offset counts; a stage that brings them to ref leaves only its
+ * residual here. Within a sensor period the offset is the sensors'
+ * phases, steady, so their mean over PHASE_SPAN calls counts (a
+ * receiver's jitter in the stamps averages out); beyond a period, as a
+ * sensor's frames are rejected and its last sample holds, the excess
+ * counts at once. Without a fitted rate (the first samples, after a
+ * dropout) the term is 0: max_speed in its place would flag healthy
+ * ticks whose stamps jitter.
+ */
+static double engine_offset_var(struct bkd_engine *e, int c, uint64_t ref, bool ok, double rate)
+{
+	struct bkd_stroke_hist *h = &e->hist[c];
+	/* the samples lie within stale_after + invalid_after of the tick
+	 * (none has expired), a period below stale_after: far below 2^63,
+	 * where the signed conversions give the unsigned ones' doubles */
+	const uint64_t t = e->cyl[c].t_us;
+	const double period = (double)(int64_t)e->cyl[c].period_us;
+	const double off = ref >= t ? (double)(int64_t)(ref - t) : -(double)(int64_t)(t - ref);
+	const double excess = fabs(off) - period;
+	double miss;
+
+	h->phase_us += ((excess > 0.0 ? copysign(period, off) : off) - h->phase_us) / PHASE_SPAN;
+	if (!ok)
+		return 0.0;
+	miss = rate * (fabs(h->phase_us) + (excess > 0.0 ? excess : 0.0)) * 1e-6;
+	return miss * miss;
+}
+
+/* Each sensor's noise: the measured one once NOISE_MIN_N second
+ * differences are in, at most [tracker] length_noise (the prior, and
+ * what the undistorted stage's filter takes), and the offset term. */
+void engine_length_var(struct bkd_engine *e, const struct bkd_stroke_rates *sr,
+		       double var[BKD_CYL_COUNT])
+{
+	const double ln2 = e->cfg.length_noise * e->cfg.length_noise;
+	const uint64_t ref = median3(e->cyl[0].t_us, e->cyl[1].t_us, e->cyl[2].t_us);
+
+	for (int c = 0; c < BKD_CYL_COUNT; c++) {
+		const struct bkd_stroke_hist *h = &e->hist[c];
+
+		var[c] = h->noise_n >= NOISE_MIN_N && h->noise_var < ln2 ? h->noise_var : ln2;
+		if (sr)
+			var[c] += engine_offset_var(e, c, ref, sr->ok[c], sr->rate[c]);
+	}
 }
 
 /* The speed rule of one input: its speed limit, and a turn (0 for none) it
@@ -198,6 +308,7 @@ static struct bkd_stroke_hist *hist_of(struct bkd_engine *e, const struct bkd_sa
 
 static void hist_push(struct bkd_stroke_hist *h, uint64_t t, double v)
 {
+	noise_update(h, t, v);
 	h->t_us[h->head] = t;
 	h->v[h->head] = v;
 	h->head = (h->head + 1) % BKD_TRACKER_HIST;

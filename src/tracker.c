@@ -25,6 +25,20 @@
 /* Kinds of tip_map (tracker_state.h). */
 enum { TIP_MAP_NONE, TIP_MAP_LENGTHS, TIP_MAP_ANGLES };
 
+/*
+ * TipSigma near a singularity: the undistorted stage's sigma through the
+ * tip's map, times this (its variances times the square; the geometry's
+ * own term, tip_sigma_of(), is added unscaled). Those variances are the
+ * filter's linear model's (white acceleration, each sample's resolution);
+ * at a toggle the lengths fix the angle through a quadratic, and the
+ * filter restarts where the samples break its line, so its error has
+ * heavier tails than the model's Gaussian and outlives the variance as it
+ * shrinks. Set on the randomized family's tuning seeds
+ * (docs/evaluation.md, "How sure: TipSigma"): the least that keeps every
+ * output without Distorted within 3 x tip_sigma_limit with a margin.
+ */
+#define UNDISTORTED_SIGMA_SCALE 1.5
+
 static const struct bkd_tracker_algorithm algorithms[] = {
 	{ BKD_ALG_NEWTON, tracker_step_newton },
 	{ BKD_ALG_ROBUST, tracker_step_robust },
@@ -111,7 +125,8 @@ int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
 	t->end_stop_tolerance = cfg->end_stop_tolerance;
 	t->ref = t->model.nominal;
 	t->need_sigma = true;
-	t->length_noise = cfg->length_noise;
+	for (int c = 0; c < BKD_CYL_COUNT; c++)
+		t->len_var[c] = cfg->length_noise * cfg->length_noise;
 	output_map(t);
 	if (geometry_init(t, cfg, err, errlen))
 		return -1;
@@ -128,6 +143,11 @@ int tracker_init(struct bkd_tracker *t, const struct bkd_config *cfg, char *err,
 void tracker_need_sigma(struct bkd_tracker *t, bool need)
 {
 	t->need_sigma = need;
+}
+
+void tracker_length_var(struct bkd_tracker *t, const double var[BKD_CYL_COUNT])
+{
+	memcpy(t->len_var, var, sizeof(t->len_var));
 }
 
 void tracker_reset(struct bkd_tracker *t)
@@ -348,13 +368,12 @@ static int length_map(struct bkd_tracker *t, const double q[3], double m[2][3])
 /*
  * The tip's sigma for independent inputs of variances var through the
  * tip's map of this kind: d tip / d length at the exact pose
- * (TIP_MAP_LENGTHS, var the length noise), or d tip / d output angle
- * (TIP_MAP_ANGLES, var the undistorted stage's). The map changes slowly
- * with the pose and costs solves and trigonometry, so it is refreshed on
- * the steps that compute sigma (tracker_need_sigma()) and whenever the
- * kind changes; the variances are this step's (those of the lengths never
- * change, so neither does their sigma between refreshes). INFINITY
- * without a map.
+ * (TIP_MAP_LENGTHS, var the lengths', tracker_length_var()), or d tip /
+ * d output angle (TIP_MAP_ANGLES, var the undistorted stage's). The map
+ * changes slowly with the pose and costs solves and trigonometry, so it
+ * is refreshed on the steps that compute sigma (tracker_need_sigma()) and
+ * whenever the kind changes, as is the geometry's tip covariance at its
+ * pose; the variances are this step's. INFINITY without a map.
  */
 static double tip_sigma_of(struct bkd_tracker *t, int kind, const struct bkd_pose *pose,
 			   const double var[3])
@@ -372,14 +391,11 @@ static double tip_sigma_of(struct bkd_tracker *t, int kind, const struct bkd_pos
 		if (t->geom)
 			tipsigma_geometry(t->seg_len, q, t->geom_cov, t->geom_c2);
 		t->tip_map = kind;
-	} else if (kind == TIP_MAP_LENGTHS) {
-		return t->tip_sigma;
 	}
 	tipsigma_cov_diag(t->tip_m, var, c2);
 	for (int i = 0; t->geom && i < 3; i++)
 		c2[i] += t->geom_c2[i];
-	t->tip_sigma = tipsigma_major(c2);
-	return t->tip_sigma;
+	return tipsigma_major(c2);
 }
 
 /* The pose to report: the reference's, or the undistorted stage's; false
@@ -408,6 +424,8 @@ static bool output_pose(struct bkd_tracker *t, const double length[BKD_NDV],
 
 			*pose = und;
 			undistort_angle_var(&t->und, var);
+			for (int i = 0; i < 3; i++)
+				var[i] *= UNDISTORTED_SIGMA_SCALE * UNDISTORTED_SIGMA_SCALE;
 			out->tip_sigma = tip_sigma_of(t, TIP_MAP_ANGLES, pose, var);
 		} else {
 			out->flags |= BKD_EST_DISTORTED | BKD_EST_UNRESOLVED;
@@ -416,9 +434,7 @@ static bool output_pose(struct bkd_tracker *t, const double length[BKD_NDV],
 			return explains(t, pose, length);
 		}
 	} else {
-		const double ln2 = t->length_noise * t->length_noise, var[3] = { ln2, ln2, ln2 };
-
-		out->tip_sigma = tip_sigma_of(t, TIP_MAP_LENGTHS, pose, var);
+		out->tip_sigma = tip_sigma_of(t, TIP_MAP_LENGTHS, pose, t->len_var);
 		if (t->output == BKD_OUTPUT_UNDISTORTED)
 			undistort_push_exact(&t->und, pose);
 	}

@@ -56,12 +56,22 @@ struct bkd_sample {
 };
 
 /* The recent accepted samples of one cylinder, newest at head - 1, for
- * its stroke rate (a straight line over the last smoothing_window). */
+ * its stroke rate (a straight line over the last smoothing_window), and
+ * what TipSigma knows of its length (engine_length_var()). */
 struct bkd_stroke_hist {
 	int n;                       /* samples held */
 	int head;                    /* next slot */
 	uint64_t t_us[BKD_TRACKER_HIST];
 	double v[BKD_TRACKER_HIST];
+	/* the sensor's noise, measured (engine_samples.c, noise_update()):
+	 * the mean square of the second differences of evenly spaced samples
+	 * over 6 (a smooth stroke's own is far below the noise), an
+	 * exponential mean over the last few hundred (noise_n of them so far) */
+	double noise_var;            /* m^2 */
+	int noise_n;
+	/* its sample's offset from the other sensors' (engine_samples.c,
+	 * engine_offset_var()): the mean within a period, us */
+	double phase_us;
 };
 
 /* The claim's notes of one event, rate-limited (BKD_J1939_NOTE_WINDOW_US):

@@ -45,10 +45,12 @@ struct bkd_estimate {
 			      * (Sdv, Sdc) in m together with Sphi in rad; 0
 			      * when the reference is the true geometry */
 	double tip_sigma;    /* m, 1-sigma of the tip along its least certain
-			      * direction (tipsigma.h): from length_noise
-			      * through the exact pose, or from the undistorted
-			      * stage's filter; INFINITY when nothing bounds it
-			      * (a deformed or unresolved output) */
+			      * direction (tipsigma.h): from the lengths'
+			      * variances (tracker_length_var()) through the
+			      * exact pose, or from the undistorted stage's
+			      * filter, with the geometry's own uncertainty
+			      * added; INFINITY when nothing bounds it (a
+			      * deformed or unresolved output) */
 	uint32_t flags;      /* BKD_EST_* */
 };
 
@@ -72,6 +74,13 @@ void tracker_reset(struct bkd_tracker *t);
  * asks for sigma on the ticks that report it (status_rate_hz).
  */
 void tracker_need_sigma(struct bkd_tracker *t, bool need);
+
+/* The variances (m^2) of the lengths the following steps are given
+ * (boom, stick, bucket), for TipSigma through the exact pose (the
+ * default after tracker_init(): length_noise squared each): the engine
+ * sets them each tick from the sensors' measured noise and their samples'
+ * offsets in time. */
+void tracker_length_var(struct bkd_tracker *t, const double var[BKD_CYL_COUNT]);
 
 /* One tick: lengths are the pin-to-pin cylinder lengths (boom, stick,
  * bucket) in metres. Always fills out with finite numbers; when nothing

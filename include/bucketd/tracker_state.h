@@ -39,7 +39,8 @@ struct bkd_tracker {
 	double end_stop_tolerance; /* m a length may lie past its stroke */
 
 	struct bkd_linkage model;  /* the true (nominal) geometry */
-	double length_noise;       /* m, one sigma of a measured length */
+	double len_var[BKD_CYL_COUNT]; /* m^2, this step's lengths' variances
+					* (tracker_length_var()) */
 	/* the output angles' rows of the map from the tracked angles
 	 * (linkage_angle_rates()), and the tip's segment lengths */
 	double out_sel[3][BKD_NTH];
@@ -50,7 +51,6 @@ struct bkd_tracker {
 	 * the kind; TIP_MAP_NONE (0): none */
 	int tip_map;
 	double tip_m[2][3];
-	double tip_sigma;          /* m, the last sigma through it */
 	/* the geometry's own uncertainty ([machine] geometry_cov, or from
 	 * pin_tolerance: geomcov.h), if any, and its tip covariance (xx, xy,
 	 * yy) at the pose of the map, added to the inputs' */

@@ -360,6 +360,47 @@ static void test_distorted_from_tip_sigma(void **state)
 	}
 }
 
+/* The last BucketTip's TipSigma after the sensors moved at the pin pose
+ * until t1 (the stick at rate m/s from t0, samples every 5 ms), the
+ * cylinders in skip silent from hold on. */
+static double tip_sigma_after(struct rig *r, uint64_t t0, uint64_t hold, uint64_t t1, unsigned skip,
+			      double rate)
+{
+	for (uint64_t t = t0; t <= t1; t += 5 * MS) {
+		const double moved = rate * (double)(t - t0) * 1e-6;
+
+		for (int c = 0; c < BKD_CYL_COUNT; c++)
+			if (t < hold || !(skip & (1u << c)))
+				feed(r, c, t, r->pin_stroke[c] + (c == 1 ? moved : 0.0), 0);
+		run_before(r, t + 1 * MS);
+	}
+	return last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL).u.tip.sigma;
+}
+
+/* TipSigma's lengths: the noise measured on each sensor stands in for
+ * length_noise once enough samples are in (noise-free samples: nothing
+ * left of the 2 mm), and a sample held while its sensor's frames stop
+ * (Stale, still Valid) adds the stroke its rate says it misses. */
+static void test_tip_sigma_measures_noise_and_age(void **state)
+{
+	struct rig *r = rig_new();
+	double early, fresh, held;
+	struct bkd_decoded tip;
+
+	(void)state;
+	rig_init_cfg(r, T0);
+	early = tip_sigma_after(r, T0 + 1 * MS, UINT64_MAX, T0 + 101 * MS, 0, 0.0);
+	assert_true(early >= 0.001);
+	fresh = tip_sigma_after(r, T0 + 106 * MS, UINT64_MAX, T0 + 1006 * MS, 0, 0.0);
+	assert_true(fresh <= 0.0005);
+	fresh = tip_sigma_after(r, T0 + 1011 * MS, UINT64_MAX, T0 + 1211 * MS, 0, 0.05);
+	held = tip_sigma_after(r, T0 + 1216 * MS, T0 + 1216 * MS, T0 + 1241 * MS, 2, 0.05);
+	tip = last_msg(&r->cap, BKD_MSG_BUCKET_TIP, NULL);
+	assert_true(tip.u.tip.bits.valid && tip.u.tip.bits.stale);
+	assert_true(held >= 0.003 && held >= 4.0 * fresh);
+	free(r);
+}
+
 /* After a clock step back the stored samples lie in the future of the new
  * ticks; kept, they would count as fresh until the clock caught up. */
 static void test_clock_step_forgets_samples(void **state)
@@ -1866,6 +1907,7 @@ int main(void)
 		cmocka_unit_test(test_before_all_seen_only_status),
 		cmocka_unit_test(test_valid_at_pin_pose),
 		cmocka_unit_test(test_distorted_from_tip_sigma),
+		cmocka_unit_test(test_tip_sigma_measures_noise_and_age),
 		cmocka_unit_test(test_clock_step_forgets_samples),
 		cmocka_unit_test(test_clock_step_measures_periods_again),
 		cmocka_unit_test(test_clock_step_reseeds),
