@@ -469,7 +469,7 @@ struct bucketd_dbc_bucket_tip_t {
     uint8_t stale;
 
     /**
-     * 1-sigma uncertainty of the tip along its least certain direction, m, 0.5 mm per bit, rounded up; 255 = 127.5 mm or more, or unknown (a deformed or unresolved output, or Valid = 0). From [tracker] length_noise through the pose, and the undistorted output's filter near a singularity (docs/bus.md, TipSigma).
+     * 1-sigma uncertainty of the tip along its least certain direction, m, 0.5 mm per bit, rounded up; 255 = 127.5 mm or more, or unknown (a deformed or unresolved output, or Valid = 0). From the lengths' noise (measured, at most [tracker] length_noise) and their samples' offsets in time through the pose, and the undistorted output's filter near a singularity; with the geometry's own uncertainty ([machine] geometry_cov or pin_tolerance) added (docs/bus.md, TipSigma).
      *
      * Range: 0..255 (0..0.1275 m)
      * Scale: 0.0005

@@ -1,17 +1,19 @@
 """TipSigma says how sure the tip is (issue 25), on a reduced evaluation
 family: one member per singular place of every machine variant, and the
 presets (normal cycles, the bucket and stick toggles, the fast dump, the
-dropouts) on one evaluation seed, replayed by the real bucketd
-(python -m figures.honesty, which `make figures` runs in full).
+dropouts, a normal cycle with rejected frames between good ones) on one
+evaluation seed, replayed by the real bucketd (python -m figures.honesty,
+which `make figures` runs in full).
 
-The promises measured: at most 2 % of the judged outputs more than 3 x
-TipSigma off; no output without Distorted or Stale more than 3 x
-[tracker] tip_sigma_limit off; TipSigma sharp on normal cycles (median
-at most 2.5 mm: length_noise, the sensors' 0.3 mm specification,
-through the pose gives about 2.0 to 2.2 mm there, and the frame rounds
-it up to the next 0.5 mm); the reliability table has the outputs of
-every run. Any of these fails if TipSigma, Distorted or the tracker
-regresses.
+The promises measured (issue 25): at most 2 % of the judged outputs more
+than 3 x TipSigma off, on the whole and on the run with rejected frames
+(where a sample holds while its sensor's frames are refused); no output
+without Distorted or Stale more than 3 x [tracker] tip_sigma_limit off;
+TipSigma sharp on normal cycles (median at most 2 mm: the preset's
+0.2 mm sensors, measured, through the pose, and the sensors' phases,
+rounded up to the frame's 0.5 mm); the reliability table has the outputs
+of every run. Any of these fails if TipSigma, Distorted or the tracker
+regresses (with length_noise's 0.3 mm alone the median is 2.5 mm).
 """
 
 import json
@@ -45,6 +47,11 @@ def test_tip_sigma_is_honest(pooled):
 	assert p["over_share"] <= 0.02, p["over_share"]
 
 
+def test_tip_sigma_is_honest_with_rejected_frames(pooled):
+	p, _ = pooled
+	assert p["rejects_over_share"] <= 0.02, p["rejects_over_share"]
+
+
 def test_unflagged_outputs_within_three_limits(pooled):
 	p, _ = pooled
 	assert p["max_plain_m"] <= 3 * p["limit_m"], (p["max_plain_m"], p["max_plain_run"])
@@ -53,7 +60,7 @@ def test_unflagged_outputs_within_three_limits(pooled):
 
 def test_tip_sigma_is_sharp_on_normal_cycles(pooled):
 	p, _ = pooled
-	assert 0.0005 <= p["normal_median_m"] <= 0.0025, p["normal_median_m"]
+	assert 0.0005 <= p["normal_median_m"] <= 0.002, p["normal_median_m"]
 
 
 def test_reliability_table_counts_every_output(pooled):

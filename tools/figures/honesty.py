@@ -31,6 +31,17 @@ NORMAL_MEDIAN_MAX_M = 0.002
 PLAIN_LIMITS = 3.0
 # The presets judged besides the family.
 PRESETS = ("normal", "toggle", "stick-toggle", "fast-dump", "dropout")
+# A normal cycle with frames of every kind the health rule rejects
+# between good ones (tracegen's fault options: TIME:DURATION:VALUE), so
+# that a sample holds while its sensor's frames are refused: judged as
+# "rejects/SEED" besides the presets, on the same seeds.
+REJECTS = ("--bad-dlc", "stick:4:0.25:6", "--bad-dlc", "boom:6:0.05:0",
+	   "--out-of-range", "bucket:8:0.3:0.05", "--out-of-range", "boom:10:0.1:0.5",
+	   "--sensor-fault", "boom:12:0.3:0x11", "--sensor-fault", "bucket:14:0.2:0xFE",
+	   "--glitch", "boom:16:0:0.05", "--glitch", "stick:18:0:0.08", "--glitch", "bucket:20:0:-0.1")
+REJECTS_DURATION_S = 24
+# What preset_job() runs: the presets and the run with rejected frames.
+JUDGED = PRESETS + ("rejects",)
 
 
 def pool(runs, limit):
@@ -46,10 +57,13 @@ def pool(runs, limit):
 			b[f] += np.asarray(r[f], dtype=float)
 		bmax = np.maximum(bmax, np.asarray(r["bin_max"], dtype=float))
 	normal = [r["sigma_median"] for name, r in runs.items() if name.startswith("normal/")]
+	rej = [r for name, r in runs.items() if name.startswith("rejects/")]
+	rej_n = sum(r["n"] for r in rej)
 	worst = max(runs, key=lambda m: runs[m]["max_plain"])
 	return {
 		"runs": len(runs), "outputs": int(n), "over": int(over), "over_share": over / n if n else float("nan"),
 		"normal_median_m": float(np.median(normal)) if normal else float("nan"),
+		"rejects_over_share": sum(r["sigma_n_over"] for r in rej) / rej_n if rej_n else float("nan"),
 		"max_plain_m": runs[worst]["max_plain"], "max_plain_run": worst,
 		"plain_over_runs": sorted(m for m, r in runs.items() if r["max_plain"] > PLAIN_LIMITS * limit),
 		"distorted_share": sum(r["distorted_s"] for r in runs.values()) /
@@ -77,6 +91,8 @@ def markdown(p):
 	out += ["",
 		f"- judged outputs: {p['outputs']} in {p['runs']} runs; error > 3 TipSigma: "
 		f"**{p['over_share'] * 100:.2f} %** (at most {OVER_MAX * 100:.0f} %)",
+		f"- with rejected frames between good ones: error > 3 TipSigma: "
+		f"**{p['rejects_over_share'] * 100:.2f} %** of their outputs",
 		f"- median TipSigma on the normal dig cycles: **{mm(p['normal_median_m'])}** "
 		f"(at most {NORMAL_MEDIAN_MAX_M * 1e3:.0f} mm)",
 		f"- largest error of an output without Distorted or Stale: **{mm(p['max_plain_m'])}** "
@@ -92,25 +108,35 @@ def markdown(p):
 UNDISTORTED = experiments.METHODS[2]
 
 
+def rejects_trace(env, seed):
+	"""Generate (once) the REJECTS trace of seed; returns its path."""
+	tr = runner.trace_path(env, "rejects", seed, REJECTS_DURATION_S)
+	if not os.path.exists(tr) or not os.path.exists(tr[:-4] + ".truth.csv"):
+		runner.tracegen(["--config", env.config, "--scenario", "normal", "--seed", seed,
+				 "--duration", REJECTS_DURATION_S, "-o", tr, *REJECTS])
+	return tr
+
+
 def preset_job(env, sc, seed, duration):
-	"""A preset's trace and its undistorted run."""
-	return runner.run(env, runner.make_trace(env, sc, seed, duration), dict(UNDISTORTED[2]))
+	"""A preset's trace (or the REJECTS one) and its undistorted run."""
+	tr = rejects_trace(env, seed) if sc == "rejects" else runner.make_trace(env, sc, seed, duration)
+	return runner.run(env, tr, dict(UNDISTORTED[2]))
 
 
 def preset_runs(env, seeds, dur, have=()):
-	"""{("honesty", preset, seed): preset_job() arguments} of the presets
-	judged here that are not among `have` (scenarios run elsewhere with
-	the undistorted output on the same seeds); dur(preset) is the
-	length of its trace (None: the preset's own)."""
-	return {("honesty", sc, s): (env, sc, s, dur(sc)) for sc in PRESETS if sc not in have for s in seeds}
+	"""{("honesty", preset, seed): preset_job() arguments} of the runs of
+	JUDGED that are not among `have` (scenarios run elsewhere with the
+	undistorted output on the same seeds); dur(preset) is the length of
+	its trace (None: the preset's own)."""
+	return {("honesty", sc, s): (env, sc, s, dur(sc)) for sc in JUDGED if sc not in have for s in seeds}
 
 
 def judged(fres, fplan, preset_run, seeds):
 	"""{name: run} of the runs TipSigma is judged on: each family
-	member's undistorted run (approaches.run_family()) and each preset's
-	on each seed, preset_run(preset, seed)."""
+	member's undistorted run (approaches.run_family()) and each run of
+	JUDGED on each seed, preset_run(preset, seed)."""
 	runs = {"/".join(map(str, mk)): fres[mk]["runs"][UNDISTORTED[0]] for mk in fplan}
-	for sc in PRESETS:
+	for sc in JUDGED:
 		for s in seeds:
 			runs[f"{sc}/{s}"] = preset_run(sc, s)
 	return runs
