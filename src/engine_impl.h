@@ -102,13 +102,14 @@ bool engine_on_mapped(struct bkd_engine *e, const struct bkd_stamped_frame *sf);
 void engine_forget_sample(struct bkd_sample *s);
 
 /* The cylinders' stroke rates at a tick, fitted once for BucketRates and
- * TipSigma: ok[c] when rate[c] (m/s) and centre[c] (the instant it
- * belongs to) hold one; not while the samples do not cover the fit's
- * span (engine_samples.c, engine_stroke_rate()). */
+ * TipSigma: ok[c] when rate[c] (m/s) holds one, not while the samples do
+ * not cover the fit's span (engine_samples.c, engine_stroke_rate()); and,
+ * when all are ok, age: the mean age (s) at the tick of the instants
+ * they belong to (BucketRates' SampleAge). */
 struct bkd_stroke_rates {
 	bool ok[BKD_CYL_COUNT];
 	double rate[BKD_CYL_COUNT];
-	uint64_t centre[BKD_CYL_COUNT];
+	double age;
 };
 
 void engine_stroke_rates(const struct bkd_engine *e, uint64_t t, struct bkd_stroke_rates *sr);

@@ -77,18 +77,16 @@ static void put_tip3d(const struct bkd_engine *e, uint64_t t, const struct bkd_e
 /* BucketRates: the tracker's angular rates for the cylinders' fitted
  * stroke rates, valid with the positions; Distorted while the reference
  * is deformed (its Jacobian is not the machine's). */
-static void put_rates(const struct bkd_engine *e, uint64_t t, const struct bkd_estimate *est,
+static void put_rates(const struct bkd_engine *e, const struct bkd_estimate *est,
 		      const struct bkd_stroke_rates *sr, const struct bkd_out_bits *bits, uint8_t sa,
 		      struct bkd_frame *f)
 {
 	struct bkd_rates_msg r = { .bits = *bits };
-	double rate[3], age = 0.0;
+	double rate[3];
 	bool ok = bits->valid;
 
-	for (int c = 0; c < BKD_CYL_COUNT && ok; c++) {
+	for (int c = 0; c < BKD_CYL_COUNT && ok; c++)
 		ok = sr->ok[c];
-		age += gap_s(t, sr->centre[c]) / BKD_CYL_COUNT;
-	}
 	ok = ok && tracker_rates(&e->tracker, sr->rate, rate) == 0;
 	r.bits.valid = ok;
 	r.bits.distorted = ok && (bits->distorted || est->deformation > 0.0);
@@ -96,7 +94,7 @@ static void put_rates(const struct bkd_engine *e, uint64_t t, const struct bkd_e
 		r.boom = rate[0];
 		r.stick = rate[1];
 		r.bucket = rate[2];
-		r.sample_age = age;
+		r.sample_age = sr->age;
 	}
 	frames_encode_rates(&r, sa, f);
 }
@@ -110,7 +108,7 @@ size_t engine_put_positions(const struct bkd_engine *e, uint64_t t, const struct
 	size_t n = 0;
 
 	frames_encode_angles(&a, sa, &out[n++]);
-	put_rates(e, t, est, sr, bits, sa, &out[n++]);
+	put_rates(e, est, sr, bits, sa, &out[n++]);
 	frames_encode_tip(&tip, sa, &out[n++]);
 
 	/* The 3-D tip only while a swing sample is fresh: an old swing angle

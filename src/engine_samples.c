@@ -157,9 +157,12 @@ static int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, u
 
 void engine_stroke_rates(const struct bkd_engine *e, uint64_t t, struct bkd_stroke_rates *sr)
 {
+	sr->age = 0.0;
 	for (int c = 0; c < BKD_CYL_COUNT; c++) {
-		sr->centre[c] = t;
-		sr->ok[c] = engine_stroke_rate(e, c, &sr->rate[c], &sr->centre[c]) == 0;
+		uint64_t centre = t;
+
+		sr->ok[c] = engine_stroke_rate(e, c, &sr->rate[c], &centre) == 0;
+		sr->age += gap_s(t, centre) / BKD_CYL_COUNT;
 	}
 }
 
@@ -209,7 +212,7 @@ static void noise_update(struct bkd_stroke_hist *h, uint64_t t, double v)
 		return;
 	d2 = v - 2.0 * h->v[i1] + h->v[i0];
 	if (h->noise_n < NOISE_SPAN)
-		h->noise_n++;
+		h->noise_n += 1.0;
 	h->noise_var += (d2 * d2 / 6.0 - h->noise_var) / h->noise_n;
 }
 

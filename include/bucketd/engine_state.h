@@ -66,9 +66,10 @@ struct bkd_stroke_hist {
 	/* the sensor's noise, measured (engine_samples.c, noise_update()):
 	 * the mean square of the second differences of evenly spaced samples
 	 * over 6 (a smooth stroke's own is far below the noise), an
-	 * exponential mean over the last few hundred (noise_n of them so far) */
+	 * exponential mean over the last few hundred (noise_n of them so far,
+	 * a whole number: a double, as the mean's divisor) */
 	double noise_var;            /* m^2 */
-	int noise_n;
+	double noise_n;
 	/* its sample's offset from the other sensors' (engine_samples.c,
 	 * engine_offset_var()): the mean within a period, us */
 	double phase_us;
