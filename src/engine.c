@@ -201,10 +201,14 @@ static uint8_t stale_at(const struct bkd_engine *e, uint64_t t, bool *expired, b
 /* One tracker step into est, or, when the inputs have expired, none: the
  * tracker then forgets its state and re-seeds by exact assembly when data
  * return instead of stepping from a pose the machine has long left.
- * need_sigma: this tick reports sigma (TrackerStatus). */
-static void track(struct bkd_engine *e, bool expired, bool need_sigma, struct bkd_estimate *est)
+ * need_sigma: this tick reports sigma (TrackerStatus); sr: the stroke
+ * rates of a tick that sends the positions or brings the lengths to one
+ * instant (NULL on others), for the lengths (engine_align_lengths()) and
+ * their variances (engine_length_var()). */
+static void track(struct bkd_engine *e, bool expired, bool need_sigma,
+		  const struct bkd_stroke_rates *sr, struct bkd_estimate *est)
 {
-	double len[BKD_CYL_COUNT];
+	double len[BKD_CYL_COUNT], var[BKD_CYL_COUNT];
 
 	memset(est, 0, sizeof(*est));
 	if (expired) {
@@ -215,8 +219,13 @@ static void track(struct bkd_engine *e, bool expired, bool need_sigma, struct bk
 		return;
 	}
 	e->invalid = false;
-	engine_lengths(e, len);
+	for (int c = 0; c < BKD_CYL_COUNT; c++)
+		len[c] = e->cfg.retracted[c] + e->cyl[c].value;
+	if (e->cfg.sample_instant == BKD_INSTANT_MEDIAN && sr)
+		engine_align_lengths(e, sr, len);
+	engine_length_var(e, sr, var);
 	tracker_need_sigma(&e->tracker, need_sigma);
+	tracker_length_var(&e->tracker, var);
 	tracker_step(&e->tracker, len, est);
 	if (est->flags & BKD_EST_RESEEDED) {
 		e->counters.reseeds++;
@@ -261,9 +270,10 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	const uint64_t t = engine_tick_time(e, k);
 	const uint8_t counter = (uint8_t)(k & BKD_COUNTER_MASK);
 	struct bkd_estimate est;
+	struct bkd_stroke_rates sr;
 	struct j1939_ac_note note;
 	struct bkd_frame nmt[BKD_INPUT_COUNT];
-	bool all_seen, expired, valid, tracked, may, out_due;
+	bool all_seen, expired, valid, tracked, may, put, fitted;
 	uint8_t stale, sa;
 	size_t n, own, n_nmt;
 
@@ -284,10 +294,11 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	n_nmt = canopen_tick(e, t, nmt);
 	stale = stale_at(e, t, &expired, &all_seen);
 	e->stale_mask = stale;
-	out_due = may && all_seen && k % e->output_every == 0;
-	if (out_due || e->cfg.sample_instant == BKD_INSTANT_MEDIAN)
-		engine_fit_strokes(e);
-	track(e, expired, k % e->status_every == 0, &est);
+	put = may && all_seen && k % e->output_every == 0;
+	fitted = put || e->cfg.sample_instant == BKD_INSTANT_MEDIAN;
+	if (fitted)
+		engine_stroke_rates(e, t, &sr);
+	track(e, expired, k % e->status_every == 0, fitted ? &sr : NULL, &est);
 	tracked = !expired && (est.flags & BKD_EST_VALID);
 	/* An uncalibrated configuration tracks as usual but never vouches
 	 * for its positions. */
@@ -297,7 +308,7 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 	e->last = est;
 
 	own = n;
-	if (out_due) {
+	if (put) {
 		struct bkd_out_bits bits = {
 			.valid = valid,
 			.distorted = valid && ((est.flags & BKD_EST_DISTORTED) ||
@@ -306,7 +317,7 @@ size_t engine_on_tick(struct bkd_engine *e, uint64_t k, struct bkd_frame out[BKD
 			.counter = counter,
 		};
 
-		n += engine_put_positions(e, t, &est, &bits, sa, &out[n]);
+		n += engine_put_positions(e, t, &est, &sr, &bits, sa, &out[n]);
 	}
 	if (k % e->status_every == 0) {
 		if (may)

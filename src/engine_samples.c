@@ -6,7 +6,8 @@
  * end-stop band, the speed rule that holds a jump until the next frame
  * tells motion from a glitch) into the newest sample of its input; the
  * sensors' periods from their arrivals; the stroke history and the
- * stroke rate of BucketRates.
+ * stroke rate of BucketRates; the sensors' measured noise and the
+ * variances of the lengths TipSigma takes (engine_length_var()).
  *
  * Pure, as the engine: every decision depends only on the frames' time
  * stamps (docs/architecture.md, "Time and determinism").
@@ -71,6 +72,7 @@ static void note_arrival(const struct bkd_engine *e, struct bkd_sample *s, uint6
  * and stroke relative to the newest, and the age (us) of the oldest. */
 struct rate_fit {
 	double x[BKD_TRACKER_HIST], y[BKD_TRACKER_HIST];
+	double sx, sy;      /* their sums, in the order taken */
 	uint64_t oldest_age;
 	int n;
 };
@@ -87,6 +89,7 @@ static bool take_run(const struct bkd_stroke_hist *h, int from, int count, uint6
 	const uint64_t *t = &h->t_us[from];
 	const double *v = &h->v[from];
 	double *x = &f->x[f->n], *y = &f->y[f->n];
+	double sx = f->sx, sy = f->sy;
 	int i;
 
 	for (i = 0; i < count; i++) {
@@ -96,7 +99,11 @@ static bool take_run(const struct bkd_stroke_hist *h, int from, int count, uint6
 			break;
 		x[i] = -(double)(int64_t)age * 1e-6;
 		y[i] = v[-i] - v0;
+		sx += x[i];
+		sy += y[i];
 	}
+	f->sx = sx;
+	f->sy = sy;
 	if (i > 0)
 		f->oldest_age = t0 - t[1 - i];
 	f->n += i;
@@ -111,17 +118,18 @@ static bool take_run(const struct bkd_stroke_hist *h, int from, int count, uint6
  * samples lie in that span or they do not cover it (at start, after a
  * dropout or a clock step).
  */
-int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us)
+static int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t *centre_us)
 {
 	const struct bkd_stroke_hist *h = &e->hist[c];
 	const int newest = (h->head + BKD_TRACKER_HIST - 1) % BKD_TRACKER_HIST;
 	const uint64_t t0 = h->t_us[newest];
 	uint64_t span = e->rate_window_us;
 	struct rate_fit f;
-	double mx = 0.0, my = 0.0, sxx = 0.0, sxy = 0.0;
+	double mx, my, sxx = 0.0, sxy = 0.0;
 
 	if (RATE_MIN_SAMPLES * e->cyl[c].period_us > span)
 		span = RATE_MIN_SAMPLES * e->cyl[c].period_us;
+	f.sx = f.sy = 0.0;
 	f.oldest_age = 0;
 	f.n = 0;
 	/* the ring newest first: the slots down to 0, then from the top */
@@ -135,12 +143,8 @@ int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t
 	if (f.n < RATE_MIN_SAMPLES ||
 	    f.oldest_age + BKD_OVERDUE_PERIODS * e->cyl[c].period_us < span)
 		return -1;
-	for (int i = 0; i < f.n; i++) {
-		mx += f.x[i];
-		my += f.y[i];
-	}
-	mx /= f.n;
-	my /= f.n;
+	mx = f.sx / f.n;
+	my = f.sy / f.n;
 	for (int i = 0; i < f.n; i++) {
 		double dx = f.x[i] - mx;
 
@@ -154,14 +158,26 @@ int engine_stroke_rate(const struct bkd_engine *e, int c, double *rate, uint64_t
 	return 0;
 }
 
-void engine_fit_strokes(struct bkd_engine *e)
+void engine_stroke_rates(const struct bkd_engine *e, uint64_t t, struct bkd_stroke_rates *sr)
 {
+	sr->age = 0.0;
 	for (int c = 0; c < BKD_CYL_COUNT; c++) {
-		struct bkd_stroke_fit *f = &e->fit[c];
+		uint64_t centre = t;
 
-		f->ok = engine_stroke_rate(e, c, &f->rate, &f->centre_us) == 0;
+		sr->ok[c] = engine_stroke_rate(e, c, &sr->rate[c], &centre) == 0;
+		sr->age += gap_s(t, centre) / BKD_CYL_COUNT;
 	}
 }
+
+/* The sensor noise's measure: an exponential mean of this many second
+ * differences (about 1.3 s at 200 Hz), and the fewest before it is
+ * believed over [tracker] length_noise. */
+#define NOISE_SPAN 256
+#define NOISE_MIN_N 32
+
+/* The sensors' phases: how many of the offsets engine_offset_var() sees
+ * make their mean. */
+#define PHASE_SPAN 16
 
 /* The median of three times. */
 static uint64_t median3(uint64_t a, uint64_t b, uint64_t c)
@@ -172,7 +188,7 @@ static uint64_t median3(uint64_t a, uint64_t b, uint64_t c)
 		a = b;
 		b = x;
 	}
-	return c <= a ? a : (c >= b ? b : c);
+	return c <= a ? a : c >= b ? b : c;
 }
 
 /*
@@ -187,25 +203,105 @@ static uint64_t median3(uint64_t a, uint64_t b, uint64_t c)
  * sensor's own period, and not at all without a fit (a start, a dropout):
  * a sample later than that is Stale, not guessed.
  */
-void engine_lengths(const struct bkd_engine *e, double len[BKD_CYL_COUNT])
+void engine_align_lengths(const struct bkd_engine *e, const struct bkd_stroke_rates *sr,
+			  double len[BKD_CYL_COUNT])
 {
 	const struct bkd_sample *s = e->cyl;
-	uint64_t tm;
+	const uint64_t tm = median3(s[0].t_us, s[1].t_us, s[2].t_us);
 
-	for (int c = 0; c < BKD_CYL_COUNT; c++)
-		len[c] = e->cfg.retracted[c] + s[c].value;
-	if (e->cfg.sample_instant != BKD_INSTANT_MEDIAN)
-		return;
-	tm = median3(s[0].t_us, s[1].t_us, s[2].t_us);
 	for (int c = 0; c < BKD_CYL_COUNT; c++) {
-		uint64_t g = s[c].t_us;
-		double dt = tm >= g ? (double)(tm - g) : -(double)(g - tm);
+		double dt = tm >= s[c].t_us ? (double)(tm - s[c].t_us) : -(double)(s[c].t_us - tm);
 		double cap = (double)s[c].period_us;
 
-		if (!e->fit[c].ok)
+		if (!sr->ok[c])
 			continue;
 		dt = dt > cap ? cap : (dt < -cap ? -cap : dt);
-		len[c] += e->fit[c].rate * dt * 1e-6;
+		len[c] += sr->rate[c] * dt * 1e-6;
+	}
+}
+
+/*
+ * A sample at t of value v after the newest two of h: when the three are
+ * evenly spaced (to an eighth), the square of their second difference
+ * over 6 (its variance for independent noise of variance s^2 is 6 s^2;
+ * a stroke accelerating at 1 m/s^2 adds 0.025 mm at 200 Hz, a tenth of
+ * the noise) joins the noise's measure. Slower sensors, whose strokes'
+ * own second differences are larger, measure more than their noise, and
+ * length_noise caps it (engine_length_var()).
+ */
+static void noise_update(struct bkd_stroke_hist *h, uint64_t t, double v)
+{
+	const int i1 = (h->head ? h->head : BKD_TRACKER_HIST) - 1;
+	const int i0 = (i1 ? i1 : BKD_TRACKER_HIST) - 1;
+	uint64_t d1, d0;
+	double d2;
+
+	/* the history's times increase (store() pushes only a later one) */
+	if (h->n < 2)
+		return;
+	d1 = t - h->t_us[i1];
+	d0 = h->t_us[i1] - h->t_us[i0];
+	if (apart(d1, d0) * 8 > d1)
+		return;
+	d2 = v - 2.0 * h->v[i1] + h->v[i0];
+	if (h->noise_n < NOISE_SPAN)
+		h->noise_n += 1.0;
+	h->noise_var += (d2 * d2 / 6.0 - h->noise_var) / h->noise_n;
+}
+
+/*
+ * The sample offset in time: the variance (m^2) of the stroke cylinder
+ * c's sample misses by lying off the outputs' reference time ref (the
+ * median of the three samples' times), its fitted stroke rate (ok: one
+ * was fitted) times that offset. With the strokes used as sampled the
+ * whole offset counts; with sample_instant = median, which brings them to
+ * ref by up to a period, only the excess beyond it. Within a sensor period the offset is the sensors'
+ * phases, steady, so their mean over PHASE_SPAN calls counts (a
+ * receiver's jitter in the stamps averages out); beyond a period, as a
+ * sensor's frames are rejected and its last sample holds, the excess
+ * counts at once. Without a fitted rate (the first samples, after a
+ * dropout) the term is 0: max_speed in its place would flag healthy
+ * ticks whose stamps jitter.
+ */
+static double engine_offset_var(struct bkd_engine *e, int c, uint64_t ref, bool ok, double rate)
+{
+	struct bkd_stroke_hist *h = &e->hist[c];
+	/* the samples lie within stale_after + invalid_after of the tick
+	 * (none has expired), a period below stale_after: far below 2^63,
+	 * where the signed conversions give the unsigned ones' doubles */
+	const uint64_t t = e->cyl[c].t_us;
+	const double period = (double)(int64_t)e->cyl[c].period_us;
+	const double off = ref >= t ? (double)(int64_t)(ref - t) : -(double)(int64_t)(t - ref);
+	const double excess = fabs(off) - period;
+	double miss;
+
+	/* with sample_instant = median the stroke was brought to ref, by up
+	 * to a period: only the excess misses */
+	if (e->cfg.sample_instant == BKD_INSTANT_MEDIAN)
+		h->phase_us = 0.0;
+	else
+		h->phase_us += ((excess > 0.0 ? copysign(period, off) : off) - h->phase_us) / PHASE_SPAN;
+	if (!ok)
+		return 0.0;
+	miss = rate * (fabs(h->phase_us) + (excess > 0.0 ? excess : 0.0)) * 1e-6;
+	return miss * miss;
+}
+
+/* Each sensor's noise: the measured one once NOISE_MIN_N second
+ * differences are in, at most [tracker] length_noise (the prior, and
+ * what the undistorted stage's filter takes), and the offset term. */
+void engine_length_var(struct bkd_engine *e, const struct bkd_stroke_rates *sr,
+		       double var[BKD_CYL_COUNT])
+{
+	const double ln2 = e->cfg.length_noise * e->cfg.length_noise;
+	const uint64_t ref = median3(e->cyl[0].t_us, e->cyl[1].t_us, e->cyl[2].t_us);
+
+	for (int c = 0; c < BKD_CYL_COUNT; c++) {
+		const struct bkd_stroke_hist *h = &e->hist[c];
+
+		var[c] = h->noise_n >= NOISE_MIN_N && h->noise_var < ln2 ? h->noise_var : ln2;
+		if (sr)
+			var[c] += engine_offset_var(e, c, ref, sr->ok[c], sr->rate[c]);
 	}
 }
 
@@ -253,6 +349,7 @@ static struct bkd_stroke_hist *hist_of(struct bkd_engine *e, const struct bkd_sa
 
 static void hist_push(struct bkd_stroke_hist *h, uint64_t t, double v)
 {
+	noise_update(h, t, v);
 	h->t_us[h->head] = t;
 	h->v[h->head] = v;
 	h->head = (h->head + 1) % BKD_TRACKER_HIST;

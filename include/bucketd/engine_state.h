@@ -55,21 +55,24 @@ struct bkd_sample {
 	uint64_t period_us;
 };
 
-/* A cylinder's stroke rate as one tick fitted it (engine_fit_strokes()),
- * for the lengths at one instant and for BucketRates. */
-struct bkd_stroke_fit {
-	bool ok;            /* its samples covered the fit's span */
-	double rate;        /* m/s */
-	uint64_t centre_us; /* the instant the rate belongs to */
-};
-
 /* The recent accepted samples of one cylinder, newest at head - 1, for
- * its stroke rate (a straight line over the last smoothing_window). */
+ * its stroke rate (a straight line over the last smoothing_window), and
+ * what TipSigma knows of its length (engine_length_var()). */
 struct bkd_stroke_hist {
 	int n;                       /* samples held */
 	int head;                    /* next slot */
 	uint64_t t_us[BKD_TRACKER_HIST];
 	double v[BKD_TRACKER_HIST];
+	/* the sensor's noise, measured (engine_samples.c, noise_update()):
+	 * the mean square of the second differences of evenly spaced samples
+	 * over 6 (a smooth stroke's own is far below the noise), an
+	 * exponential mean over the last few hundred (noise_n of them so far,
+	 * a whole number: a double, as the mean's divisor) */
+	double noise_var;            /* m^2 */
+	double noise_n;
+	/* its sample's offset from the other sensors' (engine_samples.c,
+	 * engine_offset_var()): the mean within a period, us */
+	double phase_us;
 };
 
 /* The claim's notes of one event, rate-limited (BKD_J1939_NOTE_WINDOW_US):
@@ -100,7 +103,6 @@ struct bkd_engine {
 	struct bkd_sample cyl[BKD_CYL_COUNT];
 	struct bkd_stroke_hist hist[BKD_CYL_COUNT];
 	uint64_t rate_window_us;     /* smoothing_window: span of the stroke-rate fits */
-	struct bkd_stroke_fit fit[BKD_CYL_COUNT]; /* this tick's fits (engine_fit_strokes()) */
 	struct bkd_sample swing;
 	struct bkd_sample tilt[2];   /* [inputs] pitch, roll (rad) */
 
