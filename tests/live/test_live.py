@@ -248,14 +248,20 @@ def test_backhoe_normal_accuracy(run_backhoe_normal):
 
 
 def judge_normal(run, rms_lim, max_lim, angle_max, what):
-	"""Normal cycles: every fresh tick Valid, not Distorted, not
-	Singular, the tip and angles within the limits, one BucketTip a tick."""
+	"""Normal cycles: every fresh tick Valid, not Distorted unless it
+	says Stale, not Singular, the tip and angles within the limits, one
+	BucketTip a tick. A fresh tick (samples younger than stale_after)
+	may hold a sample older than its sensor's overdue limit: then Stale,
+	and TipSigma counts the stroke the cylinder made since, which may
+	pass tip_sigma_limit (Distorted) on a fast pass."""
 	assert run.exit_code == 0, run.stderr()
 	e = tip_errors(run)
 	tip = run.o.table("BucketTip")
 	ok = judged(run, tip)
 	assert np.all(tip["Valid"][ok] == 1), "invalid tip frames on a healthy bus"
-	assert np.all(tip["Distorted"][ok] == 0)
+	late = tip["Stale"][ok] == 1
+	assert np.all(tip["Distorted"][ok][~late] == 0), \
+		f"{int(np.sum(tip['Distorted'][ok][~late]))} prompt ticks Distorted on a healthy bus"
 	assert_accuracy(e, rms_lim, max_lim, what)
 	a = sample_angle_errors(run)
 	ra = rel(run, a["t"])
