@@ -256,7 +256,7 @@ static void noise_update(struct bkd_stroke_hist *h, uint64_t t, double v)
  * was fitted) times that offset. With the strokes used as sampled the
  * whole offset counts; with sample_instant = median, which brings them to
  * ref by up to a period, only the excess beyond it. Within a sensor period the offset is the sensors'
- * phases, steady, so their mean over PHASE_SPAN calls counts (a
+ * phases, steady, so their mean over PHASE_SPAN ticks counts (a
  * receiver's jitter in the stamps averages out); beyond a period, as a
  * sensor's frames are rejected and its last sample holds, the excess
  * counts at once. Without a fitted rate (the first samples, after a
@@ -300,8 +300,10 @@ void engine_length_var(struct bkd_engine *e, const struct bkd_stroke_rates *sr,
 		const struct bkd_stroke_hist *h = &e->hist[c];
 
 		var[c] = h->noise_n >= NOISE_MIN_N && h->noise_var < ln2 ? h->noise_var : ln2;
-		if (sr)
-			var[c] += engine_offset_var(e, c, ref, sr->ok[c], sr->rate[c]);
+		/* every tick, sent or not: the phases' mean must not depend on
+		 * whether the bus let the positions out (a replay of the
+		 * recorded inputs knows nothing of the live bus) */
+		var[c] += engine_offset_var(e, c, ref, sr && sr->ok[c], sr ? sr->rate[c] : 0.0);
 	}
 }
 
