@@ -179,6 +179,13 @@ void engine_stroke_rates(const struct bkd_engine *e, uint64_t t, struct bkd_stro
  * make their mean. */
 #define PHASE_SPAN 16
 
+/* a - b in us, either sign (both within stale_after + invalid_after of
+ * each other: far below 2^63). */
+static double signed_us(uint64_t a, uint64_t b)
+{
+	return a >= b ? (double)(int64_t)(a - b) : -(double)(int64_t)(b - a);
+}
+
 /* The median of three times. */
 static uint64_t median3(uint64_t a, uint64_t b, uint64_t c)
 {
@@ -210,7 +217,7 @@ void engine_align_lengths(const struct bkd_engine *e, const struct bkd_stroke_ra
 	const uint64_t tm = median3(s[0].t_us, s[1].t_us, s[2].t_us);
 
 	for (int c = 0; c < BKD_CYL_COUNT; c++) {
-		double dt = tm >= s[c].t_us ? (double)(tm - s[c].t_us) : -(double)(s[c].t_us - tm);
+		double dt = signed_us(tm, s[c].t_us);
 		double cap = (double)s[c].period_us;
 
 		if (!sr->ok[c])
@@ -255,8 +262,8 @@ static void noise_update(struct bkd_stroke_hist *h, uint64_t t, double v)
  * median of the three samples' times), its fitted stroke rate (ok: one
  * was fitted) times that offset. With the strokes used as sampled the
  * whole offset counts; with sample_instant = median, which brings them to
- * ref by up to a period, only the excess beyond it. Within a sensor period the offset is the sensors'
- * phases, steady, so their mean over PHASE_SPAN ticks counts (a
+ * ref by up to a period, only the excess beyond it. Within a sensor
+ * period the offset is the sensors' phases, steady, so their mean over PHASE_SPAN ticks counts (a
  * receiver's jitter in the stamps averages out); beyond a period, as a
  * sensor's frames are rejected and its last sample holds, the excess
  * counts at once. Without a fitted rate (the first samples, after a
@@ -271,7 +278,7 @@ static double engine_offset_var(struct bkd_engine *e, int c, uint64_t ref, bool 
 	 * where the signed conversions give the unsigned ones' doubles */
 	const uint64_t t = e->cyl[c].t_us;
 	const double period = (double)(int64_t)e->cyl[c].period_us;
-	const double off = ref >= t ? (double)(int64_t)(ref - t) : -(double)(int64_t)(t - ref);
+	const double off = signed_us(ref, t);
 	const double excess = fabs(off) - period;
 	double miss;
 
