@@ -50,10 +50,16 @@ size_t canopen_on_tick(struct canopen_node *n, uint64_t t, uint64_t timeout_us,
 	if (lost && !n->lost)
 		n->start_due = true;
 	n->lost = lost;
+	/* A Start lost on the bus, or one that reached the node before it was
+	 * ready, leaves it Pre-operational: start it again, once a timeout. */
+	if (!lost && n->heard && n->state == CANOPEN_STATE_PREOPERATIONAL &&
+	    t - n->started_us >= timeout_us)
+		n->start_due = true;
 	if (!n->start_due)
 		return 0;
 	n->start_due = false;
 	n->starts++;
+	n->started_us = t;
 	memset(out, 0, sizeof(*out));
 	out->id = CANOPEN_NMT_ID;
 	out->len = 2;

@@ -7,8 +7,11 @@
  * on the bus nothing arrives.
  *
  *   NMT Start     id 0x000, data 01 <node>: sent at the first tick, after
- *                 the node's boot-up message and after its heartbeat was
- *                 lost
+ *                 the node's boot-up message, after its heartbeat was
+ *                 lost, and again once a heartbeat timeout while its
+ *                 heartbeat says Pre-operational (a Start lost, or taken
+ *                 by a node not yet ready); a Stopped node stays
+ *                 Stopped
  *   heartbeat     id 0x700 + node, data <state>: 00 boot-up, 04 Stopped,
  *                 05 Operational, 7F Pre-operational
  *
@@ -35,6 +38,7 @@
 #define CANOPEN_HEARTBEAT_ID 0x700u /* + node */
 #define CANOPEN_STATE_BOOTUP 0x00u
 #define CANOPEN_STATE_OPERATIONAL 0x05u
+#define CANOPEN_STATE_PREOPERATIONAL 0x7Fu
 
 struct canopen_node {
 	uint8_t id;           /* CANOPEN_NODE_MIN..CANOPEN_NODE_MAX */
@@ -45,6 +49,7 @@ struct canopen_node {
 	uint8_t state;        /* the state it said (bit 7, the toggle, cleared) */
 	bool lost;            /* missing past the timeout at the last tick */
 	bool start_due;       /* an NMT Start goes out at the next tick */
+	uint64_t started_us;  /* the tick of the newest NMT Start */
 	uint32_t starts;      /* NMT Starts sent */
 	uint32_t boots;       /* boot-up messages seen */
 };
@@ -56,8 +61,9 @@ void canopen_init(struct canopen_node *n, uint8_t id);
  * an NMT Start due). A remote request or a frame without data is not. */
 bool canopen_on_frame(struct canopen_node *n, const struct bkd_stamped_frame *sf);
 
-/* At tick time t: judge the heartbeat (a loss makes an NMT Start due) and
- * write the due NMT Start into *out. Returns the frames written, 0 or 1. */
+/* At tick time t: judge the heartbeat (a loss, or Pre-operational a
+ * timeout after the last Start, makes an NMT Start due) and write the due
+ * NMT Start into *out. Returns the frames written, 0 or 1. */
 size_t canopen_on_tick(struct canopen_node *n, uint64_t t, uint64_t timeout_us,
 		       struct bkd_frame *out);
 

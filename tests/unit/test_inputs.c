@@ -968,6 +968,30 @@ static void test_canopen_master(void **state)
 	free(r);
 }
 
+/* A node that stays Pre-operational (its Start lost) is started again
+ * once every heartbeat timeout (0.5 s, 100 ticks); a Stopped one is not. */
+static void test_canopen_start_again(void **state)
+{
+	struct rig *r = rig_new(CANOPEN_INPUTS);
+	int at[4], starts = 0, i;
+
+	(void)state;
+	for (i = 0; i < 350; i++) {
+		struct co_tick ct = co_step(r, false, i % 20 == 0 ? 0x7F : -1);
+
+		if (ct.nmt) {
+			assert_int_equal(ct.node, 1);
+			at[starts++] = i;
+		}
+	}
+	assert_int_equal(starts, 4);
+	for (i = 0; i < 4; i++)
+		assert_int_equal(at[i], 100 * i);
+	for (i = 0; i < 400; i++)
+		assert_int_equal(co_step(r, false, i % 20 == 0 ? 0x04 : -1).nmt, 0);
+	free(r);
+}
+
 /* Never heard: a fault once the timeout has passed since the first
  * tick, with one more NMT Start then; the heartbeat is filtered in. */
 static void test_canopen_silent_node(void **state)
@@ -1062,6 +1086,7 @@ int main(void)
 		cmocka_unit_test(test_stale_tilt_flagged),
 		cmocka_unit_test(test_engine_counts),
 		cmocka_unit_test(test_canopen_master),
+		cmocka_unit_test(test_canopen_start_again),
 		cmocka_unit_test(test_canopen_silent_node),
 		cmocka_unit_test(test_canopen_shared_node),
 		cmocka_unit_test(test_load_relative),
