@@ -23,6 +23,7 @@ import re
 import shlex
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -485,6 +486,39 @@ def test_live_limits_as_documented():
 			f"test_live.py: {rms * 1000:g} mm, {mx * 1000:g} mm"
 	assert live_limits_in_docs("| bucket toggle | x | tip RMS <= 15 mm, max <= 80 mm |") == \
 		{"bucket toggle": (15.0, 80.0)}
+
+
+NUMBER_WORDS = ("zero one two three four five six seven eight nine ten eleven twelve thirteen fourteen "
+		"fifteen sixteen seventeen eighteen nineteen").split()
+TENS_WORDS = {"twenty": 20, "thirty": 30, "forty": 40}
+
+
+def number_word(word):
+	"""The value of an English number word up to 49 ("twenty-seven")."""
+	head, _, unit = word.partition("-")
+	if head in TENS_WORDS:
+		return TENS_WORDS[head] + (NUMBER_WORDS.index(unit) if unit else 0)
+	return NUMBER_WORDS.index(head)
+
+
+def live_test_counts(text):
+	"""Every "all N tests" of a text, N spelled in words."""
+	return [number_word(m.group(1)) for m in re.finditer(r"\ball ([a-z]+(?:-[a-z]+)?) tests\b", text)]
+
+
+def test_live_test_count_as_documented():
+	"""README and docs/testing.md say how many tests the live suite has:
+	as many as pytest collects from tests/live."""
+	got = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q",
+			      str(ROOT / "tests" / "live")], capture_output=True, text=True, cwd=ROOT)
+	m = re.search(r"^(\d+) tests? collected", got.stdout, re.M)
+	assert m, got.stdout[-2000:] + got.stderr[-2000:]
+	collected = int(m.group(1))
+	for name in ("README.md", "docs/testing.md"):
+		counts = live_test_counts((ROOT / name).read_text())
+		assert counts, f"{name} does not say how many tests the live suite has"
+		assert all(c == collected for c in counts), f"{name} says {counts}; pytest collects {collected}"
+	assert live_test_counts("runs all twenty-seven tests, all nine tests") == [27, 9]
 
 
 def preset_mentions(text):
