@@ -190,8 +190,12 @@ test-regress: cmds
 regress-rebuild: cmds
 	tests/traces/regress.sh rebuild $(BUILD)
 
+# The Python suite's files spread over PY_JOBS processes (pytest-xdist, one
+# file to a process so that its module fixtures are computed once); with
+# PY_JOBS=1, or in a .venv without xdist, one process runs them all.
+PY_JOBS ?= $(shell nproc 2>/dev/null || echo 1)
 test-py: cmds
-	$(PYTHON) -m pytest -q tests/py
+	$(PYTHON) -m pytest -q $(if $(filter-out 1,$(PY_JOBS)),$(if $(shell $(PYTHON) -c 'import xdist' 2>/dev/null && echo yes),-n $(PY_JOBS) --dist loadfile)) tests/py
 
 # LIVE_ARGS: extra pytest arguments, e.g. LIVE_ARGS="-m 'not realtime'".
 test-live: cmds $(BUILD)/tools/canpace

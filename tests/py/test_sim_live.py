@@ -122,7 +122,8 @@ def test_tick_recovered_when_every_frame_is_late(tmp):
 	T.test_live_equals_replay(run)
 	_, out = run.split()
 	arr = np.array([m.timestamp for m in out])
-	ctr = np.array([int(compare.Outputs().by_pgn[(m.arbitration_id >> 8) & 0x1FFFF]
+	by_pgn = compare.Outputs().by_pgn
+	ctr = np.array([int(by_pgn[(m.arbitration_id >> 8) & 0x1FFFF]
 			    .decode(bytes(m.data), decode_choices=False)["Counter"]) for m in out])
 	causal = livebus.ticks_from_counters(arr, ctr, 200.0)
 	want = np.floor(run.out_ticks * 200 + 0.5).astype(np.int64)
