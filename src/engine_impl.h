@@ -103,9 +103,10 @@ void engine_forget_sample(struct bkd_sample *s);
 
 /* The cylinders' stroke rates at a tick, fitted once for BucketRates,
  * TipSigma and the lengths at the median instant: ok[c] when rate[c]
- * (m/s) holds one, not while the samples do not cover the fit's span (engine_samples.c, engine_stroke_rate()); and,
- * when all are ok, age: the mean age (s) at the tick of the instants
- * they belong to (BucketRates' SampleAge). */
+ * (m/s) holds one, not while the samples do not cover the fit's span
+ * (engine_samples.c, engine_stroke_rate()); and, when all are ok, age:
+ * the mean age (s) at the tick of the instants they belong to
+ * (BucketRates' SampleAge). */
 struct bkd_stroke_rates {
 	bool ok[BKD_CYL_COUNT];
 	double rate[BKD_CYL_COUNT];

@@ -263,12 +263,12 @@ static void noise_update(struct bkd_stroke_hist *h, uint64_t t, double v)
  * was fitted) times that offset. With the strokes used as sampled the
  * whole offset counts; with sample_instant = median, which brings them to
  * ref by up to a period, only the excess beyond it. Within a sensor
- * period the offset is the sensors' phases, steady, so their mean over PHASE_SPAN ticks counts (a
- * receiver's jitter in the stamps averages out); beyond a period, as a
- * sensor's frames are rejected and its last sample holds, the excess
- * counts at once. Without a fitted rate (the first samples, after a
- * dropout) the term is 0: max_speed in its place would flag healthy
- * ticks whose stamps jitter.
+ * period the offset is the sensors' phases, steady, so their mean over
+ * PHASE_SPAN ticks counts (a receiver's jitter in the stamps averages
+ * out); beyond a period, as a sensor's frames are rejected and its last
+ * sample holds, the excess counts at once. Without a fitted rate (the
+ * first samples, after a dropout) the term is 0: max_speed in its place
+ * would flag healthy ticks whose stamps jitter.
  */
 static double engine_offset_var(struct bkd_engine *e, int c, uint64_t ref, bool ok, double rate)
 {

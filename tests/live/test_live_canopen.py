@@ -7,7 +7,8 @@ Start to each, they go Operational and bucketd tracks; the bucket's
 sensor reboots (boot-up message, Pre-operational, no PDOs), bucketd
 starts it again and tracks again. Every Start must follow bucketd's
 rules (unexplained_starts()): the first, one after a boot-up, or a repeat
-while the node still says Pre-operational a heartbeat timeout later.
+while the node still says Pre-operational (bucketd repeats once a
+heartbeat timeout; the recording must show at least half of one).
 
 The sensors' heartbeats and PDOs are sent by the kernel's broadcast
 manager (python-can's send_periodic on SocketCAN), so a slow guest delays
@@ -159,10 +160,24 @@ class Sensors(threading.Thread):
 		self.net.disconnect()
 
 
+def start_of(m):
+	"""The node an NMT Start frame starts, or None for any other frame."""
+	if not m.is_extended_id and m.arbitration_id == 0 and len(m.data) == 2 and m.data[0] == 0x01:
+		return m.data[1]
+	return None
+
+
+def heartbeat_of(m, node):
+	"""The state byte of the node's heartbeat frame, or None for any other
+	frame."""
+	if not m.is_extended_id and m.arbitration_id == 0x700 + node and len(m.data) >= 1:
+		return m.data[0]
+	return None
+
+
 def nmt_starts(msgs, since=0):
 	"""(index, node) of every NMT Start in msgs from since on."""
-	return [(i, m.data[1]) for i, m in enumerate(msgs) if i >= since and not m.is_extended_id
-		and m.arbitration_id == 0 and len(m.data) == 2 and m.data[0] == 0x01]
+	return [(i, start_of(m)) for i, m in enumerate(msgs) if i >= since and start_of(m) is not None]
 
 
 def valid_angles(msgs, since=0):
@@ -181,13 +196,12 @@ def node_timeline(msgs, node, since=0):
 	Starts of it, from since on: "t=12.345 hb 7f", "t=12.350 start"
 	(for a failure's message)."""
 	out, last = [], None
-	for i, m in enumerate(msgs):
-		if i < since or m.is_extended_id:
-			continue
-		if m.arbitration_id == 0x700 + node and len(m.data) >= 1 and m.data[0] != last:
-			last = m.data[0]
+	for m in msgs[since:]:
+		hb = heartbeat_of(m, node)
+		if hb is not None and hb != last:
+			last = hb
 			out.append(f"t={m.timestamp:.3f} hb {last:02x}")
-		elif m.arbitration_id == 0 and len(m.data) == 2 and m.data[0] == 0x01 and m.data[1] == node:
+		elif start_of(m) == node:
 			out.append(f"t={m.timestamp:.3f} start")
 	return out
 
@@ -195,22 +209,21 @@ def node_timeline(msgs, node, since=0):
 def unexplained_starts(msgs, node):
 	"""bucketd's NMT Starts of the node that its rules do not explain: the
 	first, one after each boot-up, and repeats while the node's heartbeat
-	still says Pre-operational a heartbeat timeout after the last Start
-	(the python sensors answer a Start late when the guest is slow; their
-	heartbeats, from the kernel, go on saying 7F meanwhile). A Start of a
-	node whose last heartbeat said Operational, or a repeat too early, is
-	listed (time, why)."""
+	still says Pre-operational, at least MIN_REPEAT_S after the last Start
+	in the recording (the python sensors answer a Start late when the
+	guest is slow; their heartbeats, from the kernel, go on saying 7F
+	meanwhile). A Start of a node whose last heartbeat said another state,
+	or a repeat too early, is listed (time, why)."""
 	out, state, last_start, booted = [], None, None, True
 	for m in msgs:
-		if m.is_extended_id:
-			continue
-		if m.arbitration_id == 0x700 + node and len(m.data) >= 1:
-			state = m.data[0] & 0x7F
+		hb = heartbeat_of(m, node)
+		if hb is not None:
+			state = hb & 0x7F  # bit 7: node guarding's toggle
 			booted = booted or state == 0x00
-		elif m.arbitration_id == 0 and len(m.data) == 2 and m.data[0] == 0x01 and m.data[1] == node:
+		elif start_of(m) == node:
 			if booted:
 				booted = False
-			elif state != 0x7F:
+			elif state != HEARTBEAT_STATE["PRE-OPERATIONAL"]:
 				out.append((m.timestamp, f"a repeat while the heartbeat says {state}"))
 			elif m.timestamp - last_start < MIN_REPEAT_S:
 				out.append((m.timestamp, f"a repeat {m.timestamp - last_start:.3f} s after the last"))
@@ -291,8 +304,8 @@ def test_started_tracked_restarted(canopen_run):
 	# every Start answered a boot-up (or was the first), or repeated one the
 	# node had not taken; no heartbeat was lost
 	for node in ids:
-		assert not unexplained_starts(rec.msgs, node), \
-			(unexplained_starts(rec.msgs, node), node_timeline(rec.msgs, node)[:60])
+		odd = unexplained_starts(rec.msgs, node)
+		assert not odd, (odd, node_timeline(rec.msgs, node)[:60])
 	assert proc.poll() is None
 
 

@@ -981,6 +981,7 @@ static void test_canopen_start_again(void **state)
 
 		if (ct.nmt) {
 			assert_int_equal(ct.node, 1);
+			assert_true(starts < 4);
 			at[starts++] = i;
 		}
 	}
