@@ -9,7 +9,6 @@ back under 10 mm after the singular stretch, loss of closure; per method
 the distribution of the runs' maxima, and the worst run's tip path.
 """
 
-import json
 
 import numpy as np
 
@@ -147,9 +146,7 @@ def failures(res, plan, key="undistorted"):
 		r = res[mk]["runs"][key]
 		bad = meets(r)
 		if bad:
-			with open(res[mk]["trace"][:-4] + ".meta.json", encoding="utf-8") as f:
-				d = json.load(f)["family"]
-			out.append((mk, bad, r, d))
+			out.append((mk, bad, r, runner.trace_meta(res[mk]["trace"])["family"]))
 	out.sort(key=lambda x: -x[2]["max"])
 	return out
 

@@ -150,9 +150,8 @@ def _bound(cfg, tr):
 
 	from . import toggle_bound
 	g = geometry.geometry_of(geometry.load_machine(cfg))
-	with open(tr[:-4] + ".meta.json", encoding="utf-8") as f:
-		noise = json.load(f)["family"]["noise"]
-	return toggle_bound.member_bound(g, metrics.read_truth(tr[:-4] + ".truth.csv"), noise, 1.0)[0]
+	noise = runner.trace_meta(tr)["family"]["noise"]
+	return toggle_bound.member_bound(g, runner.trace_truth(tr), noise, 1.0)[0]
 
 
 def bound_ratios(runs):

@@ -7,6 +7,7 @@ go to a work directory under names that spell out how they were made,
 so a reader can replay any one of them by hand.
 """
 
+import json
 import os
 import subprocess
 from concurrent.futures import ProcessPoolExecutor
@@ -106,6 +107,18 @@ def make_subsampled(env, src, scenario, seed, duration, rate):
 	return out
 
 
+def trace_truth(trace):
+	"""The truth CSV the generator wrote beside `trace` (metrics.read_truth())."""
+	return metrics.read_truth(trace[:-4] + ".truth.csv")
+
+
+def trace_meta(trace):
+	"""The generator's meta JSON beside `trace`: its draw ("family": the
+	member's noise, speeds, ...)."""
+	with open(trace[:-4] + ".meta.json", encoding="utf-8") as f:
+		return json.load(f)
+
+
 def make_family_trace(env, machine, config, place, seed):
 	"""Generate (once) member `seed` of the evaluation family at `place`
 	on the machine whose configuration is `config`; returns its path."""
@@ -172,7 +185,7 @@ def _inputs(lay, trace):
 	trace is replayed many times."""
 	if trace not in _INPUTS:
 		_INPUTS.clear()
-		_INPUTS[trace] = (metrics.read_truth(trace[:-4] + ".truth.csv"), decode.sensor_times(lay, trace))
+		_INPUTS[trace] = (trace_truth(trace), decode.sensor_times(lay, trace))
 	return _INPUTS[trace]
 
 

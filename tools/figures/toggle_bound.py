@@ -32,7 +32,7 @@ import numpy as np
 
 from bucketsim import geometry
 
-from . import metrics, runner
+from . import runner
 
 # How close to the toggle length a true sample must be to count as at
 # the toggle (the family's end pose is the toggle to rounding), m.
@@ -80,9 +80,8 @@ def main(argv=None):
 	bounds = []
 	for seed in range(a.seed0, a.seed0 + a.members):
 		tr = runner.make_family_trace(env, a.machine, a.config, a.place, seed)
-		truth = metrics.read_truth(tr[:-4] + ".truth.csv")
-		with open(tr[:-4] + ".meta.json", encoding="utf-8") as f:
-			noise = json.load(f)["family"]["noise"]
+		truth = runner.trace_truth(tr)
+		noise = runner.trace_meta(tr)["family"]["noise"]
 		b, when = member_bound(g, truth, noise, a.dprime)
 		bounds.append(b)
 		print(json.dumps({"seed": seed, "bound_m": b, "after_departure_s": when, "noise_m": noise}))

@@ -57,7 +57,7 @@ from scipy.special import ndtr
 
 from bucketsim import candump, family, geometry
 
-from . import approaches, decode, experiments, metrics, runner, toggle_bound
+from . import approaches, decode, experiments, runner, toggle_bound
 
 # Table points over the bucket's range from the toggle end, denser near it.
 TABLE_N = 3001
@@ -98,9 +98,8 @@ class Tables:
 def member_data(env, machine, cfg, place, seed):
 	"""Trace, truth, the bucket samples (times, strokes) and the draw."""
 	tr = runner.make_family_trace(env, machine, cfg, place, seed)
-	truth = metrics.read_truth(tr[:-4] + ".truth.csv")
-	with open(tr[:-4] + ".meta.json", encoding="utf-8") as f:
-		meta = json.load(f)
+	truth = runner.trace_truth(tr)
+	meta = runner.trace_meta(tr)
 	lay = runner._layout(env.dbc)
 	t, ids, pl = candump.read_arrays(tr)
 	sig, sel = decode.extract(lay, "BucketCylinder", ids, pl)
